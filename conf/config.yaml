@@ -1,0 +1,21 @@
+# Training config: `uav-marl-train` (or `python -m uav_marl.train`).
+# Groups mirror the package: env -> UavSwarmEnv, model -> MultiAgentTransformer,
+# algo -> MATPPOLoss + optimiser, collector -> rollout size, logger, experiment.
+defaults:
+  - base_config
+  - env: paper
+  - model: mat
+  - algo: ppo
+  - collector: default
+  - logger: csv
+  - experiment: quick
+  - _self_
+
+hydra:
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${experiment.name}
+  sweep:
+    dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}_${experiment.name}
+    subdir: ${hydra.job.num}_${hydra.job.override_dirname}
+  job:
+    chdir: false

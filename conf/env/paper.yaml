@@ -1,0 +1,19 @@
+# Table II of the paper: n = 6, m = 2, L_wave = 5, a = 0.5, limit = 13, 100 steps,
+# velocity decay 0.75, dt = 0.1. Terminal speed a*dt/(1-decay) = 0.2 units/s, i.e.
+# 0.02 units per step: about 2 units in a 100-step episode.
+n_uavs: 6
+n_landmarks: 2
+l_wave: 5.0
+limit: 13.0
+accel: 0.5
+velocity_decay: 0.75
+dt: 0.1
+max_steps: 100
+bs_radius: 0.5
+visit_radius: 0.5
+w_landmark: 1.0
+w_separation: 1.0
+w_connectivity: null  # paper: limit * (n + 1) / 2
+w_base: null          # paper: L_wave
+agent_id: true
+check_actions: true

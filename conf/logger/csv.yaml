@@ -1,0 +1,3 @@
+backend: csv
+project: uav-marl
+wandb_mode: offline

@@ -1,0 +1,3 @@
+backend: tensorboard
+project: uav-marl
+wandb_mode: offline

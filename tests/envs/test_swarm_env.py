@@ -1,0 +1,277 @@
+import math
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import check_env_specs
+
+from uav_marl.envs import ACTION_DIRECTIONS, REWARD_TERMS, UavSwarmEnv, reward_terms
+
+
+@pytest.mark.parametrize("n,m,b", [(1, 1, 1), (2, 1, 3), (6, 2, 4), (3, 5, 2), (12, 2, 1)])
+def test_check_env_specs(n, m, b):
+    check_env_specs(UavSwarmEnv(num_envs=b, n_uavs=n, n_landmarks=m, seed=0))
+
+
+def test_one_hot_actions_pass_specs_and_match_indices():
+    hot = UavSwarmEnv(num_envs=4, one_hot_actions=True, seed=3)
+    idx = UavSwarmEnv(num_envs=4, seed=3)
+    check_env_specs(hot)
+    hot.reset(), idx.reset()
+    actions = torch.randint(0, 5, (4, 6))
+    for _ in range(3):
+        a = hot.step(
+            TensorDict({("agents", "action"): torch.nn.functional.one_hot(actions, 5)}, [4])
+        )
+        b = idx.step(TensorDict({("agents", "action"): actions}, [4]))
+        assert torch.equal(a["next", "agents", "position"], b["next", "agents", "position"])
+
+
+def test_multi_agent_api_like_torchrl_wrappers():
+    env = UavSwarmEnv(num_envs=2, n_uavs=4)
+    assert env.n_agents == 4
+    assert env.group_map == {"agents": ["uav_0", "uav_1", "uav_2", "uav_3"]}
+    assert env.action_key == ("agents", "action")
+    assert env.reward_key == ("agents", "reward")
+    assert env.done_keys == ["done", "terminated", "truncated"]
+
+
+def test_paper_weights_are_derived():
+    env = UavSwarmEnv(n_uavs=6, limit=13.0, l_wave=5.0)
+    assert env.reward_weights == {
+        "landmark": 1.0,
+        "separation": 1.0,
+        "connectivity": 13.0 * 7 / 2,
+        "base": 5.0,
+    }
+    env = UavSwarmEnv(w_connectivity=20.0, w_base=1.5)
+    assert env.reward_weights["connectivity"] == 20.0 and env.reward_weights["base"] == 1.5
+
+
+def test_reset_state():
+    env = UavSwarmEnv(num_envs=64, limit=13.0, seed=1)
+    td = env.reset()
+    assert torch.equal(td["agents", "position"], torch.zeros(64, 6, 2))
+    assert torch.equal(td["agents", "velocity"], torch.zeros(64, 6, 2))
+    lm = td["landmark_position"]
+    assert lm.abs().max() <= 13.0 and lm.abs().max() > 6.0  # spread over the square
+    assert td["connected"].all() and (td["n_flying"] == 0).all()
+
+
+@pytest.mark.parametrize("action", range(5))
+@pytest.mark.parametrize("accel,decay", [(0.5, 0.75), (5.0, 0.75), (1.0, 1.0)])
+def test_kinematics_closed_form(action, accel, decay):
+    """Constant thrust: v_k = c (1 - g^k) / (1 - g), p_k = dt * sum_{j<=k} v_j, c = a dt dir."""
+    dt, steps = 0.1, 100
+    env = UavSwarmEnv(
+        num_envs=3, n_uavs=2, accel=accel, velocity_decay=decay, dt=dt, max_steps=steps, seed=0
+    )
+    env.reset()
+    actions = torch.full((3, 2), action)
+    direction = torch.tensor(ACTION_DIRECTIONS[action], dtype=torch.float64)
+    c = accel * dt * direction
+    for k in range(1, steps + 1):
+        out = env.step(TensorDict({("agents", "action"): actions}, [3]))["next"]
+        if decay == 1.0:
+            v, p = c * k, dt * c * k * (k + 1) / 2
+        else:
+            g = decay
+            v = c * (1 - g**k) / (1 - g)
+            p = dt * c / (1 - g) * (k - g * (1 - g**k) / (1 - g))
+        assert torch.allclose(
+            out["agents", "velocity"].double(), v.expand(3, 2, 2), atol=1e-5, rtol=1e-4
+        )
+        assert torch.allclose(
+            out["agents", "position"].double(), p.expand(3, 2, 2), atol=1e-4, rtol=1e-4
+        )
+    if action and decay < 1:
+        # Terminal speed a dt / (1 - gamma): 0.2 for the paper, 2.0 for the MPE actuation.
+        speed = out["agents", "velocity"].norm(dim=-1)
+        assert torch.allclose(speed, torch.full_like(speed, accel * dt / (1 - decay)), rtol=1e-3)
+
+
+def test_step_reward_is_weighted_sum_of_terms_of_new_state():
+    env = UavSwarmEnv(num_envs=5, n_uavs=3, accel=5.0, w_connectivity=7.0, seed=2)
+    env.reset()
+    for _ in range(20):
+        td = env.rand_step()
+        nxt = td["next"]
+        expected = reward_terms(
+            nxt["agents", "position"],
+            nxt["landmark_position"],
+            nxt["landmark_visited"],
+            l_wave=env.l_wave,
+            bs_radius=env.bs_radius,
+        )
+        total = sum(env.reward_weights[k] * expected[k] for k in REWARD_TERMS)
+        assert torch.allclose(nxt["agents", "reward"].squeeze(-1), total, atol=1e-5)
+        for k in REWARD_TERMS:
+            assert torch.allclose(nxt["agents", "reward_terms", k].squeeze(-1), expected[k])
+        assert torch.equal(nxt["connected"], expected["connectivity"][:, 0] == 0)
+        assert torch.equal(
+            nxt["n_flying"], (nxt["agents", "position"].norm(dim=-1) > env.bs_radius).sum(-1)
+        )
+
+
+def test_landmarks_within_reach_at_reset_are_visited_at_once():
+    # limit 0.3: every landmark lies within 0.3 * sqrt(2) < visit_radius of the BS.
+    td = UavSwarmEnv(num_envs=16, limit=0.3, visit_radius=0.5, seed=0).reset()
+    assert td["landmark_visited"].all() and (td["coverage"] == 1).all()
+    td = UavSwarmEnv(num_envs=16, limit=13.0, visit_radius=0.5, seed=0).reset()
+    assert not td["landmark_visited"].all()
+
+
+def test_visited_is_sticky():
+    env = UavSwarmEnv(num_envs=1, n_uavs=1, n_landmarks=2, accel=5.0, visit_radius=0.5, seed=0)
+    env.reset()
+    env._landmarks = torch.tensor([[[1.0, 0.0], [30.0, 30.0]]])
+    env._visited = env._newly_visited()
+    assert env._visited.tolist() == [[False, False]]
+    # Fly +x past the first landmark and beyond: it stays visited.
+    for _ in range(15):
+        td = env.step(TensorDict({("agents", "action"): torch.tensor([[1]])}, [1]))["next"]
+    assert td["agents", "position"][0, 0, 0] > 2.0
+    assert td["landmark_visited"].tolist() == [[True, False]]
+    assert td["coverage"].tolist() == [0.5]
+    far = (torch.tensor([30.0, 30.0]) - td["agents", "position"][0, 0]).norm()
+    assert torch.allclose(td["agents", "reward_terms", "landmark"], -far.view(1, 1, 1))
+
+
+def test_truncation_and_auto_reset():
+    env = UavSwarmEnv(num_envs=2, max_steps=4, accel=5.0, seed=0)
+    td = env.rollout(10, break_when_any_done=False)
+    done = td["next", "done"].squeeze(-1)
+    assert done[:, [3, 7]].all() and done.sum() == 4
+    assert not td["next", "terminated"].any()
+    assert torch.equal(td["next", "truncated"], td["next", "done"])
+    # After the auto reset the swarm is back at the BS.
+    assert torch.equal(td["agents", "position"][:, 4], torch.zeros(2, 6, 2))
+
+
+def test_partial_reset_only_resets_masked_envs():
+    env = UavSwarmEnv(num_envs=3, accel=5.0, seed=0)
+    env.reset()
+    for _ in range(5):
+        td = env.rand_step()
+    before = td["next"].clone()
+    mask = torch.tensor([[True], [False], [True]])
+    state = before.clone()
+    state["_reset"] = mask  # what collectors pass: the current state plus the mask
+    after = env.reset(state)
+    assert torch.equal(after["agents", "position"][1], before["agents", "position"][1])
+    assert torch.equal(after["landmark_position"][1], before["landmark_position"][1])
+    assert torch.equal(after["agents", "position"][[0, 2]], torch.zeros(2, 6, 2))
+    assert not torch.equal(after["landmark_position"][0], before["landmark_position"][0])
+    # The step counter restarts only where reset: env 1 truncates 5 steps earlier.
+    for k in range(95):
+        out = env.rand_step()["next"]
+        assert out["done"].squeeze(-1).tolist() == [False, k == 94, False]
+
+
+def test_seeding():
+    a, b = UavSwarmEnv(num_envs=4, seed=7), UavSwarmEnv(num_envs=4, seed=7)
+    la, lb = a.reset()["landmark_position"], b.reset()["landmark_position"]
+    assert torch.equal(la, lb)
+    assert not torch.equal(la[0], la[1])  # envs of a batch differ
+    assert not torch.equal(la, UavSwarmEnv(num_envs=4, seed=8).reset()["landmark_position"])
+    # Same seed, same actions -> same episode.
+    actions = torch.randint(0, 5, (30, 4, 6))
+    for env in (a, b):
+        for k in range(30):
+            env.step(TensorDict({("agents", "action"): actions[k]}, [4]))
+    assert torch.equal(a._pos, b._pos)
+
+
+def test_observation_layout():
+    env = UavSwarmEnv(num_envs=1, n_uavs=3, n_landmarks=2, seed=0)
+    env.reset()
+    env._pos = torch.tensor([[[1.0, 2.0], [4.0, 0.0], [-1.0, -1.0]]])
+    env._vel = torch.tensor([[[0.1, 0.0], [0.0, 0.2], [0.3, 0.3]]])
+    env._landmarks = torch.tensor([[[5.0, 5.0], [-2.0, 0.0]]])
+    env._visited = torch.tensor([[False, True]])
+    obs = env._observe(
+        reward_terms(env._pos, env._landmarks, env._visited, l_wave=5.0, bs_radius=0.5)
+    )["agents", "observation"][0]
+    assert obs.shape == (3, env.obs_dim) and env.obs_dim == 4 + 6 + 8 + 3
+    o1 = obs[1]  # UAV 1 at (4, 0) with velocity (0, 0.2)
+    expected = [
+        0.0,
+        0.2,
+        4.0,
+        0.0,  # own velocity, position relative to the BS
+        1.0,
+        5.0,
+        -6.0,
+        0.0,  # landmarks relative to the UAV
+        0.0,
+        1.0,  # visited flags
+        -3.0,
+        2.0,
+        -5.0,
+        -1.0,  # other UAVs (0, 2) relative positions
+        0.1,
+        -0.2,
+        0.3,
+        0.1,  # other UAVs relative velocities
+        0.0,
+        1.0,
+        0.0,
+    ]  # one-hot id
+    assert torch.allclose(o1, torch.tensor(expected), atol=1e-6)
+    assert UavSwarmEnv(n_uavs=3, agent_id=False).obs_dim == 4 + 6 + 8
+
+
+def test_large_batch_step():
+    env = UavSwarmEnv(num_envs=4096, n_uavs=12, seed=0)
+    td = env.rollout(3)
+    assert td["next", "agents", "reward"].shape == (4096, 3, 12, 1)
+    assert torch.isfinite(td["next", "agents", "reward"]).all()
+
+
+@pytest.mark.parametrize(
+    "kwargs,name",
+    [
+        ({"n_uavs": 0}, "n_uavs"),
+        ({"n_landmarks": 0}, "n_landmarks"),
+        ({"num_envs": 0}, "num_envs"),
+        ({"n_uavs": 2.5}, "n_uavs"),
+        ({"l_wave": 0.0}, "l_wave"),
+        ({"l_wave": -1.0}, "l_wave"),
+        ({"limit": 0}, "limit"),
+        ({"accel": -0.5}, "accel"),
+        ({"dt": 0.0}, "dt"),
+        ({"max_steps": 0}, "max_steps"),
+        ({"velocity_decay": 0.0}, "velocity_decay"),
+        ({"velocity_decay": 1.5}, "velocity_decay"),
+        ({"bs_radius": -0.1}, "bs_radius"),
+        ({"visit_radius": -1}, "visit_radius"),
+        ({"l_wave": math.inf}, "l_wave"),
+        ({"accel": math.nan}, "accel"),
+        ({"w_connectivity": math.nan}, "w_connectivity"),
+        ({"w_landmark": "x"}, "w_landmark"),
+    ],
+)
+def test_bad_constructor_values_name_the_parameter(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        UavSwarmEnv(**kwargs)
+
+
+def test_bad_actions_fail_clearly():
+    env = UavSwarmEnv(num_envs=2, n_uavs=3)
+    env.reset()
+    with pytest.raises(ValueError, match=r"in 0\.\.4.*\[5, 7\]"):
+        env.step(TensorDict({("agents", "action"): torch.tensor([[0, 5, 1], [7, 0, 0]])}, [2]))
+    with pytest.raises(ValueError, match=r"in 0\.\.4.*\[-1\]"):
+        env.step(TensorDict({("agents", "action"): torch.tensor([[0, -1, 1], [0, 0, 0]])}, [2]))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(TensorDict({("agents", "action"): torch.zeros(2, 4, dtype=torch.long)}, [2]))
+    with pytest.raises(ValueError, match="integer"):
+        env.step(TensorDict({("agents", "action"): torch.zeros(2, 3)}, [2]))
+    hot = UavSwarmEnv(num_envs=1, n_uavs=2, one_hot_actions=True)
+    hot.reset()
+    with pytest.raises(ValueError, match="one-hot"):
+        hot.step(
+            TensorDict(
+                {("agents", "action"): torch.tensor([[[1, 1, 0, 0, 0], [1, 0, 0, 0, 0]]])}, [1]
+            )
+        )

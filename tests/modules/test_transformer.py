@@ -1,0 +1,124 @@
+import pytest
+import torch
+
+from uav_marl.modules import MultiAgentTransformer
+
+from .conftest import make_transformer
+
+
+def test_logits_of_agent_i_ignore_actions_of_agents_from_i_on(transformer):
+    obs = torch.randn(16, 4, 7)
+    _, rep = transformer.encode(obs)
+    action = torch.randint(0, 5, (16, 4))
+    logits = transformer.decode(rep, action)
+    for i in range(4):
+        changed = action.clone()
+        changed[:, i:] = (changed[:, i:] + torch.randint(1, 5, changed[:, i:].shape)) % 5
+        other = transformer.decode(rep, changed)
+        assert torch.allclose(other[:, : i + 1], logits[:, : i + 1], atol=1e-6), i
+
+
+def test_logits_of_agent_i_depend_on_actions_of_earlier_agents(transformer):
+    obs = torch.randn(16, 4, 7)
+    _, rep = transformer.encode(obs)
+    action = torch.randint(0, 5, (16, 4))
+    logits = transformer.decode(rep, action)
+    for j in range(3):  # change agent j's action only: every later agent must notice
+        changed = action.clone()
+        changed[:, j] = (changed[:, j] + 1) % 5
+        other = transformer.decode(rep, changed)
+        for i in range(j + 1, 4):
+            assert (other[:, i] - logits[:, i]).abs().max() > 1e-3, (j, i)
+
+
+def test_sampled_log_prob_equals_teacher_forced_log_prob(transformer):
+    obs = torch.randn(64, 4, 7)
+    _, rep = transformer.encode(obs)
+    action, log_prob = transformer.sample(rep)
+    logits = transformer.decode(rep, action)
+    forced = torch.log_softmax(logits, -1).gather(-1, action.unsqueeze(-1)).squeeze(-1)
+    assert torch.allclose(log_prob, forced, atol=1e-5)
+    assert log_prob.std() > 0.05  # a non-trivial policy, not a uniform one
+
+
+def test_deterministic_decoding_is_greedy_given_earlier_choices(transformer):
+    obs = torch.randn(32, 4, 7)
+    _, rep = transformer.encode(obs)
+    action, _ = transformer.sample(rep, deterministic=True)
+    assert torch.equal(transformer.decode(rep, action).argmax(-1), action)
+    again, _ = transformer.sample(rep, deterministic=True)
+    assert torch.equal(action, again)
+
+
+@pytest.mark.parametrize("batch", [(), (3,), (2, 5)])
+@pytest.mark.parametrize("n_agents", [1, 4, 13])
+def test_shapes_for_any_leading_dims_and_agent_counts(batch, n_agents):
+    mat = make_transformer(n_agents=n_agents, n_embd=16)
+    obs = torch.randn(*batch, n_agents, 7)
+    value, rep = mat.encode(obs)
+    assert value.shape == (*batch, n_agents, 1) and rep.shape == (*batch, n_agents, 16)
+    action, log_prob = mat.sample(rep)
+    assert action.shape == (*batch, n_agents) and action.dtype == torch.long
+    assert log_prob.shape == (*batch, n_agents)
+    logits, value2 = mat(obs, action)
+    assert logits.shape == (*batch, n_agents, 5)
+    assert torch.allclose(value, value2)
+    forced = torch.log_softmax(logits, -1).gather(-1, action.unsqueeze(-1)).squeeze(-1)
+    assert torch.allclose(log_prob, forced, atol=1e-5)
+
+
+def test_shifted_actions_start_token_and_one_hots():
+    mat = MultiAgentTransformer(3, 5, 3)
+    shifted = mat.shifted_actions(torch.tensor([[2, 4, 1]]))
+    expected = torch.zeros(1, 3, 6)
+    expected[0, 0, 0] = 1  # start token
+    expected[0, 1, 1 + 2] = 1  # a_0 = 2
+    expected[0, 2, 1 + 4] = 1  # a_1 = 4; a_2 is never an input
+    assert torch.equal(shifted, expected)
+
+
+def test_every_parameter_receives_a_gradient():
+    mat = MultiAgentTransformer(7, 5, 4, n_block=2, n_head=2, n_embd=16)
+    logits, value = mat(torch.randn(8, 4, 7), torch.randint(0, 5, (8, 4)))
+    (logits.square().sum() + value.sum()).backward()
+    missing = [
+        name for name, p in mat.named_parameters() if p.grad is None or not p.grad.abs().sum() > 0
+    ]
+    assert missing == []
+
+
+def test_initialisation_follows_the_authors():
+    mat = MultiAgentTransformer(7, 5, 4, n_embd=64)
+    w = mat.logit_head[-1].weight  # output layer: orthogonal with gain 0.01
+    assert torch.allclose(w @ w.T, torch.eye(5) * 1e-4, atol=1e-8)
+    w = mat.obs_embedding[1].weight  # followed by GELU: gain sqrt(2)
+    assert torch.allclose(w.T @ w, torch.eye(7) * 2.0, atol=1e-5)
+    assert mat.action_embedding[0].bias is None
+    assert all(
+        m.bias.abs().sum() == 0
+        for m in mat.modules()
+        if isinstance(m, torch.nn.Linear) and m.bias is not None
+    )
+
+
+@pytest.mark.parametrize(
+    "kwargs,name",
+    [
+        ({"n_agents": 0}, "n_agents"),
+        ({"obs_dim": -1}, "obs_dim"),
+        ({"n_embd": 30, "n_head": 4}, "n_head"),
+        ({"n_block": 0}, "n_block"),
+    ],
+)
+def test_bad_sizes(kwargs, name):
+    args = {"obs_dim": 7, "n_actions": 5, "n_agents": 4} | kwargs
+    with pytest.raises(ValueError, match=name):
+        MultiAgentTransformer(
+            args.pop("obs_dim"), args.pop("n_actions"), args.pop("n_agents"), **args
+        )
+
+
+def test_wrong_observation_shape_is_reported():
+    mat = MultiAgentTransformer(7, 5, 4)
+    with pytest.raises(ValueError, match=r"\[\*B, 4, 7\]"):
+        mat.encode(torch.randn(2, 3, 7))

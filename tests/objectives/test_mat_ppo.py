@@ -1,0 +1,172 @@
+import pytest
+import torch
+from torchrl.modules import PopArtValueNorm
+from torchrl.objectives.value import MultiAgentGAE
+
+from uav_marl.envs import UavSwarmEnv
+from uav_marl.modules import MATActor, MATCritic, MultiAgentTransformer
+from uav_marl.objectives import MATPPOLoss
+
+
+def setup(n_uavs=3, value_norm=True, **loss_kwargs):
+    env = UavSwarmEnv(num_envs=6, n_uavs=n_uavs, n_landmarks=2, accel=5.0, max_steps=8, seed=0)
+    mat = MultiAgentTransformer(env.obs_dim, 5, n_uavs, n_embd=16, n_head=2, n_block=2)
+    actor = MATActor(mat)
+    critic = MATCritic(mat, value_norm=PopArtValueNorm(shape=1) if value_norm else None)
+    return env, actor, critic, MATPPOLoss(actor, critic, **loss_kwargs)
+
+
+def collect(env, actor, steps=12):
+    with torch.no_grad():
+        return env.rollout(steps, actor, break_when_any_done=False)
+
+
+def test_forward_backward_on_a_real_rollout_trains_every_parameter():
+    env, actor, critic, loss = setup()
+    data = collect(env, actor)
+    loss.compute_advantage(data)
+    loss.update_value_norm(data)
+    out = loss(data.reshape(-1))
+    total = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
+    total.backward()
+    params = dict(actor.transformer.named_parameters())
+    # One shared network: the loss holds exactly the transformer's parameters, once.
+    assert {id(p) for p in loss.parameters()} == {id(p) for p in params.values()}
+    for name, p in params.items():
+        assert p.grad is not None, f"{name} is unused"
+        assert torch.isfinite(p.grad).all(), name
+        assert p.grad.abs().sum() > 0, f"{name} gets no gradient"
+
+
+def test_first_epoch_ratio_is_one():
+    env, actor, critic, loss = setup()
+    data = collect(env, actor)
+    loss.compute_advantage(data)
+    out = loss(data.reshape(-1))
+    assert abs(out["mean_ratio"].item() - 1) < 1e-5 and abs(out["max_ratio"].item() - 1) < 1e-4
+    assert abs(out["kl_approx"].item()) < 1e-5
+    assert out["clip_fraction"].item() == 0
+
+
+def test_per_agent_shapes():
+    env, actor, critic, loss = setup(n_uavs=4)
+    data = collect(env, actor)
+    loss.compute_advantage(data)
+    for key in ("advantage", "value_target", ("agents", "state_value")):
+        assert data[key].shape == (6, 12, 4, 1), key
+    adv = data["advantage"]
+    assert abs(adv.mean().item()) < 1e-5 and abs(adv.std().item() - 1) < 1e-3
+
+
+@pytest.mark.filterwarnings("ignore:There is a performance drop")  # MultiAgentGAE vmaps MAT
+def test_gae_matches_torchrl_multi_agent_gae():
+    env, actor, critic, loss = setup(value_norm=False, gamma=0.9, lmbda=0.8)
+    data = collect(env, actor, steps=20)
+    reference = data.clone()
+    loss.compute_advantage(data, normalize=False)
+    gae = MultiAgentGAE(gamma=0.9, lmbda=0.8, value_network=critic)
+    gae.set_keys(reward=("agents", "reward"), value=("agents", "state_value"))
+    with torch.no_grad():
+        gae(reference)
+    assert torch.allclose(data["advantage"], reference["advantage"], atol=1e-4)
+    assert torch.allclose(data["value_target"], reference["value_target"], atol=1e-4)
+
+
+def test_truncated_episodes_bootstrap_from_the_next_value():
+    env, actor, critic, loss = setup(value_norm=False, gamma=0.9, lmbda=1.0)
+    data = collect(env, actor, steps=8)  # exactly one episode: the last step is truncated
+    loss.compute_advantage(data, normalize=False)
+    with torch.no_grad():
+        next_value = critic(data["next"][:, -1].clone())["agents", "state_value"]
+    last_target = data["value_target"][:, -1]
+    reward = data["next", "agents", "reward"][:, -1]
+    assert torch.allclose(last_target, reward + 0.9 * next_value, atol=1e-4)
+
+
+def _critic_case(delta_error, old_offset=0.0, clip=0.05):
+    env, actor, critic, loss = setup(value_norm=False, huber_delta=10.0, clip_epsilon=clip)
+    data = collect(env, actor, steps=2).reshape(-1)
+    with torch.no_grad():
+        value = critic(data.clone())["agents", "state_value"]
+    data["value_target"] = value + delta_error
+    data["agents", "state_value"] = value + old_offset
+    loss_value, clip_fraction, _ = loss.loss_critic(data)
+    return loss_value, clip_fraction
+
+
+@pytest.mark.parametrize("error", [-50.0, -12.0, -3.0, 3.0, 12.0, 50.0])
+def test_huber_is_correct_on_both_tails(error):
+    loss_value, _ = _critic_case(error)
+    expected = 0.5 * error**2 if abs(error) <= 10 else 10 * (abs(error) - 5)
+    # The authors' version gives 0 for error < -10; this one is symmetric.
+    assert torch.allclose(loss_value, torch.full_like(loss_value, expected), rtol=1e-4)
+
+
+def test_value_clipping_takes_the_pessimistic_term():
+    # Old prediction 1 below the current one, target 2 above the current one. The clipped
+    # prediction (old + 0.05) is further from the target, so it wins: 0.5 * 2.95^2.
+    loss_value, clip_fraction = _critic_case(2.0, old_offset=-1.0)
+    assert torch.allclose(loss_value, torch.full_like(loss_value, 0.5 * 2.95**2), rtol=1e-4)
+    assert clip_fraction.item() == 1.0
+    loss_value, _ = _critic_case(-2.0, old_offset=-1.0)  # now the unclipped term is worse
+    assert torch.allclose(loss_value, torch.full_like(loss_value, 0.5 * 2.0**2), rtol=1e-4)
+
+
+def test_value_norm_space():
+    env, actor, critic, loss = setup()
+    data = collect(env, actor)
+    loss.compute_advantage(data)
+    loss.update_value_norm(data)
+    norm = critic.value_norm
+    target = norm.normalize(data["value_target"])
+    assert abs(target.mean().item()) < 0.05 and abs(target.std().item() - 1) < 0.05
+
+
+@pytest.mark.parametrize(
+    "kwargs,name",
+    [
+        ({"clip_epsilon": 0.0}, "clip_epsilon"),
+        ({"gamma": 1.5}, "gamma"),
+        ({"lmbda": -0.1}, "lmbda"),
+        ({"huber_delta": 0}, "huber_delta"),
+        ({"entropy_coeff": -1}, "entropy_coeff"),
+    ],
+)
+def test_bad_hyperparameters(kwargs, name):
+    mat = MultiAgentTransformer(7, 5, 2)
+    with pytest.raises(ValueError, match=name):
+        MATPPOLoss(MATActor(mat), MATCritic(mat), **kwargs)
+
+
+def test_tiny_learning_problem_improves_well_beyond_the_untrained_policy():
+    """300 PPO steps on 2 UAVs / 1 landmark raise the greedy episode reward clearly."""
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    torch.manual_seed(0)
+    kwargs = dict(n_uavs=2, n_landmarks=1, accel=5.0, limit=3.0, max_steps=20)
+    env = UavSwarmEnv(num_envs=32, seed=0, **kwargs)
+    mat = MultiAgentTransformer(env.obs_dim, 5, 2, n_embd=32)
+    actor, critic = MATActor(mat), MATCritic(mat, value_norm=PopArtValueNorm(shape=1))
+    loss = MATPPOLoss(actor, critic)
+    optimizer = torch.optim.Adam(mat.parameters(), lr=7e-4, eps=1e-5)
+
+    def greedy_return():
+        eval_env = UavSwarmEnv(num_envs=32, seed=99, **kwargs)
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+            data = eval_env.rollout(20, actor)
+        return data["next", "agents", "reward"].sum(1).mean().item()
+
+    before = greedy_return()
+    for _ in range(30):
+        data = collect(env, actor, steps=20)
+        loss.compute_advantage(data)
+        loss.update_value_norm(data)
+        flat = data.reshape(-1)
+        for _ in range(10):
+            out = loss(flat)
+            optimizer.zero_grad()
+            (out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]).backward()
+            torch.nn.utils.clip_grad_norm_(mat.parameters(), 10.0)
+            optimizer.step()
+    after = greedy_return()
+    assert after > before + 0.3 * abs(before), (before, after)

@@ -1,0 +1,208 @@
+"""The Hydra entry points end to end: smoke training, resume, figures, evaluation, bad input."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+from PIL import Image
+
+from uav_marl.builders import make_policy
+from uav_marl.checkpoint import load_checkpoint
+from uav_marl.config import Config
+from uav_marl.evaluate import load_policy, run_episodes
+from uav_marl.plotting import read_scalar
+from uav_marl.train import CONF_DIR, train
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def run(module: str, *overrides: str, check: bool = True) -> subprocess.CompletedProcess:
+    proc = subprocess.run(
+        [sys.executable, "-m", module, *overrides],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    if check and proc.returncode != 0:
+        raise AssertionError(f"{module} {overrides} failed:\n{proc.stdout}\n{proc.stderr}")
+    return proc
+
+
+def assert_image(path: Path, fmt: str) -> None:
+    assert path.is_file(), path
+    with Image.open(path) as img:
+        assert img.format == fmt and img.size[0] > 100 and img.size[1] > 100
+        img.verify()
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory) -> Path:
+    run_dir = tmp_path_factory.mktemp("smoke") / "run"
+    run(
+        "uav_marl.train",
+        "experiment=smoke",
+        f"hydra.run.dir={run_dir}",
+        "experiment.progress=false",
+    )
+    return run_dir
+
+
+def test_smoke_run_leaves_logs_checkpoint_and_figures(smoke_run):
+    steps, reward = read_scalar(smoke_run, "train/episode_reward_mean")
+    assert steps.tolist() == [1, 2, 3] and all(r < 0 for r in reward)
+    for name in (
+        "loss/loss_objective",
+        "loss/loss_critic",
+        "loss/entropy",
+        "loss/clip_fraction",
+        "train/connected_rate",
+        "train/coverage_final",
+        "train/n_flying_mean",
+        "train/term_per_step/connectivity",
+        "time/fps",
+        "train/uav_5/episode_reward",
+    ):
+        assert len(read_scalar(smoke_run, name)[0]) == 3, name
+    checkpoint = load_checkpoint(smoke_run)
+    assert checkpoint["iteration"] == 3
+    assert set(checkpoint) >= {"transformer", "optimizer", "value_norm", "rng", "config"}
+    for fig in ("fig4_episode_reward.png", "fig5_individual_rewards.png", "fig6_snapshots.png"):
+        assert_image(smoke_run / fig, "PNG")
+    assert_image(smoke_run / "episode.gif", "GIF")
+    with Image.open(smoke_run / "episode.gif") as gif:
+        assert gif.n_frames == 21  # reset state + 20 steps
+    metrics = json.loads((smoke_run / "eval_metrics.json").read_text())
+    assert metrics["episodes"] == 2 and len(metrics["episode_reward_per_uav"]) == 6
+    assert (smoke_run / ".hydra" / "config.yaml").is_file()
+
+
+def test_resume_continues_the_iteration_count(smoke_run, tmp_path):
+    before = load_checkpoint(smoke_run)
+    run(
+        "uav_marl.train",
+        "experiment=smoke",
+        f"resume={smoke_run}",
+        "experiment.iterations=5",
+        f"hydra.run.dir={tmp_path / 'resumed'}",
+        "experiment.progress=false",
+        "experiment.eval_episodes=0",
+    )
+    after = load_checkpoint(smoke_run)
+    assert after["iteration"] == 5
+    steps, _ = read_scalar(smoke_run, "train/episode_reward_mean")
+    assert steps.tolist() == [1, 2, 3, 4, 5]
+    assert any(
+        not torch.equal(before["transformer"][k], after["transformer"][k])
+        for k in after["transformer"]
+    )
+    assert after["optimizer"]["state"][0]["step"] > before["optimizer"]["state"][0]["step"]
+
+
+def test_evaluation_reproduces_its_metrics(smoke_run, tmp_path):
+    checkpoint = load_checkpoint(smoke_run)
+    actor, cfg = load_policy(checkpoint, torch.device("cpu"))
+    first, _ = run_episodes(actor, cfg, episodes=4, seed=7, device=torch.device("cpu"))
+    second, _ = run_episodes(actor, cfg, episodes=4, seed=7, device=torch.device("cpu"))
+    assert first == second
+    # The CLI writes the same numbers.
+    out = tmp_path / "eval"
+    run(
+        "uav_marl.evaluate",
+        f"checkpoint={smoke_run}",
+        "episodes=4",
+        "seed=7",
+        "gif=false",
+        f"hydra.run.dir={out}",
+    )
+    assert json.loads((out / "eval_metrics.json").read_text())[
+        "episode_reward_mean"
+    ] == pytest.approx(first["episode_reward_mean"])
+    assert_image(out / "fig6_snapshots.png", "PNG")
+
+
+def test_plot_command_redraws_curves(smoke_run, tmp_path):
+    proc = run("uav_marl.plot", str(smoke_run), "--out", str(tmp_path))
+    assert "fig4_episode_reward.png" in proc.stdout
+    assert_image(tmp_path / "fig4_episode_reward.png", "PNG")
+    assert_image(tmp_path / "fig5_individual_rewards.png", "PNG")
+
+
+@pytest.mark.parametrize(
+    "override,message",
+    [
+        ("env.l_wave=abc", "l_wave"),
+        ("env.l_wav=4", "l_wav"),
+        ("env.n_uavs=0", "n_uavs must be an integer >= 1"),
+        ("env.velocity_decay=1.5", "velocity_decay must be in (0, 1]"),
+        ("algo.minibatches=7", "algo.minibatches"),
+        ("collector.num_envs=0", "collector.num_envs"),
+    ],
+)
+def test_bad_overrides_fail_with_a_clear_message(override, message, tmp_path):
+    proc = run(
+        "uav_marl.train", "experiment=smoke", override, f"hydra.run.dir={tmp_path}", check=False
+    )
+    assert proc.returncode != 0
+    assert message in proc.stderr + proc.stdout
+
+
+def compose_config(*overrides: str) -> Config:
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        return OmegaConf.to_object(compose("config", overrides=list(overrides)))
+
+
+def test_presets_compose():
+    paper = compose_config("experiment=paper")
+    assert (
+        paper.collector.num_envs,
+        paper.collector.steps_per_env,
+        paper.experiment.iterations,
+    ) == (256, 100, 5000)
+    assert (
+        paper.collector.num_envs * paper.collector.steps_per_env * paper.experiment.iterations
+        == 128_000_000
+    )
+    assert (
+        paper.env.n_uavs,
+        paper.env.n_landmarks,
+        paper.env.l_wave,
+        paper.env.accel,
+        paper.env.limit,
+        paper.env.max_steps,
+    ) == (6, 2, 5.0, 0.5, 13.0, 100)
+    assert compose_config("env=mpe").env.accel == 5.0
+    sweep = compose_config("env.n_uavs=8", "env.l_wave=4", "env.w_connectivity=20")
+    assert (sweep.env.n_uavs, sweep.env.l_wave, sweep.env.w_connectivity) == (8, 4.0, 20.0)
+
+
+def test_training_beats_the_untrained_policy_on_the_same_seeds(tmp_path):
+    cfg = compose_config(
+        "env.n_uavs=2",
+        "env.n_landmarks=1",
+        "env.accel=5.0",
+        "env.limit=3.0",
+        "env.max_steps=20",
+        "collector.num_envs=32",
+        "collector.steps_per_env=20",
+        "model.n_embd=32",
+        "experiment.iterations=30",
+        "experiment.eval_episodes=32",
+        "experiment.figures=false",
+        "experiment.progress=false",
+    )
+    trained = train(cfg, tmp_path)
+    torch.manual_seed(cfg.experiment.seed)  # the same initial weights as the run
+    untrained_actor, _ = make_policy(
+        cfg.model, obs_dim=4 + 3 + 4 + 2, n_agents=2, value_norm=True, device=torch.device("cpu")
+    )
+    untrained, _ = run_episodes(
+        untrained_actor, cfg, episodes=32, seed=cfg.experiment.eval_seed, device=torch.device("cpu")
+    )
+    gap = trained["episode_reward_mean"] - untrained["episode_reward_mean"]
+    assert gap > 0.3 * abs(untrained["episode_reward_mean"]), (trained, untrained)

@@ -1,0 +1,81 @@
+"""Build the env, the MAT policy/critic and the loss from the typed configs.
+
+The one place where configs turn into objects (``train``, ``evaluate`` and the benchmarks
+use it), so every constructor argument has exactly one config key.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+
+import torch
+from torchrl.envs import Compose, EnvBase, RewardSum, TransformedEnv
+from torchrl.modules import PopArtValueNorm
+
+from uav_marl.config import AlgoConfig, EnvConfig, ModelConfig
+from uav_marl.envs import N_ACTIONS, UavSwarmEnv
+from uav_marl.modules import MATActor, MATCritic, MultiAgentTransformer, RandomAgentOrder
+from uav_marl.objectives import MATPPOLoss
+
+ORDER_KEY = "agent_order"
+EPISODE_REWARD_KEY = ("agents", "episode_reward")
+
+
+def resolve_device(device: str) -> torch.device:
+    """``"auto"`` -> cuda when available, else cpu; anything else as given."""
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    try:
+        return torch.device(device)
+    except RuntimeError as err:
+        raise ValueError(
+            f"experiment.device must be 'auto', 'cpu', 'cuda' or 'cuda:N', got {device!r}"
+        ) from err
+
+
+def make_env(
+    env_cfg: EnvConfig, model_cfg: ModelConfig, *, num_envs: int, device: torch.device, seed: int
+) -> EnvBase:
+    """``UavSwarmEnv`` with an episode-reward counter (and the random decoding order)."""
+    base = UavSwarmEnv(num_envs=num_envs, device=device, seed=seed, **asdict(env_cfg))
+    transforms = [RewardSum(in_keys=[("agents", "reward")], out_keys=[EPISODE_REWARD_KEY])]
+    if model_cfg.random_order:
+        transforms.append(RandomAgentOrder(base.n_uavs, order_key=ORDER_KEY, seed=seed + 1))
+    return TransformedEnv(base, Compose(*transforms))
+
+
+def make_policy(
+    model_cfg: ModelConfig, *, obs_dim: int, n_agents: int, value_norm: bool, device: torch.device
+) -> tuple[MATActor, MATCritic]:
+    """MAT actor and critic sharing one transformer (and the value normaliser)."""
+    if model_cfg.name != "mat":
+        raise ValueError(
+            f"model.name must be 'mat' (the only model so far), got {model_cfg.name!r}"
+        )
+    transformer = MultiAgentTransformer(
+        obs_dim,
+        N_ACTIONS,
+        n_agents,
+        n_embd=model_cfg.n_embd,
+        n_head=model_cfg.n_head,
+        n_block=model_cfg.n_block,
+    ).to(device)
+    norm = PopArtValueNorm(shape=1, device=device) if value_norm else None
+    actor = MATActor(transformer, order_key=ORDER_KEY if model_cfg.random_order else None)
+    return actor, MATCritic(transformer, value_norm=norm)
+
+
+def make_loss(algo_cfg: AlgoConfig, actor: MATActor, critic: MATCritic) -> MATPPOLoss:
+    if algo_cfg.name != "ppo":
+        raise ValueError(f"algo.name must be 'ppo', got {algo_cfg.name!r}")
+    return MATPPOLoss(
+        actor,
+        critic,
+        clip_epsilon=algo_cfg.clip_epsilon,
+        entropy_coeff=algo_cfg.entropy_coeff,
+        critic_coeff=algo_cfg.critic_coeff,
+        huber_delta=algo_cfg.huber_delta,
+        clip_value_loss=algo_cfg.clip_value_loss,
+        gamma=algo_cfg.gamma,
+        lmbda=algo_cfg.lmbda,
+    )

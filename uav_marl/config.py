@@ -1,0 +1,133 @@
+"""Typed Hydra schemas: one dataclass per config group, mirroring the constructors.
+
+``conf/`` holds the YAML presets; these dataclasses are registered in Hydra's ConfigStore
+(``base_config``) so that a typo (``env.l_wav=4``) or a wrong type (``env.l_wave=abc``)
+fails at composition with Hydra's message naming the key. Values are range-checked again by
+the constructors they feed (``UavSwarmEnv``, ``MultiAgentTransformer``, ``MATPPOLoss``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+from hydra.core.config_store import ConfigStore
+
+
+@dataclass
+class EnvConfig:
+    """Keyword arguments of ``UavSwarmEnv`` (``num_envs``, ``device``, ``seed`` come from
+    ``collector`` and ``experiment``)."""
+
+    n_uavs: int = 6
+    n_landmarks: int = 2
+    l_wave: float = 5.0
+    limit: float = 13.0
+    accel: float = 0.5
+    velocity_decay: float = 0.75
+    dt: float = 0.1
+    max_steps: int = 100
+    bs_radius: float = 0.5
+    visit_radius: float = 0.5
+    w_landmark: float = 1.0
+    w_separation: float = 1.0
+    w_connectivity: Optional[float] = None
+    w_base: Optional[float] = None
+    agent_id: bool = True
+    check_actions: bool = True
+
+
+@dataclass
+class ModelConfig:
+    """``MultiAgentTransformer`` sizes and the decoding order."""
+
+    name: str = "mat"
+    n_embd: int = 64
+    n_head: int = 1
+    n_block: int = 1
+    random_order: bool = False  # a fresh random decoding order per episode
+
+
+@dataclass
+class AlgoConfig:
+    """``MATPPOLoss`` arguments plus the optimiser and update schedule."""
+
+    name: str = "ppo"
+    clip_epsilon: float = 0.05
+    entropy_coeff: float = 0.01
+    critic_coeff: float = 1.0
+    huber_delta: float = 10.0
+    clip_value_loss: bool = True
+    gamma: float = 0.99
+    lmbda: float = 0.95
+    value_norm: bool = True
+    normalize_advantage: bool = True
+    lr: float = 7e-4
+    adam_eps: float = 1e-5
+    max_grad_norm: float = 10.0
+    epochs: int = 10
+    minibatches: int = 1
+
+
+@dataclass
+class CollectorConfig:
+    """Rollout size per iteration: ``num_envs * steps_per_env`` frames."""
+
+    num_envs: int = 256
+    steps_per_env: int = 100
+
+
+@dataclass
+class LoggerConfig:
+    """TorchRL logger backend: ``csv`` (offline), ``tensorboard`` or ``wandb``."""
+
+    backend: str = "csv"
+    project: str = "uav-marl"
+    wandb_mode: str = "offline"
+
+
+@dataclass
+class ExperimentConfig:
+    """Length of the run, seeds, device, checkpoints, evaluation and outputs."""
+
+    name: str = "quick"
+    iterations: int = 5000
+    seed: int = 0
+    device: str = "auto"  # "auto" picks cuda when present
+    torch_threads: int = 0  # 0 keeps torch's default
+    checkpoint_every: int = 25
+    eval_episodes: int = 8
+    eval_seed: int = 12345
+    figures: bool = True
+    gif: bool = True
+    progress: bool = True
+
+
+@dataclass
+class Config:
+    env: EnvConfig = field(default_factory=EnvConfig)
+    model: ModelConfig = field(default_factory=ModelConfig)
+    algo: AlgoConfig = field(default_factory=AlgoConfig)
+    collector: CollectorConfig = field(default_factory=CollectorConfig)
+    logger: LoggerConfig = field(default_factory=LoggerConfig)
+    experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
+    resume: Optional[str] = None  # a checkpoint file or a run directory
+
+
+@dataclass
+class EvalConfig:
+    """``uav-marl-eval``: deterministic episodes of a checkpoint on fixed seeds."""
+
+    checkpoint: str = "???"
+    episodes: int = 16
+    seed: int = 12345
+    device: str = "auto"
+    figures: bool = True
+    gif: bool = True
+    overrides: dict[str, Any] = field(default_factory=dict)  # env keys to change
+
+
+def register_configs() -> None:
+    cs = ConfigStore.instance()
+    cs.store(name="base_config", node=Config)
+    cs.store(name="base_eval_config", node=EvalConfig)

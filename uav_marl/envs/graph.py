@@ -1,0 +1,129 @@
+"""The ad hoc network graph of the swarm: adjacency, multi-hop reachability, hop counts.
+
+Nodes are ``[BS, u_1, ..., u_n]`` (the base station is node 0). Two nodes are linked when
+their distance is strictly below ``l_wave``; every node links to itself. All functions are
+pure tensor code, batched over any leading dimensions ``*B``.
+
+Reachability is computed with boolean matrix products by repeated squaring, so it is exact
+for any swarm size (the paper's integer power ``A^n`` overflows for tens of UAVs, but only
+whether an entry is zero matters).
+"""
+
+from __future__ import annotations
+
+import torch
+
+
+def node_positions(uav_pos: torch.Tensor, bs_pos: torch.Tensor | None = None) -> torch.Tensor:
+    """Stack the BS in front of the UAVs.
+
+    Args:
+        uav_pos: ``[*B, n, 2]``.
+        bs_pos: ``[*B, 2]`` or ``None`` for the origin.
+
+    Returns:
+        ``[*B, n + 1, 2]``, node 0 being the BS.
+    """
+    if bs_pos is None:
+        bs = uav_pos.new_zeros((*uav_pos.shape[:-2], 1, uav_pos.shape[-1]))
+    else:
+        bs = bs_pos.unsqueeze(-2).expand(*uav_pos.shape[:-2], 1, uav_pos.shape[-1])
+    return torch.cat([bs, uav_pos], dim=-2)
+
+
+def pairwise_distance(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Euclidean distances between two point sets (exact, unlike ``torch.cdist``'s mm path).
+
+    Args:
+        a: ``[*B, p, 2]``; b: ``[*B, q, 2]``.
+
+    Returns:
+        ``[*B, p, q]``.
+    """
+    return (a.unsqueeze(-2) - b.unsqueeze(-3)).norm(dim=-1)
+
+
+def adjacency(
+    uav_pos: torch.Tensor, l_wave: float, bs_pos: torch.Tensor | None = None
+) -> torch.Tensor:
+    """Adjacency matrix of the network graph.
+
+    Args:
+        uav_pos: ``[*B, n, 2]``.
+        l_wave: radio range; a link exists when the distance is ``< l_wave``.
+        bs_pos: ``[*B, 2]`` or ``None`` for the origin.
+
+    Returns:
+        ``[*B, n + 1, n + 1]`` bool, symmetric, with a true diagonal.
+    """
+    nodes = node_positions(uav_pos, bs_pos)
+    adj = pairwise_distance(nodes, nodes) < l_wave
+    eye = torch.eye(nodes.shape[-2], dtype=torch.bool, device=nodes.device)
+    return adj | eye
+
+
+def _bool_matmul(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    # 0/1 floats summed over at most a few thousand terms are exact in float32.
+    return (a.to(torch.float32) @ b.to(torch.float32)) > 0
+
+
+def reachability(adj: torch.Tensor, hops: int | None = None) -> torch.Tensor:
+    """Which node pairs are joined by a path of at most ``hops`` links.
+
+    This is the zero pattern of ``A^hops`` (``A`` has a true diagonal, so paths may pause).
+    Computed by binary exponentiation: ``O(log2(hops))`` boolean products.
+
+    Args:
+        adj: ``[*B, N, N]`` bool adjacency with a true diagonal.
+        hops: path length bound; ``None`` means ``N - 1`` (full transitive closure).
+
+    Returns:
+        ``[*B, N, N]`` bool.
+    """
+    n_nodes = adj.shape[-1]
+    hops = n_nodes - 1 if hops is None else hops
+    if hops < 0:
+        raise ValueError(f"hops must be >= 0, got {hops}")
+    reach = torch.eye(n_nodes, dtype=torch.bool, device=adj.device).expand_as(adj)
+    power = adj
+    while hops:  # binary exponentiation: A^hops in O(log hops) boolean products
+        if hops & 1:
+            reach = _bool_matmul(reach, power)
+        hops >>= 1
+        if hops:
+            power = _bool_matmul(power, power)
+    return reach.contiguous()
+
+
+def hop_counts(adj: torch.Tensor) -> torch.Tensor:
+    """Minimum number of hops from the BS (node 0) to every node.
+
+    Args:
+        adj: ``[*B, N, N]`` bool adjacency with a true diagonal.
+
+    Returns:
+        ``[*B, N]`` long; 0 for the BS, ``-1`` for nodes that cannot reach the BS.
+    """
+    n_nodes = adj.shape[-1]
+    adj_f = adj.to(torch.float32)
+    frontier = torch.zeros(adj.shape[:-1], dtype=torch.bool, device=adj.device)
+    frontier[..., 0] = True
+    hops = torch.full(adj.shape[:-1], -1, dtype=torch.long, device=adj.device)
+    hops[..., 0] = 0
+    # One breadth-first layer per hop; a path never needs more than N - 1 hops.
+    for k in range(1, n_nodes):
+        frontier = (frontier.to(torch.float32).unsqueeze(-2) @ adj_f).squeeze(-2) > 0
+        hops = torch.where(frontier & (hops < 0), torch.full_like(hops, k), hops)
+    return hops
+
+
+def connected_to_bs(adj: torch.Tensor) -> torch.Tensor:
+    """Whether each UAV reaches the BS over some multi-hop path.
+
+    Args:
+        adj: ``[*B, n + 1, n + 1]`` bool adjacency.
+
+    Returns:
+        ``[*B, n]`` bool.
+    """
+    return reachability(adj)[..., 0, 1:]

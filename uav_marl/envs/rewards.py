@@ -1,0 +1,134 @@
+"""The paper's four per-UAV reward terms (Section II-A), as pure batched tensor functions.
+
+Conventions (``DESIGN.md``): the BS sits at ``bs_pos`` (origin by default); a UAV is *at the
+BS* when its distance to it is ``<= bs_radius``; the network graph links nodes closer than
+``l_wave``. Every function is batched over leading dimensions ``*B``.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDict
+
+from uav_marl.envs.graph import adjacency, pairwise_distance, reachability
+
+REWARD_TERMS = ("landmark", "separation", "connectivity", "base")
+
+
+def landmark_reward(
+    uav_pos: torch.Tensor, landmark_pos: torch.Tensor, visited: torch.Tensor
+) -> torch.Tensor:
+    """R_l: minus the distance from each unvisited landmark to its nearest UAV, summed.
+
+    Args:
+        uav_pos: ``[*B, n, 2]``; landmark_pos: ``[*B, m, 2]``; visited: ``[*B, m]`` bool.
+
+    Returns:
+        ``[*B]`` (shared by all UAVs).
+    """
+    nearest = pairwise_distance(landmark_pos, uav_pos).amin(dim=-1)  # [*B, m]
+    return -(nearest * (~visited).to(nearest.dtype)).sum(dim=-1)
+
+
+def separation_reward(uav_pos: torch.Tensor, at_bs: torch.Tensor, l_wave: float) -> torch.Tensor:
+    """R_u: keep about ``l_wave`` from the nearest other UAV.
+
+    0 for a UAV at the BS. Otherwise, with ``d`` the distance to its nearest other UAV:
+    ``min(0, l_wave - d)`` if that neighbour is at the BS, else ``-|l_wave - d|``.
+    A lone UAV (n = 1) has no neighbour and gets 0.
+
+    Args:
+        uav_pos: ``[*B, n, 2]``; at_bs: ``[*B, n]`` bool.
+
+    Returns:
+        ``[*B, n]``.
+    """
+    n = uav_pos.shape[-2]
+    if n == 1:
+        return torch.zeros_like(uav_pos[..., 0])
+    dist = pairwise_distance(uav_pos, uav_pos)
+    eye = torch.eye(n, dtype=torch.bool, device=uav_pos.device)
+    dist = dist.masked_fill(eye, float("inf"))
+    d, neighbour = dist.min(dim=-1)  # [*B, n]
+    neighbour_at_bs = torch.gather(at_bs, -1, neighbour)
+    gap = l_wave - d
+    r = torch.where(neighbour_at_bs, gap.clamp(max=0.0), -gap.abs())
+    return torch.where(at_bs, torch.zeros_like(r), r)
+
+
+def connectivity_reward(adj: torch.Tensor) -> torch.Tensor:
+    """R_c = -N_zero / (n (n + 1)), N_zero the number of zero entries of ``A^n``.
+
+    0 when every UAV reaches the BS over a multi-hop path; ``-2 / (n + 1)`` when exactly one
+    UAV is cut off. Exact for any n (boolean reachability, no integer powers).
+
+    Args:
+        adj: ``[*B, n + 1, n + 1]`` bool adjacency (true diagonal).
+
+    Returns:
+        ``[*B]`` (shared by all UAVs).
+    """
+    n = adj.shape[-1] - 1
+    n_zero = (~reachability(adj, hops=n)).sum(dim=(-2, -1))
+    return -n_zero.to(torch.float32) / (n * (n + 1))
+
+
+def base_reward(at_bs: torch.Tensor) -> torch.Tensor:
+    """R_b: -1 for a flying UAV, 0 at the BS.
+
+    Args:
+        at_bs: ``[*B, n]`` bool.
+
+    Returns:
+        ``[*B, n]``.
+    """
+    return -(~at_bs).to(torch.float32)
+
+
+def distance_to_bs(uav_pos: torch.Tensor, bs_pos: torch.Tensor | None = None) -> torch.Tensor:
+    """``[*B, n, 2]`` (and ``[*B, 2]`` or None) -> ``[*B, n]`` distances to the BS."""
+    if bs_pos is None:
+        return uav_pos.norm(dim=-1)
+    return (uav_pos - bs_pos.unsqueeze(-2)).norm(dim=-1)
+
+
+def reward_terms(
+    uav_pos: torch.Tensor,
+    landmark_pos: torch.Tensor,
+    visited: torch.Tensor,
+    *,
+    l_wave: float,
+    bs_radius: float,
+    bs_pos: torch.Tensor | None = None,
+) -> TensorDict:
+    """The four unweighted reward terms of every UAV.
+
+    Args:
+        uav_pos: ``[*B, n, 2]`` UAV positions.
+        landmark_pos: ``[*B, m, 2]`` landmark positions.
+        visited: ``[*B, m]`` bool, landmarks already visited this episode.
+        l_wave: radio range L_wave.
+        bs_radius: a UAV within this distance of the BS is at the BS.
+        bs_pos: ``[*B, 2]`` BS position, or None for the origin.
+
+    Returns:
+        TensorDict of batch size ``[*B, n]`` with ``landmark``, ``separation``,
+        ``connectivity`` and ``base``, each ``[*B, n]`` (shared terms broadcast to every UAV).
+    """
+    batch, n = uav_pos.shape[:-2], uav_pos.shape[-2]
+    at_bs = distance_to_bs(uav_pos, bs_pos) <= bs_radius
+    shared_shape = (*batch, n)
+    return TensorDict(
+        {
+            "landmark": landmark_reward(uav_pos, landmark_pos, visited)
+            .unsqueeze(-1)
+            .expand(shared_shape),
+            "separation": separation_reward(uav_pos, at_bs, l_wave),
+            "connectivity": connectivity_reward(adjacency(uav_pos, l_wave, bs_pos))
+            .unsqueeze(-1)
+            .expand(shared_shape),
+            "base": base_reward(at_bs),
+        },
+        batch_size=shared_shape,
+        device=uav_pos.device,
+    )

@@ -1,0 +1,388 @@
+"""``UavSwarmEnv``: the paper's UAV swarm as a batched TorchRL ``EnvBase``.
+
+A swarm of ``n`` UAVs leaves a base station (BS) at the origin, reaches ``m`` landmarks and
+keeps a multi-hop ad hoc network back to the BS (Karimata et al., 2024). Every quantity is a
+tensor batched over ``num_envs`` environments; a step has no Python loop over environments
+or UAVs. Conventions are those of ``DESIGN.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Categorical, Composite, OneHot, Unbounded
+from torchrl.envs import EnvBase
+
+from uav_marl.envs.graph import pairwise_distance
+from uav_marl.envs.rewards import REWARD_TERMS, distance_to_bs, reward_terms
+
+N_ACTIONS = 5
+# MPE order: 0 none, 1 +x, 2 -x, 3 +y, 4 -y.
+ACTION_DIRECTIONS = ((0.0, 0.0), (1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0))
+
+
+def _finite_number(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return float(value)
+
+
+def _positive(name: str, value) -> float:
+    value = _finite_number(name, value)
+    if value <= 0:
+        raise ValueError(f"{name} must be > 0, got {value!r}")
+    return value
+
+
+def _non_negative(name: str, value) -> float:
+    value = _finite_number(name, value)
+    if value < 0:
+        raise ValueError(f"{name} must be >= 0, got {value!r}")
+    return value
+
+
+def _count(name: str, value, minimum: int = 1) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    if value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return value
+
+
+class UavSwarmEnv(EnvBase):
+    """Batched multi-UAV ad hoc network environment.
+
+    Each step: apply actions, integrate ``v <- v * velocity_decay + accel * dir * dt`` and
+    ``p <- p + v * dt``, mark landmarks within ``visit_radius`` of a UAV as visited (they stay
+    visited), then compute the rewards from the new state. Episodes are truncated after
+    ``max_steps``.
+
+    Keys (``B = num_envs``, ``n = n_uavs``, ``m = n_landmarks``):
+
+    - ``("agents", "observation")`` ``[B, n, obs_dim]``, per UAV ``i``, in this order:
+      own velocity (2), own position relative to the BS (2), landmark positions relative to
+      the UAV (2m, landmark-major ``x, y``), landmark visited flags (m), positions of the
+      other UAVs relative to the UAV (2(n-1)), velocities of the other UAVs relative to the
+      UAV (2(n-1)), and, with ``agent_id=True``, a one-hot UAV index (n). Other UAVs come in
+      index order, skipping ``i``. ``obs_dim = 4 + 3m + 4(n-1) (+ n)``.
+    - ``("agents", "action")``: ``[B, n]`` int in ``0..4`` (``[B, n, 5]`` with
+      ``one_hot_actions=True``).
+    - ``("agents", "reward")`` ``[B, n, 1]``: ``w_l R_l + w_u R_u + w_c R_c + w_b R_b``.
+    - ``("agents", "reward_terms", k)`` ``[B, n, 1]`` for ``k`` in ``landmark``,
+      ``separation``, ``connectivity``, ``base``: the unweighted terms of the current state.
+    - State: ``("agents", "position")`` / ``("agents", "velocity")`` ``[B, n, 2]``,
+      ``"landmark_position"`` ``[B, m, 2]``, ``"landmark_visited"`` ``[B, m]`` bool.
+    - Metrics: ``"connected"`` ``[B]`` bool (every UAV reaches the BS), ``"coverage"`` ``[B]``
+      (fraction of landmarks visited), ``"n_flying"`` ``[B]`` (UAVs not at the BS).
+    - ``"done"``, ``"terminated"`` (always false), ``"truncated"``: ``[B, 1]`` bool.
+
+    Args:
+        num_envs: batch size B.
+        n_uavs: number of UAVs n (>= 1).
+        n_landmarks: number of landmarks m (>= 1).
+        l_wave: radio range L_wave (> 0).
+        limit: landmarks are uniform in ``[-limit, limit]^2`` (> 0).
+        accel: acceleration magnitude a (> 0).
+        velocity_decay: fraction of velocity kept each step, the paper's gamma, in (0, 1].
+        dt: integration step (> 0).
+        max_steps: episode length (>= 1).
+        bs_radius: a UAV within this distance of the BS is at the BS (>= 0). Default 0.5:
+            a UAV leaves the BS after a few steps of thrust under the MPE preset and after
+            about 30 under the paper's actuation.
+        visit_radius: a landmark within this distance of a UAV is visited (>= 0). Default
+            0.5, the same scale as ``bs_radius``.
+        w_landmark, w_separation: weights w_l and w_u.
+        w_connectivity: w_c; None gives the paper's ``limit * (n + 1) / 2``.
+        w_base: w_b; None gives the paper's ``l_wave``.
+        agent_id: append a one-hot UAV index to each observation (MAT has no positional
+            embedding; the index is how it tells agents apart).
+        one_hot_actions: expect one-hot actions ``[B, n, 5]`` instead of indices.
+        check_actions: validate every action's range (one host sync per step on GPU).
+        device: torch device of every tensor (default CPU).
+        seed: seed of the env's own generator (None draws one).
+    """
+
+    def __init__(
+        self,
+        *,
+        num_envs: int = 1,
+        n_uavs: int = 6,
+        n_landmarks: int = 2,
+        l_wave: float = 5.0,
+        limit: float = 13.0,
+        accel: float = 0.5,
+        velocity_decay: float = 0.75,
+        dt: float = 0.1,
+        max_steps: int = 100,
+        bs_radius: float = 0.5,
+        visit_radius: float = 0.5,
+        w_landmark: float = 1.0,
+        w_separation: float = 1.0,
+        w_connectivity: float | None = None,
+        w_base: float | None = None,
+        agent_id: bool = True,
+        one_hot_actions: bool = False,
+        check_actions: bool = True,
+        device: torch.device | str | None = None,
+        seed: int | None = None,
+    ):
+        self.num_envs = _count("num_envs", num_envs)
+        self.n_uavs = _count("n_uavs", n_uavs)
+        self.n_landmarks = _count("n_landmarks", n_landmarks)
+        self.l_wave = _positive("l_wave", l_wave)
+        self.limit = _positive("limit", limit)
+        self.accel = _positive("accel", accel)
+        self.velocity_decay = _finite_number("velocity_decay", velocity_decay)
+        if not 0.0 < self.velocity_decay <= 1.0:
+            raise ValueError(f"velocity_decay must be in (0, 1], got {velocity_decay!r}")
+        self.dt = _positive("dt", dt)
+        self.max_steps = _count("max_steps", max_steps)
+        self.bs_radius = _non_negative("bs_radius", bs_radius)
+        self.visit_radius = _non_negative("visit_radius", visit_radius)
+        n = self.n_uavs
+        self.weights = {
+            "landmark": _finite_number("w_landmark", w_landmark),
+            "separation": _finite_number("w_separation", w_separation),
+            "connectivity": self.limit * (n + 1) / 2
+            if w_connectivity is None
+            else _finite_number("w_connectivity", w_connectivity),
+            "base": self.l_wave if w_base is None else _finite_number("w_base", w_base),
+        }
+        self.agent_id = bool(agent_id)
+        self.one_hot_actions = bool(one_hot_actions)
+        self.check_actions = bool(check_actions)
+        super().__init__(device=device or "cpu", batch_size=torch.Size([self.num_envs]))
+
+        m = self.n_landmarks
+        self.obs_dim = 4 + 3 * m + 4 * (n - 1) + (n if self.agent_id else 0)
+        dev = self.device
+        self._directions = torch.tensor(ACTION_DIRECTIONS, device=dev)
+        # Flat indices of (i, j != i) in an [n, n] grid: "the others of i", in index order.
+        grid = torch.arange(n * n, device=dev).view(n, n)
+        self._others = grid[~torch.eye(n, dtype=torch.bool, device=dev)]
+        self._agent_ids = torch.eye(n, device=dev)
+        self._make_specs()
+
+        batch = (self.num_envs,)
+        self._pos = torch.zeros(*batch, n, 2, device=dev)
+        self._vel = torch.zeros(*batch, n, 2, device=dev)
+        self._landmarks = torch.zeros(*batch, m, 2, device=dev)
+        self._visited = torch.zeros(*batch, m, dtype=torch.bool, device=dev)
+        self._step_count = torch.zeros(*batch, dtype=torch.long, device=dev)
+        self._set_seed(seed)
+
+    # ------------------------------------------------------------------ multi-agent API
+    @property
+    def n_agents(self) -> int:
+        return self.n_uavs
+
+    @property
+    def group_map(self) -> dict[str, list[str]]:
+        return {"agents": [f"uav_{i}" for i in range(self.n_uavs)]}
+
+    @property
+    def reward_weights(self) -> Mapping[str, float]:
+        """The weights (w_l, w_u, w_c, w_b) in use, keyed like the reward terms."""
+        return dict(self.weights)
+
+    # ------------------------------------------------------------------ specs
+    def _make_specs(self) -> None:
+        b, n, m = self.num_envs, self.n_uavs, self.n_landmarks
+        agents = (b, n)
+        flag = lambda shape: Categorical(2, shape=shape, dtype=torch.bool, device=self.device)  # noqa: E731
+        terms = Composite(
+            {k: Unbounded(shape=(*agents, 1), device=self.device) for k in REWARD_TERMS},
+            shape=agents,
+            device=self.device,
+        )
+        self.observation_spec = Composite(
+            agents=Composite(
+                observation=Unbounded(shape=(*agents, self.obs_dim), device=self.device),
+                position=Unbounded(shape=(*agents, 2), device=self.device),
+                velocity=Unbounded(shape=(*agents, 2), device=self.device),
+                reward_terms=terms,
+                shape=agents,
+                device=self.device,
+            ),
+            landmark_position=Bounded(-self.limit, self.limit, shape=(b, m, 2), device=self.device),
+            landmark_visited=flag((b, m)),
+            connected=flag((b,)),
+            coverage=Bounded(0.0, 1.0, shape=(b,), device=self.device),
+            n_flying=Bounded(0, n, shape=(b,), dtype=torch.long, device=self.device),
+            shape=(b,),
+            device=self.device,
+        )
+        if self.one_hot_actions:
+            action = OneHot(N_ACTIONS, shape=(*agents, N_ACTIONS), device=self.device)
+        else:
+            action = Categorical(N_ACTIONS, shape=agents, device=self.device)
+        self.action_spec = Composite(
+            agents=Composite(action=action, shape=agents, device=self.device),
+            shape=(b,),
+            device=self.device,
+        )
+        self.reward_spec = Composite(
+            agents=Composite(
+                reward=Unbounded(shape=(*agents, 1), device=self.device),
+                shape=agents,
+                device=self.device,
+            ),
+            shape=(b,),
+            device=self.device,
+        )
+        self.done_spec = Composite(
+            done=flag((b, 1)),
+            terminated=flag((b, 1)),
+            truncated=flag((b, 1)),
+            shape=(b,),
+            device=self.device,
+        )
+
+    # ------------------------------------------------------------------ dynamics
+    def _set_seed(self, seed: int | None) -> None:
+        if seed is None:
+            seed = int(torch.randint(0, 2**62, (), generator=None).item())
+        self._seed = int(seed)
+        self.rng = torch.Generator(device=self.device)
+        self.rng.manual_seed(self._seed)
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        mask = None if tensordict is None else tensordict.get("_reset", None)
+        b, m = self.num_envs, self.n_landmarks
+        # Draw for every env, keep the masked rows: no data-dependent shapes, no host sync.
+        landmarks = (
+            torch.rand(b, m, 2, generator=self.rng, device=self.device) * 2 - 1
+        ) * self.limit
+        if mask is None:
+            self._landmarks = landmarks
+            self._pos = torch.zeros_like(self._pos)
+            self._vel = torch.zeros_like(self._vel)
+            self._step_count = torch.zeros_like(self._step_count)
+        else:
+            keep = ~mask.reshape(b)
+            k3 = keep.view(b, 1, 1)
+            self._landmarks = torch.where(k3, self._landmarks, landmarks)
+            self._pos = torch.where(k3, self._pos, torch.zeros_like(self._pos))
+            self._vel = torch.where(k3, self._vel, torch.zeros_like(self._vel))
+            self._step_count = torch.where(keep, self._step_count, 0)
+            reset_visited = self._visited & keep.view(b, 1)
+        fresh_visited = self._newly_visited()
+        self._visited = fresh_visited if mask is None else reset_visited | fresh_visited
+        done = torch.zeros(b, 1, dtype=torch.bool, device=self.device)
+        out = self._observe(
+            reward_terms(
+                self._pos,
+                self._landmarks,
+                self._visited,
+                l_wave=self.l_wave,
+                bs_radius=self.bs_radius,
+            )
+        )
+        out.update({"done": done, "terminated": done.clone(), "truncated": done.clone()})
+        return out
+
+    def _newly_visited(self) -> torch.Tensor:
+        """``[B, m]`` bool: landmarks within ``visit_radius`` of some UAV right now."""
+        return pairwise_distance(self._landmarks, self._pos).amin(dim=-1) <= self.visit_radius
+
+    def _actions_to_directions(self, action: torch.Tensor) -> torch.Tensor:
+        """``[B, n]`` indices (or ``[B, n, 5]`` one-hot) -> ``[B, n, 2]`` unit directions."""
+        b, n = self.num_envs, self.n_uavs
+        if self.one_hot_actions:
+            expected = (b, n, N_ACTIONS)
+            if tuple(action.shape) != expected:
+                raise ValueError(
+                    f"('agents', 'action') must be one-hot of shape {expected}, "
+                    f"got {tuple(action.shape)}"
+                )
+            if self.check_actions:
+                valid = ((action == 0) | (action == 1)).all() & (action.sum(-1) == 1).all()
+                if not bool(valid):
+                    raise ValueError(
+                        "('agents', 'action') must be one-hot: entries 0/1, exactly one 1 per UAV"
+                    )
+            return action.to(self._directions.dtype) @ self._directions
+        if tuple(action.shape) != (b, n):
+            raise ValueError(
+                f"('agents', 'action') must have shape {(b, n)} (one index in 0..4 per UAV), "
+                f"got {tuple(action.shape)}"
+            )
+        if action.dtype.is_floating_point or action.dtype == torch.bool:
+            raise ValueError(
+                f"('agents', 'action') must be an integer tensor, got dtype {action.dtype}"
+            )
+        if self.check_actions:
+            bad = (action < 0) | (action >= N_ACTIONS)
+            if bool(bad.any()):
+                raise ValueError(
+                    f"('agents', 'action') must be in 0..{N_ACTIONS - 1}; got "
+                    f"{sorted(set(action[bad].tolist()))}"
+                )
+        return self._directions[action]
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        direction = self._actions_to_directions(tensordict.get(("agents", "action")))
+        self._vel = self._vel * self.velocity_decay + direction * (self.accel * self.dt)
+        self._pos = self._pos + self._vel * self.dt
+        self._visited = self._visited | self._newly_visited()
+        self._step_count = self._step_count + 1
+
+        terms = reward_terms(
+            self._pos, self._landmarks, self._visited, l_wave=self.l_wave, bs_radius=self.bs_radius
+        )
+        reward = sum(self.weights[k] * terms[k] for k in REWARD_TERMS)
+        out = self._observe(terms)
+        out.set(("agents", "reward"), reward.unsqueeze(-1))
+        truncated = (self._step_count >= self.max_steps).unsqueeze(-1)
+        out.update(
+            {
+                "done": truncated,
+                "terminated": torch.zeros_like(truncated),
+                "truncated": truncated.clone(),
+            }
+        )
+        return out
+
+    def _observe(self, terms: TensorDictBase) -> TensorDict:
+        """Observation, state and metrics of the current state as an output TensorDict."""
+        b, n = self.num_envs, self.n_uavs
+        pos, vel = self._pos, self._vel
+        rel_landmarks = self._landmarks.unsqueeze(-3) - pos.unsqueeze(-2)  # [B, n, m, 2]
+        visited = self._visited.to(pos.dtype).unsqueeze(-2).expand(b, n, self.n_landmarks)
+        parts = [vel, pos, rel_landmarks.flatten(-2), visited]
+        if n > 1:
+            rel_pos = (pos.unsqueeze(-3) - pos.unsqueeze(-2)).flatten(-3, -2)[:, self._others]
+            rel_vel = (vel.unsqueeze(-3) - vel.unsqueeze(-2)).flatten(-3, -2)[:, self._others]
+            parts += [rel_pos.reshape(b, n, -1), rel_vel.reshape(b, n, -1)]
+        if self.agent_id:
+            parts.append(self._agent_ids.expand(b, n, n))
+        observation = torch.cat(parts, dim=-1)
+
+        at_bs = distance_to_bs(pos) <= self.bs_radius
+        agents = TensorDict(
+            {
+                "observation": observation,
+                "position": pos,
+                "velocity": vel,
+                "reward_terms": terms.apply(lambda x: x.unsqueeze(-1).contiguous()),
+            },
+            batch_size=(b, n),
+            device=self.device,
+        )
+        return TensorDict(
+            {
+                "agents": agents,
+                "landmark_position": self._landmarks,
+                "landmark_visited": self._visited,
+                "connected": terms["connectivity"][:, 0] == 0,
+                "coverage": self._visited.to(pos.dtype).mean(-1),
+                "n_flying": (~at_bs).sum(-1),
+            },
+            batch_size=(b,),
+            device=self.device,
+        )

@@ -1,0 +1,164 @@
+"""TensorDict wrappers of the Multi-Agent Transformer: the policy and the critic.
+
+``MATActor`` is a collector policy (agent-after-agent sampling) and exposes ``get_dist`` so
+that TorchRL's ``ClipPPOLoss`` recomputes every agent's log-prob in one teacher-forced pass.
+``MATCritic`` writes the per-agent values of the same encoder. Both know tensor keys only.
+
+Decoding order: by default agents decode in index order ``0..n-1``. When ``order_key`` is
+given and present in the input, it holds a permutation ``[*B, n]`` (position ``k`` decodes
+agent ``order[k]``); observations are permuted into that order and every output (actions,
+log-probs, logits, values) is permuted back, so actions always land on the right agent.
+``uav_marl.modules.agent_order.RandomAgentOrder`` draws such a permutation per episode.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from tensordict.utils import NestedKey
+from torch.distributions import Categorical
+from torchrl.envs.utils import ExplorationType, exploration_type
+
+from uav_marl.modules.transformer import MultiAgentTransformer
+
+_DETERMINISTIC = (ExplorationType.DETERMINISTIC, ExplorationType.MODE)
+
+
+def _permute(x: torch.Tensor, order: torch.Tensor) -> torch.Tensor:
+    """``x [*B, n, ...]`` in agent order -> decoding order, ``order [*B, n]``."""
+    index = order.reshape(*order.shape, *([1] * (x.ndim - order.ndim))).expand_as(x)
+    return torch.gather(x, order.ndim - 1, index)
+
+
+def _unpermute(x: torch.Tensor, order: torch.Tensor) -> torch.Tensor:
+    """Inverse of :func:`_permute`: decoding order -> agent order."""
+    return _permute(x, torch.argsort(order, dim=-1))
+
+
+class _MATModule(TensorDictModuleBase):
+    def __init__(
+        self,
+        transformer: MultiAgentTransformer,
+        observation_key: NestedKey,
+        order_key: NestedKey | None,
+        out_keys: Sequence[NestedKey],
+    ):
+        super().__init__()
+        self.transformer = transformer
+        self.observation_key = observation_key
+        self.order_key = order_key
+        self.in_keys = [observation_key] + ([order_key] if order_key is not None else [])
+        self.out_keys = list(out_keys)
+
+    def _order(self, tensordict: TensorDictBase) -> torch.Tensor | None:
+        if self.order_key is None:
+            return None
+        return tensordict.get(self.order_key, None)
+
+
+class MATActor(_MATModule):
+    """Autoregressive MAT policy.
+
+    Reads ``observation_key`` ``[*B, n, O]`` (and ``order_key`` when set), writes
+    ``action_key`` ``[*B, n]`` (long) and ``log_prob_key`` ``[*B, n]``. Samples under
+    TorchRL's default (random) exploration and decodes by argmax under
+    ``set_exploration_type(ExplorationType.DETERMINISTIC)`` (or ``MODE``).
+
+    Args:
+        transformer: the shared :class:`MultiAgentTransformer`.
+        observation_key, action_key, log_prob_key: TensorDict keys.
+        order_key: optional key of a per-sample decoding permutation ``[*B, n]``.
+    """
+
+    def __init__(
+        self,
+        transformer: MultiAgentTransformer,
+        *,
+        observation_key: NestedKey = ("agents", "observation"),
+        action_key: NestedKey = ("agents", "action"),
+        log_prob_key: NestedKey = ("agents", "action_log_prob"),
+        order_key: NestedKey | None = None,
+    ):
+        super().__init__(transformer, observation_key, order_key, [action_key, log_prob_key])
+        self.action_key = action_key
+        self.log_prob_key = log_prob_key
+
+    # ClipPPOLoss reads these to find the stored action and log-prob.
+    @property
+    def log_prob_keys(self) -> list[NestedKey]:
+        return [self.log_prob_key]
+
+    @property
+    def dist_sample_keys(self) -> list[NestedKey]:
+        return [self.action_key]
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        obs = tensordict.get(self.observation_key)
+        order = self._order(tensordict)
+        if order is not None:
+            obs = _permute(obs, order)
+        _, rep = self.transformer.encode(obs)
+        action, log_prob = self.transformer.sample(
+            rep, deterministic=exploration_type() in _DETERMINISTIC
+        )
+        if order is not None:
+            action, log_prob = _unpermute(action, order), _unpermute(log_prob, order)
+        tensordict.set(self.action_key, action)
+        tensordict.set(self.log_prob_key, log_prob)
+        return tensordict
+
+    def get_dist(self, tensordict: TensorDictBase) -> Categorical:
+        """Teacher-forced distribution of every agent from the actions stored in ``tensordict``.
+
+        Returns:
+            ``Categorical`` with ``logits [*B, n, A]`` in agent order.
+        """
+        obs = tensordict.get(self.observation_key)
+        action = tensordict.get(self.action_key)
+        order = self._order(tensordict)
+        if order is not None:
+            obs, action = _permute(obs, order), _permute(action, order)
+        logits, _ = self.transformer(obs, action)
+        if order is not None:
+            logits = _unpermute(logits, order)
+        return Categorical(logits=logits)
+
+
+class MATCritic(_MATModule):
+    """Per-agent values from the MAT encoder.
+
+    Reads ``observation_key`` ``[*B, n, O]``, writes ``value_key`` ``[*B, n, 1]``. With a
+    ``value_norm`` (a ``torchrl.modules.ValueNorm``) the network predicts normalised values
+    and this module returns them *denormalised*, i.e. in reward units; the PPO objective
+    normalises again before its loss.
+
+    Args:
+        transformer: the shared :class:`MultiAgentTransformer`.
+        value_norm: optional value normaliser.
+        observation_key, value_key: TensorDict keys.
+
+    The encoder has no positional embedding and unmasked attention, so values do not depend
+    on the decoding order: the critic needs no ``order_key``.
+    """
+
+    def __init__(
+        self,
+        transformer: MultiAgentTransformer,
+        *,
+        value_norm: torch.nn.Module | None = None,
+        observation_key: NestedKey = ("agents", "observation"),
+        value_key: NestedKey = ("agents", "state_value"),
+    ):
+        super().__init__(transformer, observation_key, None, [value_key])
+        self.value_key = value_key
+        self.value_norm = value_norm
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        value, _ = self.transformer.encode(tensordict.get(self.observation_key))
+        if self.value_norm is not None:
+            value = self.value_norm.denormalize(value)
+        tensordict.set(self.value_key, value)
+        return tensordict

@@ -1,0 +1,297 @@
+"""The Multi-Agent Transformer (Wen et al., 2022) as a plain ``nn.Module`` on tensors.
+
+Shapes: ``*B`` leading batch dimensions (any number), ``n`` agents, ``O`` observation width,
+``A`` discrete actions, ``D = n_embd``.
+
+Kept from the authors' implementation (``notes/mat-reference.md``):
+
+- post-LayerNorm blocks (``LN(x + sublayer(x))``), GELU, MLP hidden width ``D``, no dropout;
+- orthogonal init, bias 0, gain 0.01 except sqrt(2) for a Linear followed by GELU;
+- encoder on local observations only, no positional embedding, one value per agent;
+- decoder input = shifted one-hot actions of width ``A + 1`` with a start token in slot 0;
+- the decoder's second attention as the authors wrote it: *query = encoder output*,
+  key = value = decoder stream, residual from the encoder output, causally masked.
+
+Fixed or dropped:
+
+- the dead ``state_encoder`` (fed zeros by the original) and the decoder's unused
+  ``obs_encoder`` are not built, so no parameter sits in the optimiser without a gradient;
+- autoregressive sampling does not rerun the whole decoder ``n`` times: each block caches
+  the keys and values of earlier positions, so step ``i`` computes only position ``i``
+  (``O(n)`` position updates instead of ``O(n^2)``), with the same numbers as the parallel
+  teacher-forced pass;
+- the Huber tail of the value loss lives in ``uav_marl.objectives`` and is correct there.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+_GELU_GAIN = math.sqrt(2.0)
+_OUT_GAIN = 0.01
+
+
+def _linear(d_in: int, d_out: int, gain: float, bias: bool = True) -> nn.Linear:
+    layer = nn.Linear(d_in, d_out, bias=bias)
+    nn.init.orthogonal_(layer.weight, gain=gain)
+    if bias:
+        nn.init.zeros_(layer.bias)
+    return layer
+
+
+def _head(d: int, d_out: int) -> nn.Sequential:
+    """Linear(D, D) -> GELU -> LN(D) -> Linear(D, d_out): the value and logit heads."""
+    return nn.Sequential(
+        _linear(d, d, _GELU_GAIN), nn.GELU(), nn.LayerNorm(d), _linear(d, d_out, _OUT_GAIN)
+    )
+
+
+def _mlp(d: int) -> nn.Sequential:
+    return nn.Sequential(_linear(d, d, _GELU_GAIN), nn.GELU(), _linear(d, d, _OUT_GAIN))
+
+
+class _Attention(nn.Module):
+    """Multi-head attention with separate Q, K, V and output projections (all gain 0.01)."""
+
+    def __init__(self, n_embd: int, n_head: int):
+        super().__init__()
+        if n_embd % n_head:
+            raise ValueError(f"n_embd ({n_embd}) must be divisible by n_head ({n_head})")
+        self.n_head = n_head
+        self.query = _linear(n_embd, n_embd, _OUT_GAIN)
+        self.key = _linear(n_embd, n_embd, _OUT_GAIN)
+        self.value = _linear(n_embd, n_embd, _OUT_GAIN)
+        self.proj = _linear(n_embd, n_embd, _OUT_GAIN)
+
+    def _split(self, x: torch.Tensor) -> torch.Tensor:
+        """``[B, L, D]`` -> ``[B, h, L, D / h]``."""
+        b, length, d = x.shape
+        return x.view(b, length, self.n_head, d // self.n_head).transpose(1, 2)
+
+    def keys_values(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``[B, L, D]`` -> keys and values, each ``[B, h, L, D / h]``."""
+        return self._split(self.key(x)), self._split(self.value(x))
+
+    def attend(
+        self, query: torch.Tensor, keys: torch.Tensor, values: torch.Tensor, causal: bool
+    ) -> torch.Tensor:
+        """``query [B, Lq, D]`` over ``keys/values [B, h, Lk, D/h]`` -> ``[B, Lq, D]``."""
+        q = self._split(self.query(query))
+        out = F.scaled_dot_product_attention(q, keys, values, is_causal=causal)
+        b, _, length, _ = out.shape
+        return self.proj(out.transpose(1, 2).reshape(b, length, -1))
+
+    def forward(self, query: torch.Tensor, kv: torch.Tensor, causal: bool) -> torch.Tensor:
+        return self.attend(query, *self.keys_values(kv), causal=causal)
+
+
+class _EncodeBlock(nn.Module):
+    def __init__(self, n_embd: int, n_head: int):
+        super().__init__()
+        self.attn = _Attention(n_embd, n_head)
+        self.ln1, self.ln2 = nn.LayerNorm(n_embd), nn.LayerNorm(n_embd)
+        self.mlp = _mlp(n_embd)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        x = self.ln1(x + self.attn(x, x, causal=False))
+        return self.ln2(x + self.mlp(x))
+
+
+class _DecodeBlock(nn.Module):
+    """Causal self-attention, then encoder-queried causal attention, then MLP."""
+
+    def __init__(self, n_embd: int, n_head: int):
+        super().__init__()
+        self.self_attn = _Attention(n_embd, n_head)
+        self.cross_attn = _Attention(n_embd, n_head)
+        self.ln1, self.ln2, self.ln3 = (nn.LayerNorm(n_embd) for _ in range(3))
+        self.mlp = _mlp(n_embd)
+
+    def forward(self, x: torch.Tensor, rep: torch.Tensor) -> torch.Tensor:
+        """Parallel pass. ``x``, ``rep``: ``[B, n, D]`` -> ``[B, n, D]``."""
+        x = self.ln1(x + self.self_attn(x, x, causal=True))
+        x = self.ln2(rep + self.cross_attn(rep, x, causal=True))
+        return self.ln3(x + self.mlp(x))
+
+    def step(
+        self, x_i: torch.Tensor, rep_i: torch.Tensor, cache: list[torch.Tensor], i: int
+    ) -> torch.Tensor:
+        """Position ``i`` only, given the cached keys/values of positions ``< i``.
+
+        Args:
+            x_i, rep_i: ``[B, 1, D]``.
+            cache: four ``[B, h, n, D/h]`` buffers (self K, self V, cross K, cross V),
+                written in place at position ``i``.
+        """
+        self_k, self_v, cross_k, cross_v = cache
+        k, v = self.self_attn.keys_values(x_i)
+        self_k[:, :, i : i + 1], self_v[:, :, i : i + 1] = k, v
+        h = self.ln1(
+            x_i + self.self_attn.attend(x_i, self_k[:, :, : i + 1], self_v[:, :, : i + 1], False)
+        )
+        k, v = self.cross_attn.keys_values(h)
+        cross_k[:, :, i : i + 1], cross_v[:, :, i : i + 1] = k, v
+        y = self.ln2(
+            rep_i
+            + self.cross_attn.attend(rep_i, cross_k[:, :, : i + 1], cross_v[:, :, : i + 1], False)
+        )
+        return self.ln3(y + self.mlp(y))
+
+
+class MultiAgentTransformer(nn.Module):
+    """Encoder-decoder MAT over the agent axis.
+
+    Args:
+        obs_dim: per-agent observation width O.
+        n_actions: number of discrete actions A.
+        n_agents: number of agents n (the sequence length).
+        n_embd: embedding width D (authors: 64).
+        n_head: attention heads (authors: 1).
+        n_block: encoder and decoder blocks each (authors: 1).
+    """
+
+    def __init__(
+        self,
+        obs_dim: int,
+        n_actions: int,
+        n_agents: int,
+        *,
+        n_embd: int = 64,
+        n_head: int = 1,
+        n_block: int = 1,
+    ):
+        super().__init__()
+        for name, value in (
+            ("obs_dim", obs_dim),
+            ("n_actions", n_actions),
+            ("n_agents", n_agents),
+            ("n_embd", n_embd),
+            ("n_head", n_head),
+            ("n_block", n_block),
+        ):
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        self.obs_dim, self.n_actions, self.n_agents = obs_dim, n_actions, n_agents
+        self.n_embd, self.n_head = n_embd, n_head
+        # Encoder.
+        self.obs_embedding = nn.Sequential(
+            nn.LayerNorm(obs_dim), _linear(obs_dim, n_embd, _GELU_GAIN), nn.GELU()
+        )
+        self.encoder_ln = nn.LayerNorm(n_embd)
+        self.encoder_blocks = nn.ModuleList(_EncodeBlock(n_embd, n_head) for _ in range(n_block))
+        self.value_head = _head(n_embd, 1)
+        # Decoder.
+        self.action_embedding = nn.Sequential(
+            _linear(n_actions + 1, n_embd, _GELU_GAIN, bias=False), nn.GELU()
+        )
+        self.decoder_ln = nn.LayerNorm(n_embd)
+        self.decoder_blocks = nn.ModuleList(_DecodeBlock(n_embd, n_head) for _ in range(n_block))
+        self.logit_head = _head(n_embd, n_actions)
+
+    # -------------------------------------------------------------- shape helpers
+    def _flat(self, x: torch.Tensor, trailing: int) -> tuple[torch.Tensor, torch.Size]:
+        batch = x.shape[: x.ndim - trailing]
+        return x.reshape(-1, *x.shape[x.ndim - trailing :]), batch
+
+    def _check_obs(self, obs: torch.Tensor) -> None:
+        if obs.ndim < 2 or obs.shape[-2:] != (self.n_agents, self.obs_dim):
+            raise ValueError(
+                f"observation must have shape [*B, {self.n_agents}, {self.obs_dim}], "
+                f"got {tuple(obs.shape)}"
+            )
+
+    # -------------------------------------------------------------- encoder
+    def encode(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``obs [*B, n, O]`` -> ``(value [*B, n, 1], obs_rep [*B, n, D])``."""
+        self._check_obs(obs)
+        flat, batch = self._flat(obs, 2)
+        x = self.encoder_ln(self.obs_embedding(flat))
+        for block in self.encoder_blocks:
+            x = block(x)
+        return self.value_head(x).view(*batch, self.n_agents, 1), x.view(*batch, self.n_agents, -1)
+
+    # -------------------------------------------------------------- decoder
+    def shifted_actions(self, action: torch.Tensor) -> torch.Tensor:
+        """``action [*B, n]`` -> decoder input ``[*B, n, A + 1]``.
+
+        Position 0 is the start token (a 1 in slot 0); position ``i >= 1`` is
+        ``[0, onehot(a_{i-1})]``.
+        """
+        one_hot = F.one_hot(action[..., :-1].long(), self.n_actions).to(torch.float32)
+        start = one_hot.new_zeros((*action.shape[:-1], 1, self.n_actions + 1))
+        start[..., 0, 0] = 1.0
+        return torch.cat([start, F.pad(one_hot, (1, 0))], dim=-2)
+
+    def decode(self, obs_rep: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """Teacher-forced logits of every agent in one pass.
+
+        Args:
+            obs_rep: ``[*B, n, D]`` encoder output.
+            action: ``[*B, n]`` integer actions (agent ``i``'s logits see actions ``< i``).
+
+        Returns:
+            ``[*B, n, A]`` logits.
+        """
+        rep, batch = self._flat(obs_rep, 2)
+        x = self.decoder_ln(
+            self.action_embedding(self.shifted_actions(action.reshape(-1, self.n_agents)))
+        )
+        for block in self.decoder_blocks:
+            x = block(x, rep)
+        return self.logit_head(x).view(*batch, self.n_agents, self.n_actions)
+
+    def forward(self, obs: torch.Tensor, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``obs [*B, n, O]``, ``action [*B, n]`` -> ``(logits [*B, n, A], value [*B, n, 1])``."""
+        value, rep = self.encode(obs)
+        return self.decode(rep, action), value
+
+    @torch.no_grad()
+    def sample(
+        self,
+        obs_rep: torch.Tensor,
+        *,
+        deterministic: bool = False,
+        generator: torch.Generator | None = None,
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Decode actions agent after agent, agent ``i`` conditioned on actions ``< i``.
+
+        Keys/values of earlier positions are cached per block, so position ``i`` is the only
+        one computed at step ``i``.
+
+        Args:
+            obs_rep: ``[*B, n, D]`` encoder output.
+            deterministic: argmax instead of sampling.
+            generator: optional RNG for sampling.
+
+        Returns:
+            ``(action [*B, n] long, log_prob [*B, n])``.
+        """
+        rep, batch = self._flat(obs_rep, 2)
+        b, n, d = rep.shape
+        head_dim = d // self.n_head
+        caches = [
+            [rep.new_empty(b, self.n_head, n, head_dim) for _ in range(4)]
+            for _ in self.decoder_blocks
+        ]
+        token = rep.new_zeros(b, 1, self.n_actions + 1)
+        token[:, 0, 0] = 1.0
+        actions = torch.empty(b, n, dtype=torch.long, device=rep.device)
+        log_probs = rep.new_empty(b, n)
+        for i in range(n):  # the autoregression itself: one position per agent
+            x = self.decoder_ln(self.action_embedding(token))
+            rep_i = rep[:, i : i + 1]
+            for block, cache in zip(self.decoder_blocks, caches, strict=True):
+                x = block.step(x, rep_i, cache, i)
+            logp = torch.log_softmax(self.logit_head(x[:, 0]), dim=-1)  # [b, A]
+            if deterministic:
+                a = logp.argmax(dim=-1)
+            else:
+                a = torch.multinomial(logp.exp(), 1, generator=generator).squeeze(-1)
+            actions[:, i] = a
+            log_probs[:, i] = logp.gather(-1, a.unsqueeze(-1)).squeeze(-1)
+            token = F.pad(F.one_hot(a, self.n_actions).to(rep.dtype), (1, 0)).unsqueeze(1)
+        return actions.view(*batch, n), log_probs.view(*batch, n)

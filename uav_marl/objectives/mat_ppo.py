@@ -1,0 +1,184 @@
+"""The MAT PPO objective: TorchRL's ``ClipPPOLoss`` with per-agent ratios and MAT's critic loss.
+
+What differs from ``ClipPPOLoss`` is only the critic loss: values live in a normalised
+space (``PopArtValueNorm``, the MAPPO/MAT value normaliser), the clipped value loss takes
+the max of the clipped and unclipped terms, and the distance is a *correct* Huber with
+``huber_delta`` (the authors' version is 0 for errors below ``-delta``). Ratios, advantages,
+entropies and values are all per agent: the actor's ``get_dist`` returns a categorical with
+batch shape ``[*B, n]``, the advantage is ``[*B, n, 1]``.
+
+Defaults follow the authors' MPE settings (``notes/mat-reference.md``): clip 0.05, entropy
+0.01, value coefficient 1, Huber delta 10, GAE gamma 0.99 / lambda 0.95.
+
+Two deliberate departures from the authors' code:
+
+- the value normaliser is updated once per iteration with the whole batch of returns
+  (``update_value_norm``), not once per minibatch, so the targets stay fixed across epochs;
+- episodes end by truncation, so GAE bootstraps from the value of the last next-state
+  instead of zeroing the last step's advantage.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from tensordict import TensorDictBase
+from tensordict.utils import NestedKey
+from torchrl.modules import PopArtValueNorm
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value.functional import vec_generalized_advantage_estimate
+
+from uav_marl.modules.mat_actor import MATActor, MATCritic
+
+
+def _as_tuple(key: NestedKey) -> tuple[str, ...]:
+    return (key,) if isinstance(key, str) else tuple(key)
+
+
+class MATPPOLoss(ClipPPOLoss):
+    """Clipped PPO for MAT with value normalisation and a clipped Huber value loss.
+
+    Args:
+        actor: the :class:`MATActor` (its ``get_dist`` gives the teacher-forced policy).
+        critic: the :class:`MATCritic`; its ``value_norm`` (if any) is the one used here.
+        clip_epsilon: PPO ratio clip (also the value clip radius, as in MAT).
+        entropy_coeff: entropy bonus weight.
+        critic_coeff: value loss weight.
+        huber_delta: Huber threshold on normalised value errors.
+        clip_value_loss: clip the value prediction around the stored one.
+        gamma, lmbda: GAE discount and lambda.
+        reward_key, done_key, terminated_key: keys in the collected data (the reward is per
+            agent ``[*B, T, n, 1]``; done flags at the root ``[*B, T, 1]`` are broadcast over
+            agents, as TorchRL's ``MultiAgentGAE`` does).
+    """
+
+    def __init__(
+        self,
+        actor: MATActor,
+        critic: MATCritic,
+        *,
+        clip_epsilon: float = 0.05,
+        entropy_coeff: float = 0.01,
+        critic_coeff: float = 1.0,
+        huber_delta: float = 10.0,
+        clip_value_loss: bool = True,
+        gamma: float = 0.99,
+        lmbda: float = 0.95,
+        reward_key: NestedKey = ("agents", "reward"),
+        done_key: NestedKey = "done",
+        terminated_key: NestedKey = "terminated",
+    ):
+        for name, value, low, high in (
+            ("clip_epsilon", clip_epsilon, 0.0, 1.0),
+            ("gamma", gamma, 0.0, 1.0),
+            ("lmbda", lmbda, 0.0, 1.0),
+        ):
+            if not low < value <= high:
+                raise ValueError(f"{name} must be in ({low}, {high}], got {value!r}")
+        for name, value in (("entropy_coeff", entropy_coeff), ("critic_coeff", critic_coeff)):
+            if not value >= 0:
+                raise ValueError(f"{name} must be >= 0, got {value!r}")
+        if not huber_delta > 0:
+            raise ValueError(f"huber_delta must be > 0, got {huber_delta!r}")
+        super().__init__(
+            actor,
+            critic,
+            clip_epsilon=clip_epsilon,
+            entropy_coeff=entropy_coeff,
+            critic_coeff=critic_coeff,
+            normalize_advantage=False,  # done once per iteration over the whole batch
+            clip_value=clip_epsilon if clip_value_loss else None,
+            functional=False,
+        )
+        self.huber_delta = huber_delta
+        self.set_keys(
+            reward=reward_key,
+            value=critic.value_key,
+            done=done_key,
+            terminated=terminated_key,
+        )
+        self.gamma, self.lmbda = gamma, lmbda
+
+    @property
+    def value_norm(self) -> PopArtValueNorm | None:
+        return self.critic_network.value_norm
+
+    def _to_normalised(self, value: torch.Tensor | None) -> torch.Tensor | None:
+        if value is None or self.value_norm is None:
+            return value
+        return self.value_norm.normalize(value)
+
+    @torch.no_grad()
+    def compute_advantage(self, data: TensorDictBase, normalize: bool = True) -> TensorDictBase:
+        """Per-agent GAE on a rollout ``[*B, T]`` (time last); writes the stored values,
+        ``advantage`` and ``value_target``.
+
+        The critic runs once on the observations and once on the next observations (plain
+        batched calls; TorchRL's ``MultiAgentGAE`` would vmap the transformer). Values,
+        advantage and target are ``[*B, T, n, 1]`` in reward units. With ``normalize`` the
+        advantage is standardised over the whole batch (all envs, steps and agents), once.
+        """
+        keys = self.tensor_keys
+        critic = self.critic_network
+        value = critic(data.select(*critic.in_keys)).get(keys.value)
+        next_value = critic(data.get("next").select(*critic.in_keys)).get(keys.value)
+        reward = data.get(("next", *_as_tuple(keys.reward)))
+
+        def per_agent(flag: torch.Tensor) -> torch.Tensor:
+            return flag.unsqueeze(-2).expand_as(value) if flag.ndim < value.ndim else flag
+
+        advantage, value_target = vec_generalized_advantage_estimate(
+            self.gamma,
+            self.lmbda,
+            value,
+            next_value,
+            reward,
+            per_agent(data.get(("next", *_as_tuple(keys.done)))),
+            per_agent(data.get(("next", *_as_tuple(keys.terminated)))),
+            time_dim=data.ndim - 1,
+        )
+        data.set(keys.value, value)
+        data.set(keys.value_target, value_target)
+        if normalize:
+            advantage = (advantage - advantage.mean()) / (advantage.std() + 1e-5)
+        data.set(keys.advantage, advantage)
+        return data
+
+    @torch.no_grad()
+    def update_value_norm(self, data: TensorDictBase) -> None:
+        """Feed this iteration's returns (``value_target``) to the value normaliser."""
+        if self.value_norm is not None:
+            self.value_norm.update(data.get(self.tensor_keys.value_target))
+
+    def loss_critic(self, tensordict: TensorDictBase):
+        """Clipped Huber value loss in normalised space, ``[*B, n, 1]`` before reduction.
+
+        Returns ``(critic_coeff * loss, clip_fraction | None, explained_variance | None)``
+        as ``ClipPPOLoss.loss_critic`` does.
+        """
+        target = self._to_normalised(tensordict.get(self.tensor_keys.value_target))
+        old_value = self._to_normalised(tensordict.get(self.tensor_keys.value, None))
+        value = self._to_normalised(
+            self.critic_network(tensordict.select(*self.critic_network.in_keys)).get(
+                self.tensor_keys.value
+            )
+        )
+        loss = F.huber_loss(value, target, delta=self.huber_delta, reduction="none")
+        clip_fraction = None
+        if self.clip_value:
+            if old_value is None:
+                raise KeyError(
+                    f"clip_value_loss needs the stored value {self.tensor_keys.value!r} in the "
+                    "data; run compute_advantage on the rollout first"
+                )
+            delta = (value - old_value).clamp(-self.clip_value, self.clip_value)
+            clipped = F.huber_loss(
+                old_value + delta, target, delta=self.huber_delta, reduction="none"
+            )
+            with torch.no_grad():
+                clip_fraction = ((value - old_value).abs() > self.clip_value).float().mean()
+            loss = torch.maximum(loss, clipped)
+        with torch.no_grad():
+            residual = (target - value).var(correction=0)
+            explained_variance = 1.0 - residual / (target.var(correction=0) + 1e-8)
+        return self.critic_coeff * loss, clip_fraction, explained_variance

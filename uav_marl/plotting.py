@@ -1,0 +1,152 @@
+"""Figures of a run: the paper's Fig. 4 (episode reward), Fig. 5 (per-UAV rewards) and
+Fig. 6 (snapshots of an episode with the ad hoc network), plus an animated GIF.
+
+Only matplotlib (Agg backend) and numpy; inputs are plain arrays, so anything that records
+positions can be drawn. Imported by the entry points only, never by the env or modules.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
+
+from uav_marl.envs.graph import adjacency, connected_to_bs  # noqa: E402
+
+SCALARS = Path("logs") / "scalars"
+
+
+def read_scalar(run_dir: str | Path, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(steps, values)`` of a scalar logged by TorchRL's CSV logger in ``run_dir``."""
+    path = Path(run_dir) / SCALARS / f"{name}.csv"
+    if not path.is_file():
+        raise FileNotFoundError(f"no logged scalar {name!r} at {path}")
+    rows = {}
+    with open(path) as f:
+        for row in csv.reader(f):
+            if len(row) == 2:
+                rows[int(float(row[0]))] = float(row[1])  # a resumed run may rewrite a step
+    steps = np.array(sorted(rows))
+    return steps, np.array([rows[s] for s in steps])
+
+
+def _smooth(values: np.ndarray, window: int) -> np.ndarray:
+    if window <= 1 or len(values) < window:
+        return values
+    kernel = np.ones(window) / window
+    padded = np.concatenate([np.full(window - 1, values[0]), values])
+    return np.convolve(padded, kernel, mode="valid")
+
+
+def plot_episode_reward(run_dir: str | Path, out: str | Path) -> Path:
+    """Fig. 4: mean episode reward (per UAV, over the episodes of each iteration)."""
+    steps, values = read_scalar(run_dir, "train/episode_reward_mean")
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(steps, values, alpha=0.35, color="C0", label="per iteration")
+    ax.plot(steps, _smooth(values, max(1, len(values) // 20)), color="C0", label="smoothed")
+    ax.set(xlabel="iteration (episode)", ylabel="average episode reward", title="Episode reward")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return _save(fig, out)
+
+
+def plot_individual_rewards(run_dir: str | Path, n_uavs: int, out: str | Path) -> Path:
+    """Fig. 5: each UAV's episode reward."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for i in range(n_uavs):
+        steps, values = read_scalar(run_dir, f"train/uav_{i}/episode_reward")
+        ax.plot(steps, _smooth(values, max(1, len(values) // 20)), label=f"UAV {i + 1}")
+    ax.set(xlabel="iteration (episode)", ylabel="episode reward", title="Individual rewards")
+    ax.grid(alpha=0.3)
+    ax.legend(ncol=2, fontsize="small")
+    return _save(fig, out)
+
+
+def _draw_state(ax, episode: dict, t: int) -> None:
+    pos, landmarks, visited = (
+        episode["position"][t],
+        episode["landmark_position"],
+        episode["landmark_visited"][t],
+    )
+    l_wave, limit = float(episode["l_wave"]), float(episode["limit"])
+    adj = adjacency(torch.as_tensor(pos, dtype=torch.float32), l_wave)
+    connected = np.concatenate([[True], connected_to_bs(adj).numpy()])
+    nodes = np.concatenate([np.zeros((1, 2)), pos])
+    for i, j in zip(*np.nonzero(np.triu(adj.numpy(), k=1)), strict=True):
+        ax.plot(*nodes[[i, j]].T, color="0.45", lw=1.0, zorder=1)
+    ax.add_patch(plt.Circle((0, 0), l_wave, color="k", fill=False, ls="--", lw=0.6, zorder=0))
+    for k, p in enumerate(pos):
+        color = f"C{k % 10}"
+        ax.add_patch(plt.Circle(p, l_wave, color=color, alpha=0.07, zorder=0))
+        ax.scatter(
+            *p,
+            s=40,
+            color=color,
+            edgecolors="k" if connected[k + 1] else "red",
+            linewidths=0.8 if connected[k + 1] else 2.0,
+            zorder=3,
+        )
+    ax.scatter(0, 0, marker="s", s=80, color="k", zorder=2.5, label="BS")
+    ax.scatter(
+        *landmarks[visited].T, marker="*", s=160, color="tab:green", zorder=2, label="visited"
+    )
+    ax.scatter(
+        *landmarks[~visited].T, marker="*", s=160, color="tab:red", zorder=2, label="not visited"
+    )
+    span = limit + 1.0
+    ax.set(xlim=(-span, span), ylim=(-span, span), aspect="equal", title=f"step {t}")
+    ax.grid(alpha=0.2)
+
+
+def snapshot_steps(max_steps: int, count: int = 4) -> list[int]:
+    """Evenly spaced steps ending at the last one: 25, 50, 75, 100 for 100-step episodes."""
+    return [round(max_steps * (k + 1) / count) for k in range(count)]
+
+
+def plot_snapshots(episode: dict, out: str | Path, steps: Sequence[int] | None = None) -> Path:
+    """Fig. 6: the swarm at four steps of one episode.
+
+    Args:
+        episode: ``position [T+1, n, 2]`` (index 0 = after reset), ``landmark_position
+            [m, 2]``, ``landmark_visited [T+1, m]``, ``l_wave``, ``limit``.
+    """
+    steps = snapshot_steps(len(episode["position"]) - 1) if steps is None else steps
+    fig, axes = plt.subplots(1, len(steps), figsize=(4 * len(steps), 4.3))
+    for ax, t in zip(np.atleast_1d(axes), steps, strict=True):
+        _draw_state(ax, episode, t)
+    np.atleast_1d(axes)[0].legend(loc="lower left", fontsize="x-small")
+    fig.suptitle("UAVs (red edge: cut off from the BS), L_wave circles and network links")
+    return _save(fig, out)
+
+
+def animate_episode(episode: dict, out: str | Path, fps: int = 10) -> Path:
+    """An animated GIF of the whole episode."""
+    fig, ax = plt.subplots(figsize=(5, 5))
+
+    def draw(t):
+        ax.clear()
+        _draw_state(ax, episode, t)
+
+    animation = FuncAnimation(fig, draw, frames=len(episode["position"]), interval=1000 / fps)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    animation.save(out, writer=PillowWriter(fps=fps))
+    plt.close(fig)
+    return out
+
+
+def _save(fig, out: str | Path) -> Path:
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

@@ -1,0 +1,291 @@
+"""Train MAT with PPO on the UAV swarm: ``uav-marl-train`` / ``python -m uav_marl.train``.
+
+Hydra app over ``conf/`` (groups ``env``, ``model``, ``algo``, ``collector``, ``logger``,
+``experiment``), e.g. ``uav-marl-train experiment=paper env.n_uavs=8 env.w_connectivity=20``
+or a sweep ``uav-marl-train -m env.l_wave=4,5,6``. Reads top to bottom: build env, policy,
+loss, collector; per iteration collect, GAE, PPO epochs over minibatches, log, checkpoint;
+at the end evaluate and draw the figures. Everything lands in the Hydra run directory:
+
+- ``logs/``: TorchRL logger output (CSV by default: ``logs/scalars/<name>.csv``);
+- ``checkpoints/checkpoint.pt``: written atomically every ``checkpoint_every`` iterations,
+  at the end and on Ctrl-C; ``resume=<run_dir or file>`` continues it (same run directory);
+- ``fig4_episode_reward.png``, ``fig5_individual_rewards.png``, ``fig6_snapshots.png``,
+  ``episode.gif``, ``eval_metrics.json``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+
+import hydra
+import torch
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, SamplerWithoutReplacement, TensorDictReplayBuffer
+from torchrl.record.loggers import get_logger
+from tqdm.auto import tqdm
+
+from uav_marl.builders import make_env, make_loss, make_policy, resolve_device
+from uav_marl.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
+from uav_marl.config import Config, register_configs
+from uav_marl.evaluate import episode_metrics, write_evaluation
+
+CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+LOGGER_BACKENDS = ("csv", "tensorboard", "wandb")
+log = logging.getLogger("uav_marl.train")
+
+
+def validate(cfg: Config) -> None:
+    """Range checks for the keys no constructor sees (the others are checked where used)."""
+
+    def at_least(name: str, value, minimum: int) -> None:
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+
+    at_least("collector.num_envs", cfg.collector.num_envs, 1)
+    at_least("collector.steps_per_env", cfg.collector.steps_per_env, 1)
+    at_least("experiment.iterations", cfg.experiment.iterations, 1)
+    at_least("experiment.checkpoint_every", cfg.experiment.checkpoint_every, 1)
+    at_least("experiment.eval_episodes", cfg.experiment.eval_episodes, 0)
+    at_least("experiment.torch_threads", cfg.experiment.torch_threads, 0)
+    at_least("algo.epochs", cfg.algo.epochs, 1)
+    at_least("algo.minibatches", cfg.algo.minibatches, 1)
+    frames = cfg.collector.num_envs * cfg.collector.steps_per_env
+    if frames % cfg.algo.minibatches:
+        raise ValueError(
+            f"algo.minibatches ({cfg.algo.minibatches}) must divide the frames per iteration "
+            f"(collector.num_envs * collector.steps_per_env = {frames})"
+        )
+    for name, value in (
+        ("algo.lr", cfg.algo.lr),
+        ("algo.adam_eps", cfg.algo.adam_eps),
+        ("algo.max_grad_norm", cfg.algo.max_grad_norm),
+    ):
+        if not value > 0:
+            raise ValueError(f"{name} must be > 0, got {value!r}")
+    if cfg.logger.backend not in LOGGER_BACKENDS:
+        raise ValueError(
+            f"logger.backend must be one of {LOGGER_BACKENDS}, got {cfg.logger.backend!r}"
+        )
+
+
+def make_logger(cfg: Config, run_dir: Path):
+    kwargs = {}
+    if cfg.logger.backend == "wandb":
+        kwargs = {
+            "project": cfg.logger.project,
+            "offline": cfg.logger.wandb_mode != "online",
+            "save_dir": str(run_dir),
+        }
+    return get_logger(
+        cfg.logger.backend, logger_name=str(run_dir), experiment_name="logs", **kwargs
+    )
+
+
+def rng_state(env) -> dict:
+    state = {"torch": torch.get_rng_state(), "env": env.base_env.rng.get_state()}
+    if torch.cuda.is_available():
+        state["cuda"] = torch.cuda.get_rng_state_all()
+    return state
+
+
+def restore_rng_state(env, state: dict) -> None:
+    torch.set_rng_state(state["torch"])
+    env.base_env.rng.set_state(state["env"])
+    if "cuda" in state and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(state["cuda"])
+
+
+def train(cfg: Config, run_dir: Path) -> dict:
+    """Run (or resume) one training run; returns the final evaluation metrics."""
+    validate(cfg)
+    device = resolve_device(cfg.experiment.device)
+    if cfg.experiment.torch_threads:
+        torch.set_num_threads(cfg.experiment.torch_threads)
+    checkpoint = load_checkpoint(cfg.resume, map_location=device) if cfg.resume else None
+    if checkpoint is not None:
+        run_dir = Path(checkpoint["run_dir"])  # keep logging into the original run
+        log.info("resuming %s at iteration %d", run_dir, checkpoint["iteration"])
+    run_dir.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(cfg.experiment.seed)
+
+    # --- env, policy, loss, optimiser
+    env = make_env(
+        cfg.env, cfg.model, num_envs=cfg.collector.num_envs, device=device, seed=cfg.experiment.seed
+    )
+    obs_dim, n_uavs = env.base_env.obs_dim, env.base_env.n_uavs
+    actor, critic = make_policy(
+        cfg.model, obs_dim=obs_dim, n_agents=n_uavs, value_norm=cfg.algo.value_norm, device=device
+    )
+    loss = make_loss(cfg.algo, actor, critic)
+    params = list(actor.transformer.parameters())
+    optimizer = torch.optim.Adam(params, lr=cfg.algo.lr, eps=cfg.algo.adam_eps)
+    start = 0
+    if checkpoint is not None:
+        actor.transformer.load_state_dict(checkpoint["transformer"])
+        if critic.value_norm is not None:
+            critic.value_norm.load_state_dict(checkpoint["value_norm"])
+        optimizer.load_state_dict(checkpoint["optimizer"])
+        restore_rng_state(env, checkpoint["rng"])
+        start = checkpoint["iteration"]
+
+    def save(iteration: int) -> Path:
+        return save_checkpoint(
+            run_dir / "checkpoints" / CHECKPOINT_NAME,
+            {
+                "iteration": iteration,
+                "transformer": actor.transformer.state_dict(),
+                "value_norm": None if critic.value_norm is None else critic.value_norm.state_dict(),
+                "optimizer": optimizer.state_dict(),
+                "rng": rng_state(env),
+                "config": OmegaConf.to_container(OmegaConf.structured(cfg)),
+                "obs_dim": obs_dim,
+                "run_dir": str(run_dir),
+            },
+        )
+
+    # --- collector and on-policy buffer
+    frames_per_batch = cfg.collector.num_envs * cfg.collector.steps_per_env
+    remaining = cfg.experiment.iterations - start
+    collector = Collector(
+        env,
+        actor,
+        frames_per_batch=frames_per_batch,
+        total_frames=frames_per_batch * max(remaining, 0),
+        device=device,
+        auto_register_policy_transforms=False,
+    )
+    buffer = TensorDictReplayBuffer(
+        storage=LazyTensorStorage(frames_per_batch, device=device),
+        sampler=SamplerWithoutReplacement(),
+        batch_size=frames_per_batch // cfg.algo.minibatches,
+    )
+    logger = make_logger(cfg, run_dir)
+    if start == 0:
+        logger.log_hparams(OmegaConf.to_container(OmegaConf.structured(cfg)))
+    progress = tqdm(
+        total=cfg.experiment.iterations,
+        initial=start,
+        unit="it",
+        disable=not cfg.experiment.progress,
+        dynamic_ncols=True,
+    )
+
+    # --- the loop
+    iteration = start
+    try:
+        t_start = time.perf_counter()
+        for data in collector:
+            t_collected = time.perf_counter()
+            loss.compute_advantage(data, normalize=cfg.algo.normalize_advantage)
+            loss.update_value_norm(data)
+            buffer.empty()
+            buffer.extend(data.reshape(-1))
+            train_stats: dict[str, list[torch.Tensor]] = {}
+            for _ in range(cfg.algo.epochs):
+                for _ in range(cfg.algo.minibatches):
+                    out = loss(buffer.sample())
+                    total = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
+                    optimizer.zero_grad(set_to_none=True)
+                    total.backward()
+                    grad_norm = torch.nn.utils.clip_grad_norm_(params, cfg.algo.max_grad_norm)
+                    optimizer.step()
+                    for key in (
+                        "loss_objective",
+                        "loss_critic",
+                        "loss_entropy",
+                        "entropy",
+                        "clip_fraction",
+                        "kl_approx",
+                        "value_clip_fraction",
+                        "explained_variance",
+                    ):
+                        train_stats.setdefault(key, []).append(out[key].detach())
+                    train_stats.setdefault("grad_norm", []).append(grad_norm.detach())
+            collector.update_policy_weights_()
+            iteration += 1
+            t_done = time.perf_counter()
+
+            # --- log
+            rollout = episode_metrics(data)
+            metrics = {f"train/{k}": v for k, v in rollout.items() if not isinstance(v, list)}
+            per_uav = rollout.get("episode_reward_per_uav", [])
+            metrics.update({f"train/uav_{i}/episode_reward": r for i, r in enumerate(per_uav)})
+            metrics.update(
+                {f"loss/{k}": float(torch.stack(v).mean()) for k, v in train_stats.items()}
+            )
+            metrics.update(
+                {
+                    "time/fps": frames_per_batch / (t_done - t_start),
+                    "time/collect_fps": frames_per_batch / (t_collected - t_start),
+                    "time/update_s": t_done - t_collected,
+                    "time/frames": iteration * frames_per_batch,
+                }
+            )
+            logger.log_metrics(metrics, step=iteration)
+            reward = metrics.get("train/episode_reward_mean", float("nan"))
+            progress.set_postfix(fps=f"{metrics['time/fps']:.0f}", reward=f"{reward:.1f}")
+            progress.update()
+            log.info(
+                "iter %d reward %.2f connected %.2f coverage %.2f fps %.0f",
+                iteration,
+                reward,
+                metrics["train/connected_rate"],
+                metrics.get("train/coverage_final", float("nan")),
+                metrics["time/fps"],
+            )
+            if iteration % cfg.experiment.checkpoint_every == 0:
+                save(iteration)
+            t_start = time.perf_counter()
+    except KeyboardInterrupt:
+        path = save(iteration)
+        log.warning("interrupted: saved iteration %d to %s (resume=%s)", iteration, path, run_dir)
+        raise
+    finally:
+        progress.close()
+        collector.shutdown()
+    save(iteration)
+
+    # --- evaluation and figures
+    results = {"iteration": iteration}
+    if cfg.experiment.eval_episodes:
+        results.update(
+            write_evaluation(
+                actor,
+                cfg,
+                run_dir,
+                episodes=cfg.experiment.eval_episodes,
+                seed=cfg.experiment.eval_seed,
+                device=device,
+                figures=cfg.experiment.figures,
+                gif=cfg.experiment.gif,
+            )
+        )
+        logger.log_metrics(
+            {f"eval/{k}": v for k, v in results.items() if isinstance(v, float)}, step=iteration
+        )
+    if cfg.experiment.figures and cfg.logger.backend == "csv":
+        from uav_marl import plotting
+
+        plotting.plot_episode_reward(run_dir, run_dir / "fig4_episode_reward.png")
+        plotting.plot_individual_rewards(run_dir, n_uavs, run_dir / "fig5_individual_rewards.png")
+    log.info("done: %s", run_dir)
+    return results
+
+
+register_configs()
+
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
+def main(dict_cfg: DictConfig) -> float:
+    """Hydra entry point; returns the final evaluation reward (for sweepers such as Optuna)."""
+    cfg: Config = OmegaConf.to_object(dict_cfg)
+    results = train(cfg, Path(HydraConfig.get().runtime.output_dir))
+    return float(results.get("episode_reward_mean", float("nan")))
+
+
+if __name__ == "__main__":
+    main()
