@@ -30,7 +30,7 @@ from tqdm.auto import tqdm
 
 from uav_marl.builders import make_env, make_loss, make_policy, resolve_device
 from uav_marl.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
-from uav_marl.config import Config, register_configs
+from uav_marl.config import AlgoConfig, Config, register_configs
 from uav_marl.evaluate import episode_metrics, write_evaluation
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
@@ -99,6 +99,57 @@ def restore_rng_state(env, state: dict) -> None:
         torch.cuda.set_rng_state_all(state["cuda"])
 
 
+LOSS_STATS = (
+    "loss_objective",
+    "loss_critic",
+    "loss_entropy",
+    "entropy",
+    "clip_fraction",
+    "kl_approx",
+    "value_clip_fraction",
+    "explained_variance",
+)
+
+
+def ppo_update(data, loss, optimizer, buffer, algo: AlgoConfig) -> dict[str, float]:
+    """One iteration's update: GAE, value-norm update, ``epochs`` x ``minibatches`` PPO steps.
+
+    Args:
+        data: the rollout ``[num_envs, steps_per_env]``.
+        buffer: an on-policy buffer sampling ``frames / minibatches`` without replacement.
+
+    Returns:
+        The loss terms and the gradient norm, averaged over the steps.
+    """
+    loss.compute_advantage(data, normalize=algo.normalize_advantage)
+    loss.update_value_norm(data)
+    buffer.empty()
+    buffer.extend(data.reshape(-1))
+    params = [p for group in optimizer.param_groups for p in group["params"]]
+    stats: dict[str, list[torch.Tensor]] = {}
+    for _ in range(algo.epochs):
+        for _ in range(algo.minibatches):
+            out = loss(buffer.sample())
+            total = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
+            optimizer.zero_grad(set_to_none=True)
+            total.backward()
+            grad_norm = torch.nn.utils.clip_grad_norm_(params, algo.max_grad_norm)
+            optimizer.step()
+            for key in LOSS_STATS:
+                stats.setdefault(key, []).append(out[key].detach())
+            stats.setdefault("grad_norm", []).append(grad_norm.detach())
+    return {k: float(torch.stack(v).mean()) for k, v in stats.items()}
+
+
+def make_buffer(frames_per_batch: int, minibatches: int, device) -> TensorDictReplayBuffer:
+    """On-policy buffer: one iteration's frames, sampled in minibatches without replacement."""
+    return TensorDictReplayBuffer(
+        storage=LazyTensorStorage(frames_per_batch, device=device),
+        sampler=SamplerWithoutReplacement(),
+        batch_size=frames_per_batch // minibatches,
+    )
+
+
 def train(cfg: Config, run_dir: Path) -> dict:
     """Run (or resume) one training run; returns the final evaluation metrics."""
     validate(cfg)
@@ -121,8 +172,9 @@ def train(cfg: Config, run_dir: Path) -> dict:
         cfg.model, obs_dim=obs_dim, n_agents=n_uavs, value_norm=cfg.algo.value_norm, device=device
     )
     loss = make_loss(cfg.algo, actor, critic)
-    params = list(actor.transformer.parameters())
-    optimizer = torch.optim.Adam(params, lr=cfg.algo.lr, eps=cfg.algo.adam_eps)
+    optimizer = torch.optim.Adam(
+        actor.transformer.parameters(), lr=cfg.algo.lr, eps=cfg.algo.adam_eps
+    )
     start = 0
     if checkpoint is not None:
         actor.transformer.load_state_dict(checkpoint["transformer"])
@@ -158,11 +210,7 @@ def train(cfg: Config, run_dir: Path) -> dict:
         device=device,
         auto_register_policy_transforms=False,
     )
-    buffer = TensorDictReplayBuffer(
-        storage=LazyTensorStorage(frames_per_batch, device=device),
-        sampler=SamplerWithoutReplacement(),
-        batch_size=frames_per_batch // cfg.algo.minibatches,
-    )
+    buffer = make_buffer(frames_per_batch, cfg.algo.minibatches, device)
     logger = make_logger(cfg, run_dir)
     if start == 0:
         logger.log_hparams(OmegaConf.to_container(OmegaConf.structured(cfg)))
@@ -180,31 +228,7 @@ def train(cfg: Config, run_dir: Path) -> dict:
         t_start = time.perf_counter()
         for data in collector:
             t_collected = time.perf_counter()
-            loss.compute_advantage(data, normalize=cfg.algo.normalize_advantage)
-            loss.update_value_norm(data)
-            buffer.empty()
-            buffer.extend(data.reshape(-1))
-            train_stats: dict[str, list[torch.Tensor]] = {}
-            for _ in range(cfg.algo.epochs):
-                for _ in range(cfg.algo.minibatches):
-                    out = loss(buffer.sample())
-                    total = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
-                    optimizer.zero_grad(set_to_none=True)
-                    total.backward()
-                    grad_norm = torch.nn.utils.clip_grad_norm_(params, cfg.algo.max_grad_norm)
-                    optimizer.step()
-                    for key in (
-                        "loss_objective",
-                        "loss_critic",
-                        "loss_entropy",
-                        "entropy",
-                        "clip_fraction",
-                        "kl_approx",
-                        "value_clip_fraction",
-                        "explained_variance",
-                    ):
-                        train_stats.setdefault(key, []).append(out[key].detach())
-                    train_stats.setdefault("grad_norm", []).append(grad_norm.detach())
+            train_stats = ppo_update(data, loss, optimizer, buffer, cfg.algo)
             collector.update_policy_weights_()
             iteration += 1
             t_done = time.perf_counter()
@@ -214,9 +238,7 @@ def train(cfg: Config, run_dir: Path) -> dict:
             metrics = {f"train/{k}": v for k, v in rollout.items() if not isinstance(v, list)}
             per_uav = rollout.get("episode_reward_per_uav", [])
             metrics.update({f"train/uav_{i}/episode_reward": r for i, r in enumerate(per_uav)})
-            metrics.update(
-                {f"loss/{k}": float(torch.stack(v).mean()) for k, v in train_stats.items()}
-            )
+            metrics.update({f"loss/{k}": v for k, v in train_stats.items()})
             metrics.update(
                 {
                     "time/fps": frames_per_batch / (t_done - t_start),

@@ -1,8 +1,9 @@
 """The UAV swarm environment, its reward terms and its network graph (no learning code)."""
 
+from uav_marl.envs.dynamics import ACTION_DIRECTIONS, N_ACTIONS
 from uav_marl.envs.graph import adjacency, connected_to_bs, hop_counts, reachability
 from uav_marl.envs.rewards import REWARD_TERMS, reward_terms
-from uav_marl.envs.swarm import ACTION_DIRECTIONS, N_ACTIONS, UavSwarmEnv
+from uav_marl.envs.swarm import UavSwarmEnv
 
 __all__ = [
     "ACTION_DIRECTIONS",

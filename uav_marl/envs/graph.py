@@ -11,6 +11,8 @@ whether an entry is zero matters).
 
 from __future__ import annotations
 
+import math
+
 import torch
 
 
@@ -43,6 +45,12 @@ def pairwise_distance(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return (a.unsqueeze(-2) - b.unsqueeze(-3)).norm(dim=-1)
 
 
+def adjacency_from_distances(node_dist: torch.Tensor, l_wave: float) -> torch.Tensor:
+    """``[*B, N, N]`` node distances -> bool adjacency (``< l_wave``, true diagonal)."""
+    eye = torch.eye(node_dist.shape[-1], dtype=torch.bool, device=node_dist.device)
+    return (node_dist < l_wave) | eye
+
+
 def adjacency(
     uav_pos: torch.Tensor, l_wave: float, bs_pos: torch.Tensor | None = None
 ) -> torch.Tensor:
@@ -57,21 +65,39 @@ def adjacency(
         ``[*B, n + 1, n + 1]`` bool, symmetric, with a true diagonal.
     """
     nodes = node_positions(uav_pos, bs_pos)
-    adj = pairwise_distance(nodes, nodes) < l_wave
-    eye = torch.eye(nodes.shape[-2], dtype=torch.bool, device=nodes.device)
-    return adj | eye
+    return adjacency_from_distances(pairwise_distance(nodes, nodes), l_wave)
 
 
-def _bool_matmul(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+def _square(reach: torch.Tensor) -> torch.Tensor:
     # 0/1 floats summed over at most a few thousand terms are exact in float32.
-    return (a.to(torch.float32) @ b.to(torch.float32)) > 0
+    return torch.matmul(reach, reach).clamp_(max=1.0)
+
+
+def transitive_closure(adj: torch.Tensor) -> torch.Tensor:
+    """Which node pairs are joined by some path: ``A^(N-1)``'s nonzero pattern.
+
+    ``ceil(log2(N - 1))`` squarings of a 0/1 float matrix (paths may pause on the diagonal,
+    so ``A^k`` for any ``k >= N - 1`` is the closure).
+
+    Args:
+        adj: ``[*B, N, N]`` bool adjacency with a true diagonal.
+
+    Returns:
+        ``[*B, N, N]`` bool.
+    """
+    reach = adj.to(torch.float32)
+    n_nodes = adj.shape[-1]
+    for _ in range(math.ceil(math.log2(n_nodes - 1)) if n_nodes > 2 else 0):
+        reach = _square(reach)
+    return reach > 0
 
 
 def reachability(adj: torch.Tensor, hops: int | None = None) -> torch.Tensor:
     """Which node pairs are joined by a path of at most ``hops`` links.
 
     This is the zero pattern of ``A^hops`` (``A`` has a true diagonal, so paths may pause).
-    Computed by binary exponentiation: ``O(log2(hops))`` boolean products.
+    ``hops >= N - 1`` (or None) is the full closure, :func:`transitive_closure`; smaller
+    bounds use binary exponentiation, ``O(log2(hops))`` boolean products.
 
     Args:
         adj: ``[*B, N, N]`` bool adjacency with a true diagonal.
@@ -84,15 +110,17 @@ def reachability(adj: torch.Tensor, hops: int | None = None) -> torch.Tensor:
     hops = n_nodes - 1 if hops is None else hops
     if hops < 0:
         raise ValueError(f"hops must be >= 0, got {hops}")
-    reach = torch.eye(n_nodes, dtype=torch.bool, device=adj.device).expand_as(adj)
-    power = adj
-    while hops:  # binary exponentiation: A^hops in O(log hops) boolean products
+    if hops >= n_nodes - 1:
+        return transitive_closure(adj)
+    eye = torch.eye(n_nodes, device=adj.device).expand(adj.shape)
+    reach, power = eye, adj.to(torch.float32)
+    while hops:
         if hops & 1:
-            reach = _bool_matmul(reach, power)
+            reach = torch.matmul(reach, power).clamp_(max=1.0)
         hops >>= 1
         if hops:
-            power = _bool_matmul(power, power)
-    return reach.contiguous()
+            power = _square(power)
+    return reach > 0
 
 
 def hop_counts(adj: torch.Tensor) -> torch.Tensor:

@@ -10,7 +10,12 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDict
 
-from uav_marl.envs.graph import adjacency, pairwise_distance, reachability
+from uav_marl.envs.graph import (
+    adjacency_from_distances,
+    node_positions,
+    pairwise_distance,
+    transitive_closure,
+)
 
 REWARD_TERMS = ("landmark", "separation", "connectivity", "base")
 
@@ -43,13 +48,16 @@ def separation_reward(uav_pos: torch.Tensor, at_bs: torch.Tensor, l_wave: float)
     Returns:
         ``[*B, n]``.
     """
-    n = uav_pos.shape[-2]
+    return _separation(pairwise_distance(uav_pos, uav_pos), at_bs, l_wave)
+
+
+def _separation(uav_dist: torch.Tensor, at_bs: torch.Tensor, l_wave: float) -> torch.Tensor:
+    """:func:`separation_reward` from the ``[*B, n, n]`` UAV-UAV distances."""
+    n = uav_dist.shape[-1]
     if n == 1:
-        return torch.zeros_like(uav_pos[..., 0])
-    dist = pairwise_distance(uav_pos, uav_pos)
-    eye = torch.eye(n, dtype=torch.bool, device=uav_pos.device)
-    dist = dist.masked_fill(eye, float("inf"))
-    d, neighbour = dist.min(dim=-1)  # [*B, n]
+        return torch.zeros_like(uav_dist[..., 0])
+    eye = torch.eye(n, dtype=torch.bool, device=uav_dist.device)
+    d, neighbour = uav_dist.masked_fill(eye, float("inf")).min(dim=-1)  # [*B, n]
     neighbour_at_bs = torch.gather(at_bs, -1, neighbour)
     gap = l_wave - d
     r = torch.where(neighbour_at_bs, gap.clamp(max=0.0), -gap.abs())
@@ -69,7 +77,7 @@ def connectivity_reward(adj: torch.Tensor) -> torch.Tensor:
         ``[*B]`` (shared by all UAVs).
     """
     n = adj.shape[-1] - 1
-    n_zero = (~reachability(adj, hops=n)).sum(dim=(-2, -1))
+    n_zero = (~transitive_closure(adj)).sum(dim=(-2, -1))  # A^n is the closure of n+1 nodes
     return -n_zero.to(torch.float32) / (n * (n + 1))
 
 
@@ -116,15 +124,17 @@ def reward_terms(
         ``connectivity`` and ``base``, each ``[*B, n]`` (shared terms broadcast to every UAV).
     """
     batch, n = uav_pos.shape[:-2], uav_pos.shape[-2]
-    at_bs = distance_to_bs(uav_pos, bs_pos) <= bs_radius
+    nodes = node_positions(uav_pos, bs_pos)  # the BS is node 0
+    node_dist = pairwise_distance(nodes, nodes)
+    at_bs = node_dist[..., 0, 1:] <= bs_radius
     shared_shape = (*batch, n)
     return TensorDict(
         {
             "landmark": landmark_reward(uav_pos, landmark_pos, visited)
             .unsqueeze(-1)
             .expand(shared_shape),
-            "separation": separation_reward(uav_pos, at_bs, l_wave),
-            "connectivity": connectivity_reward(adjacency(uav_pos, l_wave, bs_pos))
+            "separation": _separation(node_dist[..., 1:, 1:], at_bs, l_wave),
+            "connectivity": connectivity_reward(adjacency_from_distances(node_dist, l_wave))
             .unsqueeze(-1)
             .expand(shared_shape),
             "base": base_reward(at_bs),

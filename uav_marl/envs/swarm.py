@@ -16,12 +16,15 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, OneHot, Unbounded
 from torchrl.envs import EnvBase
 
-from uav_marl.envs.graph import pairwise_distance
-from uav_marl.envs.rewards import REWARD_TERMS, distance_to_bs, reward_terms
-
-N_ACTIONS = 5
-# MPE order: 0 none, 1 +x, 2 -x, 3 +y, 4 -y.
-ACTION_DIRECTIONS = ((0.0, 0.0), (1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0))
+from uav_marl.envs.dynamics import (
+    ACTION_DIRECTIONS,
+    N_ACTIONS,
+    integrate,
+    observation,
+    others_index,
+    within_reach,
+)
+from uav_marl.envs.rewards import REWARD_TERMS, reward_terms
 
 
 def _finite_number(name: str, value) -> float:
@@ -162,10 +165,8 @@ class UavSwarmEnv(EnvBase):
         self.obs_dim = 4 + 3 * m + 4 * (n - 1) + (n if self.agent_id else 0)
         dev = self.device
         self._directions = torch.tensor(ACTION_DIRECTIONS, device=dev)
-        # Flat indices of (i, j != i) in an [n, n] grid: "the others of i", in index order.
-        grid = torch.arange(n * n, device=dev).view(n, n)
-        self._others = grid[~torch.eye(n, dtype=torch.bool, device=dev)]
-        self._agent_ids = torch.eye(n, device=dev)
+        self._others = others_index(n, dev)
+        self._agent_ids = torch.eye(n, device=dev) if self.agent_id else None
         self._make_specs()
 
         batch = (self.num_envs,)
@@ -288,7 +289,7 @@ class UavSwarmEnv(EnvBase):
 
     def _newly_visited(self) -> torch.Tensor:
         """``[B, m]`` bool: landmarks within ``visit_radius`` of some UAV right now."""
-        return pairwise_distance(self._landmarks, self._pos).amin(dim=-1) <= self.visit_radius
+        return within_reach(self._landmarks, self._pos, self.visit_radius)
 
     def _actions_to_directions(self, action: torch.Tensor) -> torch.Tensor:
         """``[B, n]`` indices (or ``[B, n, 5]`` one-hot) -> ``[B, n, 2]`` unit directions."""
@@ -327,8 +328,14 @@ class UavSwarmEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         direction = self._actions_to_directions(tensordict.get(("agents", "action")))
-        self._vel = self._vel * self.velocity_decay + direction * (self.accel * self.dt)
-        self._pos = self._pos + self._vel * self.dt
+        self._pos, self._vel = integrate(
+            self._pos,
+            self._vel,
+            direction,
+            accel=self.accel,
+            velocity_decay=self.velocity_decay,
+            dt=self.dt,
+        )
         self._visited = self._visited | self._newly_visited()
         self._step_count = self._step_count + 1
 
@@ -352,21 +359,10 @@ class UavSwarmEnv(EnvBase):
         """Observation, state and metrics of the current state as an output TensorDict."""
         b, n = self.num_envs, self.n_uavs
         pos, vel = self._pos, self._vel
-        rel_landmarks = self._landmarks.unsqueeze(-3) - pos.unsqueeze(-2)  # [B, n, m, 2]
-        visited = self._visited.to(pos.dtype).unsqueeze(-2).expand(b, n, self.n_landmarks)
-        parts = [vel, pos, rel_landmarks.flatten(-2), visited]
-        if n > 1:
-            rel_pos = (pos.unsqueeze(-3) - pos.unsqueeze(-2)).flatten(-3, -2)[:, self._others]
-            rel_vel = (vel.unsqueeze(-3) - vel.unsqueeze(-2)).flatten(-3, -2)[:, self._others]
-            parts += [rel_pos.reshape(b, n, -1), rel_vel.reshape(b, n, -1)]
-        if self.agent_id:
-            parts.append(self._agent_ids.expand(b, n, n))
-        observation = torch.cat(parts, dim=-1)
-
-        at_bs = distance_to_bs(pos) <= self.bs_radius
+        obs = observation(pos, vel, self._landmarks, self._visited, self._others, self._agent_ids)
         agents = TensorDict(
             {
-                "observation": observation,
+                "observation": obs,
                 "position": pos,
                 "velocity": vel,
                 "reward_terms": terms.apply(lambda x: x.unsqueeze(-1).contiguous()),
@@ -381,7 +377,7 @@ class UavSwarmEnv(EnvBase):
                 "landmark_visited": self._visited,
                 "connected": terms["connectivity"][:, 0] == 0,
                 "coverage": self._visited.to(pos.dtype).mean(-1),
-                "n_flying": (~at_bs).sum(-1),
+                "n_flying": (terms["base"] != 0).sum(-1),  # R_b = -1 exactly when flying
             },
             batch_size=(b,),
             device=self.device,

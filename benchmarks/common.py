@@ -1,0 +1,80 @@
+"""Timing helpers shared by the benchmarks: repeated runs, median and spread, machine facts."""
+
+from __future__ import annotations
+
+import os
+import platform
+import resource
+import statistics
+import time
+from collections.abc import Callable
+
+import torch
+
+
+def measure(fn: Callable[[], object], *, repeats: int, warmup: int = 1) -> list[float]:
+    """Wall-clock seconds of ``repeats`` calls of ``fn`` after ``warmup`` untimed calls."""
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(repeats):
+        if torch.cuda.is_available():
+            torch.cuda.synchronize()
+        start = time.perf_counter()
+        fn()
+        if torch.cuda.is_available():
+            torch.cuda.synchronize()
+        times.append(time.perf_counter() - start)
+    return times
+
+
+def measure_interleaved(
+    fns: dict[str, Callable[[], object]], *, repeats: int, warmup: int = 1
+) -> dict[str, list[float]]:
+    """Like :func:`measure` for several functions, alternating them run by run, so that a
+    slow drift of the machine (other load, thermal) hits all of them alike: the ratios
+    between them are what these benchmarks report."""
+    for fn in fns.values():
+        for _ in range(warmup):
+            fn()
+    times: dict[str, list[float]] = {name: [] for name in fns}
+    for _ in range(repeats):
+        for name, fn in fns.items():
+            times[name] += measure(fn, repeats=1, warmup=0)
+    return times
+
+
+def rate(work: float, times: list[float]) -> tuple[float, float]:
+    """``(median, spread)`` of ``work / t``; spread = (max - min) / 2 of the rates."""
+    rates = [work / t for t in times]
+    return statistics.median(rates), (max(rates) - min(rates)) / 2
+
+
+def peak_rss_mb() -> float:
+    """Peak resident memory of this process so far, in MB (Linux reports KB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def machine() -> str:
+    import tensordict
+    import torchrl
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    gpu = torch.cuda.get_device_name(0) if torch.cuda.is_available() else "no GPU"
+    return (
+        f"{cpu}, {os.cpu_count()} cores, torch threads {torch.get_num_threads()}, {gpu}; "
+        f"python {platform.python_version()}, torch {torch.__version__}, "
+        f"torchrl {torchrl.__version__}, tensordict {tensordict.__version__}"
+    )
+
+
+def row(name: str, median: float, spread: float, unit: str) -> str:
+    return f"| {name} | {median:,.0f} | ±{spread:,.0f} | {unit} |"
+
+
+TABLE_HEADER = "| benchmark | median | spread | unit |\n|---|---:|---:|---|"
