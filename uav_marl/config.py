@@ -67,6 +67,7 @@ class AlgoConfig:
     max_grad_norm: float = 10.0
     epochs: int = 10
     minibatches: int = 1
+    chunk_frames: int = 3200  # gradient accumulation chunk (0: whole minibatch at once)
 
 
 @dataclass

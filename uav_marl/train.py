@@ -53,6 +53,7 @@ def validate(cfg: Config) -> None:
     at_least("experiment.torch_threads", cfg.experiment.torch_threads, 0)
     at_least("algo.epochs", cfg.algo.epochs, 1)
     at_least("algo.minibatches", cfg.algo.minibatches, 1)
+    at_least("algo.chunk_frames", cfg.algo.chunk_frames, 0)
     frames = cfg.collector.num_envs * cfg.collector.steps_per_env
     if frames % cfg.algo.minibatches:
         raise ValueError(
@@ -114,6 +115,11 @@ LOSS_STATS = (
 def ppo_update(data, loss, optimizer, buffer, algo: AlgoConfig) -> dict[str, float]:
     """One iteration's update: GAE, value-norm update, ``epochs`` x ``minibatches`` PPO steps.
 
+    Each minibatch's gradient is accumulated over chunks of at most ``algo.chunk_frames``
+    frames, each chunk's loss weighted by its share of the minibatch: the same step as one
+    pass over the whole minibatch (the losses are means), with a bounded peak memory and
+    activations that stay in the CPU caches.
+
     Args:
         data: the rollout ``[num_envs, steps_per_env]``.
         buffer: an on-policy buffer sampling ``frames / minibatches`` without replacement.
@@ -124,19 +130,26 @@ def ppo_update(data, loss, optimizer, buffer, algo: AlgoConfig) -> dict[str, flo
     loss.compute_advantage(data, normalize=algo.normalize_advantage)
     loss.update_value_norm(data)
     buffer.empty()
-    buffer.extend(data.reshape(-1))
+    buffer.extend(data.select(*loss.training_keys).reshape(-1))
     params = [p for group in optimizer.param_groups for p in group["params"]]
     stats: dict[str, list[torch.Tensor]] = {}
     for _ in range(algo.epochs):
         for _ in range(algo.minibatches):
-            out = loss(buffer.sample())
-            total = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
+            batch = buffer.sample()
+            chunks = batch.split(algo.chunk_frames) if algo.chunk_frames else (batch,)
             optimizer.zero_grad(set_to_none=True)
-            total.backward()
+            step_stats = dict.fromkeys(LOSS_STATS, 0.0)
+            for chunk in chunks:
+                share = chunk.numel() / batch.numel()
+                out = loss(chunk)
+                total = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
+                (total * share).backward()
+                for key in LOSS_STATS:
+                    step_stats[key] = step_stats[key] + out[key].detach().float() * share
             grad_norm = torch.nn.utils.clip_grad_norm_(params, algo.max_grad_norm)
             optimizer.step()
-            for key in LOSS_STATS:
-                stats.setdefault(key, []).append(out[key].detach())
+            for key, value in step_stats.items():
+                stats.setdefault(key, []).append(value)
             stats.setdefault("grad_norm", []).append(grad_norm.detach())
     return {k: float(torch.stack(v).mean()) for k, v in stats.items()}
 

@@ -14,3 +14,7 @@ adam_eps: 1.0e-5
 max_grad_norm: 10.0
 epochs: 10
 minibatches: 1
+# Speed only, same update: each minibatch's gradient is accumulated over chunks of at most
+# chunk_frames frames (0 = one pass): on a 2-core CPU 3200 frames per chunk runs an epoch
+# of 25,600 frames ~1.6x faster than one pass, at 0.7 GB instead of 2 GB peak.
+chunk_frames: 3200

@@ -170,3 +170,14 @@ def test_tiny_learning_problem_improves_well_beyond_the_untrained_policy():
             optimizer.step()
     after = greedy_return()
     assert after > before + 0.3 * abs(before), (before, after)
+
+
+def test_critic_loss_reuses_the_actor_pass_without_changing_it():
+    env, actor, critic, loss = setup()
+    data = collect(env, actor)
+    loss.compute_advantage(data)
+    loss.update_value_norm(data)
+    flat = data.reshape(-1)
+    shared = loss(flat)["loss_critic"]  # encoder values taken from the actor's pass
+    separate, _, _ = loss.loss_critic(flat.clone())  # the critic runs on its own
+    assert torch.allclose(shared, separate.mean(), rtol=1e-4, atol=1e-6)

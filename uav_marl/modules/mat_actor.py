@@ -114,17 +114,22 @@ class MATActor(_MATModule):
         """Teacher-forced distribution of every agent from the actions stored in ``tensordict``.
 
         Returns:
-            ``Categorical`` with ``logits [*B, n, A]`` in agent order.
+            ``Categorical`` with ``logits [*B, n, A]`` in agent order. The same pass runs the
+            encoder, so the distribution carries the raw (normalised-space) values
+            ``[*B, n, 1]`` as ``dist.encoder_value``: ``MATPPOLoss`` reuses them for the
+            critic loss instead of running the encoder a second time.
         """
         obs = tensordict.get(self.observation_key)
         action = tensordict.get(self.action_key)
         order = self._order(tensordict)
         if order is not None:
             obs, action = _permute(obs, order), _permute(action, order)
-        logits, _ = self.transformer(obs, action)
+        logits, value = self.transformer(obs, action)
         if order is not None:
-            logits = _unpermute(logits, order)
-        return Categorical(logits=logits)
+            logits, value = _unpermute(logits, order), _unpermute(value, order)
+        dist = Categorical(logits=logits)
+        dist.encoder_value = value
+        return dist
 
 
 class MATCritic(_MATModule):

@@ -30,6 +30,8 @@ from torchrl.objectives.value.functional import vec_generalized_advantage_estima
 
 from uav_marl.modules.mat_actor import MATActor, MATCritic
 
+_ENCODER_VALUE = "_mat_encoder_value"
+
 
 def _as_tuple(key: NestedKey) -> tuple[str, ...]:
     return (key,) if isinstance(key, str) else tuple(key)
@@ -144,6 +146,31 @@ class MATPPOLoss(ClipPPOLoss):
         data.set(keys.advantage, advantage)
         return data
 
+    def _log_weight(self, tensordict: TensorDictBase, adv_shape: torch.Size):
+        # The actor's teacher-forced pass already ran the shared encoder: keep its values for
+        # loss_critic (ClipPPOLoss.forward hands both the same shallow copy of the batch).
+        out = super()._log_weight(tensordict, adv_shape)
+        value = getattr(out[1], "encoder_value", None)
+        if value is not None and self.critic_network.transformer is self.actor_network.transformer:
+            tensordict.set(_ENCODER_VALUE, value)
+        return out
+
+    @property
+    def training_keys(self) -> list[NestedKey]:
+        """The entries of a rollout that the loss reads (after :meth:`compute_advantage`):
+        keep only these in the minibatch buffer."""
+        keys = self.tensor_keys
+        inputs = [*self.actor_network.in_keys, *self.critic_network.in_keys]
+        wanted = [
+            *inputs,
+            keys.action,
+            keys.sample_log_prob,
+            keys.advantage,
+            keys.value_target,
+            keys.value,
+        ]
+        return list(dict.fromkeys(wanted))
+
     @torch.no_grad()
     def update_value_norm(self, data: TensorDictBase) -> None:
         """Feed this iteration's returns (``value_target``) to the value normaliser."""
@@ -158,11 +185,13 @@ class MATPPOLoss(ClipPPOLoss):
         """
         target = self._to_normalised(tensordict.get(self.tensor_keys.value_target))
         old_value = self._to_normalised(tensordict.get(self.tensor_keys.value, None))
-        value = self._to_normalised(
-            self.critic_network(tensordict.select(*self.critic_network.in_keys)).get(
-                self.tensor_keys.value
+        value = tensordict.get(_ENCODER_VALUE, None)  # raw head output = normalised space
+        if value is None:
+            value = self._to_normalised(
+                self.critic_network(tensordict.select(*self.critic_network.in_keys)).get(
+                    self.tensor_keys.value
+                )
             )
-        )
         loss = F.huber_loss(value, target, delta=self.huber_delta, reduction="none")
         clip_fraction = None
         if self.clip_value:

@@ -1,0 +1,128 @@
+"""MAT policy speed: sampling, collection with the env, and one PPO epoch.
+
+``python -m benchmarks.policy_throughput [--envs 256 4096] [--uavs 6]``
+
+- sampling env-steps/s of ``MATActor`` (encoder + autoregressive decoding with cached keys
+  and values) against the naive decoding that reruns the whole decoder for every agent
+  (what the original code does), measured alternately in the same run;
+- collection frames/s: TorchRL ``Collector`` over ``UavSwarmEnv`` with MAT as policy;
+- PPO epoch seconds for 25,600 frames (one minibatch, as the authors' MPE setting).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import torch
+from tensordict import TensorDict
+from torchrl.collectors import Collector
+
+from benchmarks.common import TABLE_HEADER, machine, measure, measure_interleaved, rate, row
+from uav_marl.config import AlgoConfig, EnvConfig, ModelConfig
+from uav_marl.envs import UavSwarmEnv
+from uav_marl.modules import MATActor, MultiAgentTransformer
+from uav_marl.train import make_buffer, ppo_update
+
+CPU = torch.device("cpu")
+
+
+@torch.no_grad()
+def naive_sample(mat: MultiAgentTransformer, obs: torch.Tensor) -> torch.Tensor:
+    """Decoding without a cache: the full decoder runs once per agent (n passes of n)."""
+    _, rep = mat.encode(obs)
+    action = torch.zeros(obs.shape[:-1], dtype=torch.long)
+    for i in range(mat.n_agents):
+        logits = mat.decode(rep, action)[..., i, :]
+        action[..., i] = torch.multinomial(logits.softmax(-1), 1).squeeze(-1)
+    return action
+
+
+def sampling(num_envs: int, n_uavs: int, repeats: int) -> dict[str, tuple[float, float]]:
+    obs_dim = UavSwarmEnv(n_uavs=n_uavs).obs_dim
+    mat = MultiAgentTransformer(obs_dim, 5, n_uavs)
+    actor = MATActor(mat)
+    td = TensorDict({("agents", "observation"): torch.randn(num_envs, n_uavs, obs_dim)}, [num_envs])
+    with torch.no_grad():
+        times = measure_interleaved(
+            {
+                "cached": lambda: actor(td),
+                "naive": lambda: naive_sample(mat, td["agents", "observation"]),
+            },
+            repeats=repeats,
+        )
+    return {k: rate(num_envs, v) for k, v in times.items()}
+
+
+def make_setup(num_envs: int, n_uavs: int, seed: int = 0):
+    from uav_marl.builders import make_env, make_loss, make_policy
+
+    env = make_env(
+        EnvConfig(n_uavs=n_uavs), ModelConfig(), num_envs=num_envs, device=CPU, seed=seed
+    )
+    actor, critic = make_policy(
+        ModelConfig(), obs_dim=env.base_env.obs_dim, n_agents=n_uavs, value_norm=True, device=CPU
+    )
+    return env, actor, make_loss(AlgoConfig(), actor, critic)
+
+
+def collection(num_envs: int, n_uavs: int, steps: int, repeats: int) -> tuple[float, float]:
+    env, actor, _ = make_setup(num_envs, n_uavs)
+    collector = Collector(
+        env,
+        actor,
+        frames_per_batch=num_envs * steps,
+        total_frames=-1,
+        auto_register_policy_transforms=False,
+    )
+    batches = iter(collector)
+    result = rate(num_envs * steps, measure(lambda: next(batches), repeats=repeats))
+    collector.shutdown()
+    return result
+
+
+def ppo_epoch(num_envs: int, n_uavs: int, steps: int, repeats: int) -> tuple[float, float]:
+    env, actor, loss = make_setup(num_envs, n_uavs)
+    with torch.no_grad():
+        data = env.rollout(steps, actor, break_when_any_done=False)
+    algo = AlgoConfig(epochs=1, minibatches=1)
+    optimizer = torch.optim.Adam(actor.transformer.parameters(), lr=algo.lr)
+    buffer = make_buffer(num_envs * steps, 1, CPU)
+    times = measure(
+        lambda: ppo_update(data.clone(), loss, optimizer, buffer, algo), repeats=repeats
+    )
+    return sorted(times)[len(times) // 2], (max(times) - min(times)) / 2
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--envs", type=int, nargs="+", default=[256, 4096])
+    parser.add_argument("--uavs", type=int, nargs="+", default=[6])
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args(argv)
+    print(machine())
+    print(TABLE_HEADER)
+    for n in args.uavs:
+        for b in args.envs:
+            r = sampling(b, n, args.repeats)
+            print(row(f"MAT sampling (KV cache), {b} envs, n={n}", *r["cached"], "env-steps/s"))
+            print(
+                row(
+                    f"MAT sampling (decoder rerun per agent), {b} envs, n={n}",
+                    *r["naive"],
+                    "env-steps/s",
+                )
+            )
+            speedup = r["cached"][0] / r["naive"][0]
+            print(f"| speed-up of the cache, {b} envs, n={n} | {speedup:.2f} | | |")
+        c = collection(256, n, 100, max(2, args.repeats // 2))
+        print(
+            row(f"collection (Collector, env + MAT), 256 envs x 100 steps, n={n}", *c, "frames/s")
+        )
+        median, spread = ppo_epoch(256, n, 100, max(2, args.repeats // 2))
+        print(
+            f"| PPO epoch, 25,600 frames, 1 minibatch, n={n} | {median:.2f} | ±{spread:.2f} | s |"
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,111 @@
+"""Whole-iteration training speed at the paper's iteration size, as ``uav-marl-train`` runs it.
+
+``python -m benchmarks.train_throughput [--envs 256] [--steps 100] [--uavs 6] [--iterations 3]``
+
+Per iteration: TorchRL ``Collector`` over ``UavSwarmEnv`` with ``MATActor`` (``--envs`` x
+``--steps`` frames), then ``train.ppo_update`` (GAE, value norm, 10 epochs x 1 minibatch,
+gradient accumulated over ``chunk_frames`` chunks). Prints frames/s of the whole iteration,
+the collection / update split, the peak memory, and the time 5,000 such iterations take.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import torch
+from torchrl.collectors import Collector
+
+from benchmarks.common import TABLE_HEADER, machine, peak_rss_mb, row
+from uav_marl.builders import make_env, make_loss, make_policy, resolve_device
+from uav_marl.config import AlgoConfig, EnvConfig, ModelConfig
+from uav_marl.train import make_buffer, ppo_update
+
+
+def bench(
+    num_envs: int, steps: int, n_uavs: int, iterations: int, algo: AlgoConfig, device: torch.device
+) -> dict[str, list[float]]:
+    torch.manual_seed(0)
+    env_cfg, model_cfg = EnvConfig(n_uavs=n_uavs, max_steps=steps), ModelConfig()
+    env = make_env(env_cfg, model_cfg, num_envs=num_envs, device=device, seed=0)
+    actor, critic = make_policy(
+        model_cfg, obs_dim=env.base_env.obs_dim, n_agents=n_uavs, value_norm=True, device=device
+    )
+    loss = make_loss(algo, actor, critic)
+    optimizer = torch.optim.Adam(actor.transformer.parameters(), lr=algo.lr, eps=algo.adam_eps)
+    frames = num_envs * steps
+    buffer = make_buffer(frames, algo.minibatches, device)
+    collector = Collector(
+        env,
+        actor,
+        frames_per_batch=frames,
+        total_frames=frames * (iterations + 1),
+        device=device,
+        auto_register_policy_transforms=False,
+    )
+    times: dict[str, list[float]] = {"collect": [], "update": [], "total": []}
+    start = time.perf_counter()
+    for i, data in enumerate(collector):
+        collected = time.perf_counter()
+        ppo_update(data, loss, optimizer, buffer, algo)
+        collector.update_policy_weights_()
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+        done = time.perf_counter()
+        if i > 0:  # the first iteration warms up allocators and kernels
+            times["collect"].append(collected - start)
+            times["update"].append(done - collected)
+            times["total"].append(done - start)
+        start = time.perf_counter()
+    collector.shutdown()
+    return times
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--envs", type=int, nargs="+", default=[256])
+    parser.add_argument("--steps", type=int, default=100)
+    parser.add_argument("--uavs", type=int, nargs="+", default=[6])
+    parser.add_argument("--iterations", type=int, default=3)
+    parser.add_argument("--chunk-frames", type=int, default=AlgoConfig.chunk_frames)
+    parser.add_argument("--device", default="auto")
+    args = parser.parse_args(argv)
+    device = resolve_device(args.device)
+    algo = AlgoConfig(chunk_frames=args.chunk_frames)
+    print(machine())
+    print(TABLE_HEADER)
+    for n in args.uavs:
+        for b in args.envs:
+            t = bench(b, args.steps, n, args.iterations, algo, device)
+            frames = b * args.steps
+            fps = [frames / x for x in t["total"]]
+            label = f"{b} envs x {args.steps} steps, n={n}, {algo.epochs} epochs"
+            print(
+                row(
+                    f"whole iteration, {label}",
+                    statistics.median(fps),
+                    (max(fps) - min(fps)) / 2,
+                    "frames/s",
+                )
+            )
+            collect = [frames / x for x in t["collect"]]
+            print(
+                row(
+                    f"  collection, {label}",
+                    statistics.median(collect),
+                    (max(collect) - min(collect)) / 2,
+                    "frames/s",
+                )
+            )
+            update = statistics.median(t["update"])
+            print(f"|   update (GAE + PPO epochs), {label} | {update:.2f} | | s/iteration |")
+            total = statistics.median(t["total"])
+            print(f"|   5,000 iterations, {label} | {5000 * total / 3600:.1f} | | hours |")
+    print(f"| peak memory (RSS) of this process | {peak_rss_mb():,.0f} | | MB |")
+    if device.type == "cuda":
+        print(f"| peak CUDA memory | {torch.cuda.max_memory_allocated() / 2**20:,.0f} | | MB |")
+
+
+if __name__ == "__main__":
+    main()
