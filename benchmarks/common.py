@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import os
 import platform
 import resource
@@ -78,3 +79,12 @@ def row(name: str, median: float, spread: float, unit: str) -> str:
 
 
 TABLE_HEADER = "| benchmark | median | spread | unit |\n|---|---:|---:|---|"
+
+
+def grid_arguments(description: str, argv=None) -> argparse.Namespace:
+    """``--envs``, ``--uavs``, ``--repeats``: the grid every benchmark script sweeps."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--envs", type=int, nargs="+", default=[256, 4096])
+    parser.add_argument("--uavs", type=int, nargs="+", default=[6])
+    parser.add_argument("--repeats", type=int, default=5)
+    return parser.parse_args(argv)

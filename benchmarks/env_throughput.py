@@ -8,11 +8,16 @@ pre-drawn actions for fewer steps than an episode (no resets on either side).
 
 from __future__ import annotations
 
-import argparse
-
 import torch
 
-from benchmarks.common import TABLE_HEADER, machine, measure_interleaved, rate, row
+from benchmarks.common import (
+    TABLE_HEADER,
+    grid_arguments,
+    machine,
+    measure_interleaved,
+    rate,
+    row,
+)
 from uav_marl.envs import REWARD_TERMS, UavSwarmEnv, reward_terms
 from uav_marl.envs.dynamics import integrate, observation, others_index, within_reach
 
@@ -65,10 +70,12 @@ def raw_loop(env: UavSwarmEnv, actions: torch.Tensor):
     return run
 
 
-def bench(num_envs: int, n_uavs: int, repeats: int, device: str = "cpu") -> dict[str, tuple]:
+def bench(
+    num_envs: int, n_uavs: int, repeats: int, steps: int = STEPS, device: str = "cpu"
+) -> dict[str, tuple]:
     env = UavSwarmEnv(num_envs=num_envs, n_uavs=n_uavs, accel=5.0, seed=0, device=device)
-    actions = torch.randint(0, 5, (STEPS, num_envs, n_uavs), device=env.device)
-    work = num_envs * STEPS
+    actions = torch.randint(0, 5, (steps, num_envs, n_uavs), device=env.device)
+    work = num_envs * steps
     times = measure_interleaved(
         {"torchrl": torchrl_loop(env, actions), "raw": raw_loop(env, actions)}, repeats=repeats
     )
@@ -76,20 +83,24 @@ def bench(num_envs: int, n_uavs: int, repeats: int, device: str = "cpu") -> dict
     return {"torchrl": torchrl, "raw": raw, "ratio": torchrl[0] / raw[0]}
 
 
+def report(num_envs: int, n_uavs: int, repeats: int, steps: int = STEPS) -> list[str]:
+    """The table rows of :func:`bench`: both rates and their ratio."""
+    r = bench(num_envs, n_uavs, repeats, steps=steps)
+    label = f"{num_envs} envs, n={n_uavs}"
+    return [
+        row(f"env step, TorchRL API, {label}", *r["torchrl"], "env-steps/s"),
+        row(f"env step, raw tensors, {label}", *r["raw"], "env-steps/s"),
+        f"| ratio TorchRL / raw, {label} | {r['ratio']:.2f} | | |",
+    ]
+
+
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--envs", type=int, nargs="+", default=[256, 4096])
-    parser.add_argument("--uavs", type=int, nargs="+", default=[6])
-    parser.add_argument("--repeats", type=int, default=5)
-    args = parser.parse_args(argv)
+    args = grid_arguments(__doc__, argv)
     print(machine())
     print(TABLE_HEADER)
     for n in args.uavs:
         for b in args.envs:
-            r = bench(b, n, args.repeats)
-            print(row(f"env step, TorchRL API, {b} envs, n={n}", *r["torchrl"], "env-steps/s"))
-            print(row(f"env step, raw tensors, {b} envs, n={n}", *r["raw"], "env-steps/s"))
-            print(f"| ratio TorchRL / raw, {b} envs, n={n} | {r['ratio']:.2f} | | |")
+            print("\n".join(report(b, n, args.repeats)))
 
 
 if __name__ == "__main__":

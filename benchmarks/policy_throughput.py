@@ -11,13 +11,19 @@
 
 from __future__ import annotations
 
-import argparse
-
 import torch
 from tensordict import TensorDict
 from torchrl.collectors import Collector
 
-from benchmarks.common import TABLE_HEADER, machine, measure, measure_interleaved, rate, row
+from benchmarks.common import (
+    TABLE_HEADER,
+    grid_arguments,
+    machine,
+    measure,
+    measure_interleaved,
+    rate,
+    row,
+)
 from uav_marl.config import AlgoConfig, EnvConfig, ModelConfig
 from uav_marl.envs import UavSwarmEnv
 from uav_marl.modules import MATActor, MultiAgentTransformer
@@ -37,19 +43,20 @@ def naive_sample(mat: MultiAgentTransformer, obs: torch.Tensor) -> torch.Tensor:
     return action
 
 
-def sampling(num_envs: int, n_uavs: int, repeats: int) -> dict[str, tuple[float, float]]:
+def sampling(
+    num_envs: int, n_uavs: int, repeats: int, naive: bool = True
+) -> dict[str, tuple[float, float]]:
+    """Env-steps/s of cached sampling (and of the naive decoder rerun when ``naive``)."""
     obs_dim = UavSwarmEnv(n_uavs=n_uavs).obs_dim
     mat = MultiAgentTransformer(obs_dim, 5, n_uavs)
     actor = MATActor(mat)
-    td = TensorDict({("agents", "observation"): torch.randn(num_envs, n_uavs, obs_dim)}, [num_envs])
+    obs = torch.randn(num_envs, n_uavs, obs_dim)
+    td = TensorDict({("agents", "observation"): obs}, [num_envs])
+    fns = {"cached": lambda: actor(td)}
+    if naive:
+        fns["naive"] = lambda: naive_sample(mat, obs)
     with torch.no_grad():
-        times = measure_interleaved(
-            {
-                "cached": lambda: actor(td),
-                "naive": lambda: naive_sample(mat, td["agents", "observation"]),
-            },
-            repeats=repeats,
-        )
+        times = measure_interleaved(fns, repeats=repeats)
     return {k: rate(num_envs, v) for k, v in times.items()}
 
 
@@ -93,35 +100,38 @@ def ppo_epoch(num_envs: int, n_uavs: int, steps: int, repeats: int) -> tuple[flo
     return sorted(times)[len(times) // 2], (max(times) - min(times)) / 2
 
 
+def sampling_report(num_envs: int, n_uavs: int, repeats: int, naive: bool = True) -> list[str]:
+    r = sampling(num_envs, n_uavs, repeats, naive=naive)
+    label = f"{num_envs} envs, n={n_uavs}"
+    rows = [row(f"MAT sampling (KV cache), {label}", *r["cached"], "env-steps/s")]
+    if naive:
+        speedup = r["cached"][0] / r["naive"][0]
+        rows += [
+            row(f"MAT sampling (decoder rerun per agent), {label}", *r["naive"], "env-steps/s"),
+            f"| speed-up of the KV cache, {label} | {speedup:.2f} | | |",
+        ]
+    return rows
+
+
+def collection_report(n_uavs: int, steps: int, repeats: int) -> str:
+    c = collection(256, n_uavs, steps, repeats)
+    return row(f"collection (Collector, env + MAT), 256 envs, n={n_uavs}", *c, "frames/s")
+
+
+def epoch_report(n_uavs: int, repeats: int) -> str:
+    median, spread = ppo_epoch(256, n_uavs, 100, repeats)
+    return f"| PPO epoch, 25,600 frames, n={n_uavs} | {median:.2f} | ±{spread:.2f} | s |"
+
+
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--envs", type=int, nargs="+", default=[256, 4096])
-    parser.add_argument("--uavs", type=int, nargs="+", default=[6])
-    parser.add_argument("--repeats", type=int, default=5)
-    args = parser.parse_args(argv)
+    args = grid_arguments(__doc__, argv)
     print(machine())
     print(TABLE_HEADER)
     for n in args.uavs:
         for b in args.envs:
-            r = sampling(b, n, args.repeats)
-            print(row(f"MAT sampling (KV cache), {b} envs, n={n}", *r["cached"], "env-steps/s"))
-            print(
-                row(
-                    f"MAT sampling (decoder rerun per agent), {b} envs, n={n}",
-                    *r["naive"],
-                    "env-steps/s",
-                )
-            )
-            speedup = r["cached"][0] / r["naive"][0]
-            print(f"| speed-up of the cache, {b} envs, n={n} | {speedup:.2f} | | |")
-        c = collection(256, n, 100, max(2, args.repeats // 2))
-        print(
-            row(f"collection (Collector, env + MAT), 256 envs x 100 steps, n={n}", *c, "frames/s")
-        )
-        median, spread = ppo_epoch(256, n, 100, max(2, args.repeats // 2))
-        print(
-            f"| PPO epoch, 25,600 frames, 1 minibatch, n={n} | {median:.2f} | ±{spread:.2f} | s |"
-        )
+            print("\n".join(sampling_report(b, n, args.repeats)))
+        print(collection_report(n, 100, max(2, args.repeats // 2)))
+        print(epoch_report(n, max(2, args.repeats // 2)))
 
 
 if __name__ == "__main__":

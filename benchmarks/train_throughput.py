@@ -62,6 +62,29 @@ def bench(
     return times
 
 
+def report(
+    num_envs: int, steps: int, n_uavs: int, iterations: int, algo: AlgoConfig, device: torch.device
+) -> list[str]:
+    """Table rows of :func:`bench`: whole iteration, collection, update, 5,000 iterations."""
+    t = bench(num_envs, steps, n_uavs, iterations, algo, device)
+    frames = num_envs * steps
+    label = f"{num_envs} envs x {steps} steps, n={n_uavs}, {algo.epochs} epochs"
+
+    def fps_row(name: str, seconds: list[float]) -> str:
+        fps = [frames / x for x in seconds]
+        return row(
+            f"{name}, {label}", statistics.median(fps), (max(fps) - min(fps)) / 2, "frames/s"
+        )
+
+    total = statistics.median(t["total"])
+    return [
+        fps_row("whole iteration (collect + GAE + PPO)", t["total"]),
+        fps_row("  collection", t["collect"]),
+        f"|   update (GAE + PPO epochs), {label} | {statistics.median(t['update']):.2f} | | s |",
+        f"|   5,000 iterations, {label} | {5000 * total / 3600:.1f} | | hours |",
+    ]
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--envs", type=int, nargs="+", default=[256])
@@ -77,31 +100,7 @@ def main(argv=None) -> None:
     print(TABLE_HEADER)
     for n in args.uavs:
         for b in args.envs:
-            t = bench(b, args.steps, n, args.iterations, algo, device)
-            frames = b * args.steps
-            fps = [frames / x for x in t["total"]]
-            label = f"{b} envs x {args.steps} steps, n={n}, {algo.epochs} epochs"
-            print(
-                row(
-                    f"whole iteration, {label}",
-                    statistics.median(fps),
-                    (max(fps) - min(fps)) / 2,
-                    "frames/s",
-                )
-            )
-            collect = [frames / x for x in t["collect"]]
-            print(
-                row(
-                    f"  collection, {label}",
-                    statistics.median(collect),
-                    (max(collect) - min(collect)) / 2,
-                    "frames/s",
-                )
-            )
-            update = statistics.median(t["update"])
-            print(f"|   update (GAE + PPO epochs), {label} | {update:.2f} | | s/iteration |")
-            total = statistics.median(t["total"])
-            print(f"|   5,000 iterations, {label} | {5000 * total / 3600:.1f} | | hours |")
+            print("\n".join(report(b, args.steps, n, args.iterations, algo, device)))
     print(f"| peak memory (RSS) of this process | {peak_rss_mb():,.0f} | | MB |")
     if device.type == "cuda":
         print(f"| peak CUDA memory | {torch.cuda.max_memory_allocated() / 2**20:,.0f} | | MB |")

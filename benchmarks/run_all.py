@@ -1,0 +1,55 @@
+"""Every benchmark in one table: ``python -m benchmarks.run_all [--quick]``.
+
+Rows: env step (TorchRL API vs the raw-tensor loop of the same maths, with their ratio),
+MAT sampling (KV cache vs rerunning the decoder per agent, with the speed-up), collection
+with MAT in the loop, one PPO epoch on 25,600 frames, and the whole training iteration at
+the paper's size (256 envs x 100 steps, 10 epochs). Scaling: n = 6, 12, 24, 48 UAVs (m = 2)
+and 256 / 1024 / 4096 envs. Medians of repeated runs with half the min-max spread; ratios
+come from runs interleaved in the same process. ``--quick`` trims the grid for a fast look.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import torch
+
+from benchmarks import env_throughput, policy_throughput, train_throughput
+from benchmarks.common import TABLE_HEADER, machine, peak_rss_mb
+from uav_marl.config import AlgoConfig
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="n = 6, 12 and 256 / 4096 envs only")
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args(argv)
+    uavs = [6, 12] if args.quick else [6, 12, 24, 48]
+    envs = [256, 4096] if args.quick else [256, 1024, 4096]
+    started = time.perf_counter()
+    print(machine())
+    print()
+    print(TABLE_HEADER)
+
+    def repeats(n: int) -> int:  # big swarms: fewer repeats, same table
+        return args.repeats if n <= 12 else 3
+
+    for n in uavs:
+        for b in envs:
+            print("\n".join(env_throughput.report(b, n, repeats(n), steps=50 if n <= 12 else 10)))
+    for n in uavs:
+        for b in envs:
+            # The naive decoder rerun costs O(n^2) positions: too slow to time beyond n = 12.
+            print("\n".join(policy_throughput.sampling_report(b, n, repeats(n), naive=n <= 12)))
+    for n in uavs:
+        print(policy_throughput.collection_report(n, 100 if n <= 12 else 20, 3))
+    for n in uavs:
+        print(policy_throughput.epoch_report(n, 3 if n <= 12 else 2))
+    print("\n".join(train_throughput.report(256, 100, 6, 3, AlgoConfig(), torch.device("cpu"))))
+    print(f"| peak memory (RSS), whole run | {peak_rss_mb():,.0f} | | MB |")
+    print(f"\n(benchmarks took {time.perf_counter() - started:.0f} s)")
+
+
+if __name__ == "__main__":
+    main()
