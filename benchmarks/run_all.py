@@ -1,9 +1,9 @@
 """Every benchmark in one table: ``python -m benchmarks.run_all [--quick]``.
 
-Rows: env step (TorchRL API vs the raw-tensor loop of the same maths, with their ratio),
+Rows: the whole training iteration at the paper's size (256 envs x 100 steps, 10 epochs) and
+its peak memory, env step (TorchRL API vs the raw-tensor loop of the same maths, with their ratio),
 MAT sampling (KV cache vs rerunning the decoder per agent, with the speed-up), collection
-with MAT in the loop, one PPO epoch on 25,600 frames, and the whole training iteration at
-the paper's size (256 envs x 100 steps, 10 epochs). Scaling: n = 6, 12, 24, 48 UAVs (m = 2)
+with MAT in the loop and one PPO epoch on 25,600 frames. Scaling: n = 6, 12, 24, 48 UAVs (m = 2)
 and 256 / 1024 / 4096 envs. Medians of repeated runs with half the min-max spread; ratios
 come from runs interleaved in the same process. ``--quick`` trims the grid for a fast look.
 """
@@ -32,6 +32,10 @@ def main(argv=None) -> None:
     print()
     print(TABLE_HEADER)
 
+    # The paper-size iteration first, so that the peak memory read right after it is its own.
+    print("\n".join(train_throughput.report(256, 100, 6, 3, AlgoConfig(), torch.device("cpu"))))
+    print(f"| peak memory (RSS) after the paper-size iteration | {peak_rss_mb():,.0f} | | MB |")
+
     def repeats(n: int) -> int:  # big swarms: fewer repeats, same table
         return args.repeats if n <= 12 else 3
 
@@ -46,8 +50,6 @@ def main(argv=None) -> None:
         print(policy_throughput.collection_report(n, 100 if n <= 12 else 20, 3))
     for n in uavs:
         print(policy_throughput.epoch_report(n, 3 if n <= 12 else 2))
-    print("\n".join(train_throughput.report(256, 100, 6, 3, AlgoConfig(), torch.device("cpu"))))
-    print(f"| peak memory (RSS), whole run | {peak_rss_mb():,.0f} | | MB |")
     print(f"\n(benchmarks took {time.perf_counter() - started:.0f} s)")
 
 

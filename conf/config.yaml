@@ -19,3 +19,7 @@ hydra:
     subdir: ${hydra.job.num}_${hydra.job.override_dirname}
   job:
     chdir: false
+  job_logging:  # per-iteration lines go to <run_dir>/train.log; the console has the tqdm bar
+    handlers:
+      console:
+        level: WARNING

@@ -42,7 +42,7 @@ def run_episodes(
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         reset = env.reset()
         data = env.rollout(cfg.env.max_steps, actor, tensordict=reset, auto_reset=False)
-    metrics = episode_metrics(data, final_only=True)
+    metrics = episode_metrics(data)
     first = data[0]
     episode = {
         "position": torch.cat(
@@ -62,9 +62,7 @@ def run_episodes(
     return metrics, episode
 
 
-def episode_metrics(
-    data: TensorDictBase, final_only: bool = False
-) -> dict[str, float | list[float]]:
+def episode_metrics(data: TensorDictBase) -> dict[str, float | list[float]]:
     """Scalar metrics of a rollout ``[B, T]``.
 
     ``episode_reward_mean``: return of finished episodes averaged over episodes and UAVs (the
@@ -74,9 +72,6 @@ def episode_metrics(
     """
     nxt = data.get("next")
     done = nxt.get("done").squeeze(-1)
-    if final_only:  # evaluation: the last step of each episode is its end
-        done = torch.zeros_like(done)
-        done[..., -1] = True
     metrics: dict[str, float | list[float]] = {}
     if bool(done.any()):
         ep_reward = nxt.get(EPISODE_REWARD_KEY)[done]  # [episodes, n, 1]

@@ -29,7 +29,12 @@ from torchrl.record.loggers import get_logger
 from tqdm.auto import tqdm
 
 from uav_marl.builders import make_env, make_loss, make_policy, resolve_device
-from uav_marl.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
+from uav_marl.checkpoint import (
+    CHECKPOINT_NAME,
+    load_checkpoint,
+    resolve_checkpoint,
+    save_checkpoint,
+)
 from uav_marl.config import AlgoConfig, Config, register_configs
 from uav_marl.evaluate import episode_metrics, write_evaluation
 
@@ -84,6 +89,22 @@ def make_logger(cfg: Config, run_dir: Path):
     return get_logger(
         cfg.logger.backend, logger_name=str(run_dir), experiment_name="logs", **kwargs
     )
+
+
+def check_resumable(cfg: Config, checkpoint: dict) -> None:
+    """The network of a checkpoint only fits the same swarm and model sizes."""
+    saved = checkpoint["config"]
+    keys = [("env", k) for k in ("n_uavs", "n_landmarks", "agent_id")]
+    keys += [("model", k) for k in ("n_embd", "n_head", "n_block", "random_order")]
+    keys += [("algo", "value_norm")]
+    now = {(group, key): getattr(getattr(cfg, group), key) for group, key in keys}
+    changed = [
+        f"{group}.{key}: {saved[group][key]!r} in the checkpoint, {now[group, key]!r} now"
+        for group, key in keys
+        if saved[group][key] != now[group, key]
+    ]
+    if changed:
+        raise ValueError("cannot resume with a different network: " + "; ".join(changed))
 
 
 def rng_state(env) -> dict:
@@ -169,11 +190,15 @@ def train(cfg: Config, run_dir: Path) -> dict:
     device = resolve_device(cfg.experiment.device)
     if cfg.experiment.torch_threads:
         torch.set_num_threads(cfg.experiment.torch_threads)
-    checkpoint = load_checkpoint(cfg.resume, map_location=device) if cfg.resume else None
-    if checkpoint is not None:
-        run_dir = Path(checkpoint["run_dir"])  # keep logging into the original run
+    checkpoint = None
+    if cfg.resume:
+        path = resolve_checkpoint(cfg.resume)
+        checkpoint = load_checkpoint(path, map_location=device)
+        check_resumable(cfg, checkpoint)
+        run_dir = path.parent.parent if path.parent.name == "checkpoints" else path.parent
         log.info("resuming %s at iteration %d", run_dir, checkpoint["iteration"])
     run_dir.mkdir(parents=True, exist_ok=True)
+    print(f"run directory: {run_dir}")
     torch.manual_seed(cfg.experiment.seed)
 
     # --- env, policy, loss, optimiser
@@ -215,11 +240,16 @@ def train(cfg: Config, run_dir: Path) -> dict:
     # --- collector and on-policy buffer
     frames_per_batch = cfg.collector.num_envs * cfg.collector.steps_per_env
     remaining = cfg.experiment.iterations - start
+    if remaining <= 0:
+        raise ValueError(
+            f"experiment.iterations ({cfg.experiment.iterations}) must exceed the checkpoint's "
+            f"iteration ({start}) to resume; pass a larger experiment.iterations"
+        )
     collector = Collector(
         env,
         actor,
         frames_per_batch=frames_per_batch,
-        total_frames=frames_per_batch * max(remaining, 0),
+        total_frames=frames_per_batch * remaining,
         device=device,
         auto_register_policy_transforms=False,
     )
@@ -308,6 +338,7 @@ def train(cfg: Config, run_dir: Path) -> dict:
         plotting.plot_episode_reward(run_dir, run_dir / "fig4_episode_reward.png")
         plotting.plot_individual_rewards(run_dir, n_uavs, run_dir / "fig5_individual_rewards.png")
     log.info("done: %s", run_dir)
+    print(f"done: {run_dir}")
     return results
 
 

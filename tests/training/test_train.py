@@ -206,3 +206,27 @@ def test_training_beats_the_untrained_policy_on_the_same_seeds(tmp_path):
     )
     gap = trained["episode_reward_mean"] - untrained["episode_reward_mean"]
     assert gap > 0.3 * abs(untrained["episode_reward_mean"]), (trained, untrained)
+
+
+def test_resume_refuses_a_different_network_or_a_finished_run(smoke_run, tmp_path):
+    proc = run(
+        "uav_marl.train",
+        "experiment=smoke",
+        f"resume={smoke_run}",
+        "env.n_uavs=4",
+        "experiment.iterations=9",
+        f"hydra.run.dir={tmp_path}",
+        check=False,
+    )
+    assert proc.returncode != 0
+    assert "env.n_uavs: 6 in the checkpoint, 4 now" in proc.stderr
+    proc = run(
+        "uav_marl.train",
+        "experiment=smoke",
+        f"resume={smoke_run}",
+        "experiment.iterations=1",
+        f"hydra.run.dir={tmp_path}",
+        check=False,
+    )
+    assert proc.returncode != 0
+    assert "must exceed the checkpoint's iteration" in proc.stderr
