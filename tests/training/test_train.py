@@ -230,3 +230,23 @@ def test_resume_refuses_a_different_network_or_a_finished_run(smoke_run, tmp_pat
     )
     assert proc.returncode != 0
     assert "must exceed the checkpoint's iteration" in proc.stderr
+
+
+def test_multirun_sweep_over_reward_weights(tmp_path):
+    run(
+        "uav_marl.train",
+        "-m",
+        "experiment=smoke",
+        "env.w_base=2.5,10",
+        "experiment.eval_episodes=0",
+        "experiment.progress=false",
+        f"hydra.sweep.dir={tmp_path}",
+    )
+    runs = sorted(p for p in tmp_path.iterdir() if p.is_dir() and not p.name.startswith("."))
+    assert len(runs) == 2
+    weights = []
+    for run_dir in runs:
+        assert load_checkpoint(run_dir)["iteration"] == 3
+        weights.append(OmegaConf.load(run_dir / ".hydra" / "config.yaml").env.w_base)
+        assert_image(run_dir / "fig4_episode_reward.png", "PNG")
+    assert sorted(weights) == [2.5, 10.0]
