@@ -15,6 +15,7 @@ at the end evaluate and draw the figures. Everything lands in the Hydra run dire
 
 from __future__ import annotations
 
+import importlib.util
 import logging
 import time
 from pathlib import Path
@@ -78,17 +79,44 @@ def validate(cfg: Config) -> None:
         )
 
 
-def make_logger(cfg: Config, run_dir: Path):
+def make_loggers(cfg: Config, run_dir: Path) -> list:
+    """TorchRL loggers writing under ``run_dir/logs``: always CSV (the figures read it), plus
+    TensorBoard or Weights & Biases when ``logger.backend`` asks for one."""
+    loggers = [get_logger("csv", logger_name=str(run_dir), experiment_name="logs")]
+    backend = cfg.logger.backend
+    if backend == "csv":
+        return loggers
+    package = {"tensorboard": "tensorboard", "wandb": "wandb"}[backend]
+    if importlib.util.find_spec(package) is None:
+        raise ValueError(
+            f"logger.backend={backend} needs the {package} package: "
+            f"pip install 'uav-marl[{backend}]'"
+        )
     kwargs = {}
-    if cfg.logger.backend == "wandb":
-        kwargs = {
-            "project": cfg.logger.project,
-            "offline": cfg.logger.wandb_mode != "online",
-            "save_dir": str(run_dir),
-        }
-    return get_logger(
-        cfg.logger.backend, logger_name=str(run_dir), experiment_name="logs", **kwargs
+    if backend == "wandb":
+        offline = cfg.logger.wandb_mode != "online"
+        kwargs = {"wandb_kwargs": {"project": cfg.logger.project, "offline": offline}}
+    loggers.append(
+        get_logger(backend, logger_name=str(run_dir / "logs"), experiment_name=backend, **kwargs)
     )
+    return loggers
+
+
+def flat_hparams(cfg: Config) -> dict[str, int | float | str | bool]:
+    """The config as ``{"env.l_wave": 5.0, ...}`` (TensorBoard takes scalars only)."""
+    flat: dict[str, int | float | str | bool] = {}
+
+    def walk(prefix: str, node: dict) -> None:
+        for key, value in node.items():
+            if isinstance(value, dict):
+                walk(f"{prefix}{key}.", value)
+            else:
+                flat[prefix + key] = (
+                    value if isinstance(value, int | float | str | bool) else str(value)
+                )
+
+    walk("", OmegaConf.to_container(OmegaConf.structured(cfg)))
+    return flat
 
 
 def check_resumable(cfg: Config, checkpoint: dict) -> None:
@@ -254,9 +282,10 @@ def train(cfg: Config, run_dir: Path) -> dict:
         auto_register_policy_transforms=False,
     )
     buffer = make_buffer(frames_per_batch, cfg.algo.minibatches, device)
-    logger = make_logger(cfg, run_dir)
+    loggers = make_loggers(cfg, run_dir)
     if start == 0:
-        logger.log_hparams(OmegaConf.to_container(OmegaConf.structured(cfg)))
+        for logger in loggers:
+            logger.log_hparams(flat_hparams(cfg))
     progress = tqdm(
         total=cfg.experiment.iterations,
         initial=start,
@@ -290,7 +319,8 @@ def train(cfg: Config, run_dir: Path) -> dict:
                     "time/frames": iteration * frames_per_batch,
                 }
             )
-            logger.log_metrics(metrics, step=iteration)
+            for logger in loggers:
+                logger.log_metrics(metrics, step=iteration)
             reward = metrics.get("train/episode_reward_mean", float("nan"))
             progress.set_postfix(fps=f"{metrics['time/fps']:.0f}", reward=f"{reward:.1f}")
             progress.update()
@@ -329,10 +359,12 @@ def train(cfg: Config, run_dir: Path) -> dict:
                 gif=cfg.experiment.gif,
             )
         )
-        logger.log_metrics(
-            {f"eval/{k}": v for k, v in results.items() if isinstance(v, float)}, step=iteration
-        )
-    if cfg.experiment.figures and cfg.logger.backend == "csv":
+        for logger in loggers:
+            logger.log_metrics(
+                {f"eval/{k}": v for k, v in results.items() if isinstance(v, float)},
+                step=iteration,
+            )
+    if cfg.experiment.figures:
         from uav_marl import plotting
 
         plotting.plot_episode_reward(run_dir, run_dir / "fig4_episode_reward.png")

@@ -250,3 +250,33 @@ def test_multirun_sweep_over_reward_weights(tmp_path):
         weights.append(OmegaConf.load(run_dir / ".hydra" / "config.yaml").env.w_base)
         assert_image(run_dir / "fig4_episode_reward.png", "PNG")
     assert sorted(weights) == [2.5, 10.0]
+
+
+def test_tensorboard_backend_logs_next_to_the_csv(tmp_path):
+    pytest.importorskip("tensorboard")  # in the dev extra, so CI runs this
+    run(
+        "uav_marl.train",
+        "experiment=smoke",
+        "logger=tensorboard",
+        "experiment.eval_episodes=0",
+        "experiment.progress=false",
+        f"hydra.run.dir={tmp_path}",
+    )
+    events = list((tmp_path / "logs" / "tensorboard").rglob("events.out.tfevents.*"))
+    assert events and events[0].stat().st_size > 0
+    assert len(read_scalar(tmp_path, "train/episode_reward_mean")[0]) == 3  # CSV still there
+    assert_image(tmp_path / "fig4_episode_reward.png", "PNG")
+
+
+def test_missing_logger_package_is_reported(tmp_path, monkeypatch):
+    import importlib.util
+
+    from uav_marl import train as train_module
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "wandb" else real(name, *a)
+    )
+    cfg = compose_config("experiment=smoke", "logger=wandb")
+    with pytest.raises(ValueError, match=r"logger.backend=wandb needs the wandb package"):
+        train_module.make_loggers(cfg, tmp_path)
