@@ -280,3 +280,44 @@ def test_missing_logger_package_is_reported(tmp_path, monkeypatch):
     cfg = compose_config("experiment=smoke", "logger=wandb")
     with pytest.raises(ValueError, match=r"logger.backend=wandb needs the wandb package"):
         train_module.make_loggers(cfg, tmp_path)
+
+
+def test_ctrl_c_saves_a_checkpoint_that_resumes(tmp_path):
+    """An interrupted run loses nothing: SIGINT writes the last finished iteration."""
+    import signal
+    import time
+
+    cmd = [
+        sys.executable,
+        "-m",
+        "uav_marl.train",
+        "experiment=smoke",
+        "experiment.iterations=500",
+        "experiment.checkpoint_every=1000",
+        "experiment.eval_episodes=0",
+        "experiment.progress=false",
+        f"hydra.run.dir={tmp_path}",
+    ]
+    proc = subprocess.Popen(
+        cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    log, deadline = tmp_path / "train.log", time.time() + 300
+    while time.time() < deadline and "iter 3 " not in (log.read_text() if log.exists() else ""):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    proc.communicate(timeout=120)
+    assert proc.returncode != 0
+    stopped = load_checkpoint(tmp_path)["iteration"]  # checkpoint_every=1000: from the handler
+    assert 3 <= stopped < 500
+    steps, _ = read_scalar(tmp_path, "train/episode_reward_mean")
+    assert steps.tolist() == list(range(1, stopped + 1))
+    run(
+        "uav_marl.train",
+        "experiment=smoke",
+        f"resume={tmp_path}",
+        f"experiment.iterations={stopped + 2}",
+        "experiment.eval_episodes=0",
+        "experiment.progress=false",
+        f"hydra.run.dir={tmp_path / 'resumed'}",
+    )
+    assert load_checkpoint(tmp_path)["iteration"] == stopped + 2
