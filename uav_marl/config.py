@@ -9,6 +9,7 @@ the constructors they feed (``UavSwarmEnv``, ``MultiAgentTransformer``, ``MATPPO
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Optional
 
 from hydra.core.config_store import ConfigStore
@@ -126,6 +127,19 @@ class EvalConfig:
     figures: bool = True
     gif: bool = True
     overrides: dict[str, Any] = field(default_factory=dict)  # env keys to change
+
+
+def find_conf_dir() -> str:
+    """``conf/`` of a source checkout (or editable install), else the copy a wheel installs
+    inside the package (``uav_marl/conf``)."""
+    here = Path(__file__).resolve().parent
+    for candidate in (here.parent / "conf", here / "conf"):
+        if (candidate / "config.yaml").is_file():
+            return str(candidate)
+    raise FileNotFoundError(f"no conf/ with config.yaml next to or inside {here}")
+
+
+CONF_DIR = find_conf_dir()
 
 
 def register_configs() -> None:

@@ -19,11 +19,9 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from uav_marl.builders import EPISODE_REWARD_KEY, make_env, make_policy, resolve_device
 from uav_marl.checkpoint import load_checkpoint
-from uav_marl.config import Config, EvalConfig, register_configs
+from uav_marl.config import CONF_DIR, Config, EvalConfig, register_configs
 from uav_marl.envs import REWARD_TERMS
 from uav_marl.modules import MATActor
-
-CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 
 
 @torch.no_grad()

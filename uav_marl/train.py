@@ -36,10 +36,9 @@ from uav_marl.checkpoint import (
     resolve_checkpoint,
     save_checkpoint,
 )
-from uav_marl.config import AlgoConfig, Config, register_configs
+from uav_marl.config import CONF_DIR, AlgoConfig, Config, register_configs
 from uav_marl.evaluate import episode_metrics, write_evaluation
 
-CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 LOGGER_BACKENDS = ("csv", "tensorboard", "wandb")
 log = logging.getLogger("uav_marl.train")
 

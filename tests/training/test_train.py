@@ -13,10 +13,10 @@ from PIL import Image
 
 from uav_marl.builders import make_policy
 from uav_marl.checkpoint import load_checkpoint
-from uav_marl.config import Config
+from uav_marl.config import CONF_DIR, Config
 from uav_marl.evaluate import load_policy, run_episodes
 from uav_marl.plotting import read_scalar
-from uav_marl.train import CONF_DIR, train
+from uav_marl.train import train
 
 REPO = Path(__file__).resolve().parents[2]
 
