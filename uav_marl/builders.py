@@ -21,16 +21,22 @@ ORDER_KEY = "agent_order"
 EPISODE_REWARD_KEY = ("agents", "episode_reward")
 
 
-def resolve_device(device: str) -> torch.device:
-    """``"auto"`` -> cuda when available, else cpu; anything else as given."""
+def resolve_device(device: str, name: str = "experiment.device") -> torch.device:
+    """``"auto"`` -> cuda when available, else cpu; anything else as given.
+
+    ``name`` is the config key the value came from, for the error message.
+    """
     if device == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     try:
-        return torch.device(device)
+        resolved = torch.device(device)
     except RuntimeError as err:
         raise ValueError(
-            f"experiment.device must be 'auto', 'cpu', 'cuda' or 'cuda:N', got {device!r}"
+            f"{name} must be 'auto', 'cpu', 'cuda' or 'cuda:N', got {device!r}"
         ) from err
+    if resolved.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"{name}={device!r}, but CUDA is not available here: use 'auto' or 'cpu'")
+    return resolved
 
 
 def make_env(

@@ -139,7 +139,7 @@ def main(dict_cfg: DictConfig) -> dict:
     eval_cfg: EvalConfig = OmegaConf.to_object(dict_cfg)
     if eval_cfg.episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {eval_cfg.episodes}")
-    device = resolve_device(eval_cfg.device)
+    device = resolve_device(eval_cfg.device, name="device")
     checkpoint = load_checkpoint(eval_cfg.checkpoint, map_location=device)
     actor, cfg = load_policy(checkpoint, device)
     for key, value in eval_cfg.overrides.items():

@@ -321,3 +321,16 @@ def test_ctrl_c_saves_a_checkpoint_that_resumes(tmp_path):
         f"hydra.run.dir={tmp_path / 'resumed'}",
     )
     assert load_checkpoint(tmp_path)["iteration"] == stopped + 2
+
+
+@pytest.mark.parametrize(
+    "device,message", [("gpu", "must be 'auto', 'cpu'"), ("cuda:0", "CUDA is not available")]
+)
+def test_bad_device_is_reported(device, message):
+    from uav_marl.builders import resolve_device
+
+    if device.startswith("cuda") and torch.cuda.is_available():
+        pytest.skip("this machine has CUDA")
+    with pytest.raises(ValueError, match=message):
+        resolve_device(device)
+    assert resolve_device("cpu") == torch.device("cpu")

@@ -93,13 +93,6 @@ def base_reward(at_bs: torch.Tensor) -> torch.Tensor:
     return -(~at_bs).to(torch.float32)
 
 
-def distance_to_bs(uav_pos: torch.Tensor, bs_pos: torch.Tensor | None = None) -> torch.Tensor:
-    """``[*B, n, 2]`` (and ``[*B, 2]`` or None) -> ``[*B, n]`` distances to the BS."""
-    if bs_pos is None:
-        return uav_pos.norm(dim=-1)
-    return (uav_pos - bs_pos.unsqueeze(-2)).norm(dim=-1)
-
-
 def reward_terms(
     uav_pos: torch.Tensor,
     landmark_pos: torch.Tensor,
