@@ -1,4 +1,4 @@
-"""``uav-marl-plot <run_dir>``: redraw Fig. 4 and Fig. 5 from a run's CSV logs."""
+"""``uav-marl-plot <run_dir>``: redraw Fig. 4, Fig. 5 and the training metrics from the CSV logs."""
 
 from __future__ import annotations
 
@@ -17,7 +17,10 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(f"{args.run_dir} has no {plotting.SCALARS} folder (CSV logger output)")
     out = args.out or args.run_dir
     n_uavs = len(list((args.run_dir / plotting.SCALARS / "train").glob("uav_*")))
-    written = [plotting.plot_episode_reward(args.run_dir, out / "fig4_episode_reward.png")]
+    written = [
+        plotting.plot_episode_reward(args.run_dir, out / "fig4_episode_reward.png"),
+        plotting.plot_training_metrics(args.run_dir, out / "training_metrics.png"),
+    ]
     if n_uavs:
         written.append(
             plotting.plot_individual_rewards(

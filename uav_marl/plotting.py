@@ -70,6 +70,27 @@ def plot_individual_rewards(run_dir: str | Path, n_uavs: int, out: str | Path) -
     return _save(fig, out)
 
 
+def plot_training_metrics(run_dir: str | Path, out: str | Path) -> Path:
+    """Reward terms per step, connectivity rate, final coverage and flying UAVs per iteration."""
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7))
+    for term in ("landmark", "separation", "connectivity", "base"):
+        steps, values = read_scalar(run_dir, f"train/term_per_step/{term}")
+        axes[0, 0].plot(steps, values, label=term)
+    axes[0, 0].set(title="reward terms (unweighted, per UAV and step)", xlabel="iteration")
+    axes[0, 0].legend(fontsize="small")
+    for ax, name, title in (
+        (axes[0, 1], "train/connected_rate", "steps with every UAV connected to the BS"),
+        (axes[1, 0], "train/coverage_final", "landmarks visited by the end of an episode"),
+        (axes[1, 1], "train/n_flying_mean", "UAVs away from the BS (mean over steps)"),
+    ):
+        steps, values = read_scalar(run_dir, name)
+        ax.plot(steps, values, color="C0")
+        ax.set(title=title, xlabel="iteration")
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+    return _save(fig, out)
+
+
 def _draw_state(ax, episode: dict, t: int) -> None:
     pos, landmarks, visited = (
         episode["position"][t],

@@ -368,6 +368,7 @@ def train(cfg: Config, run_dir: Path) -> dict:
 
         plotting.plot_episode_reward(run_dir, run_dir / "fig4_episode_reward.png")
         plotting.plot_individual_rewards(run_dir, n_uavs, run_dir / "fig5_individual_rewards.png")
+        plotting.plot_training_metrics(run_dir, run_dir / "training_metrics.png")
     log.info("done: %s", run_dir)
     print(f"done: {run_dir}")
     return results

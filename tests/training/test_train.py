@@ -72,7 +72,12 @@ def test_smoke_run_leaves_logs_checkpoint_and_figures(smoke_run):
     checkpoint = load_checkpoint(smoke_run)
     assert checkpoint["iteration"] == 3
     assert set(checkpoint) >= {"transformer", "optimizer", "value_norm", "rng", "config"}
-    for fig in ("fig4_episode_reward.png", "fig5_individual_rewards.png", "fig6_snapshots.png"):
+    for fig in (
+        "fig4_episode_reward.png",
+        "fig5_individual_rewards.png",
+        "fig6_snapshots.png",
+        "training_metrics.png",
+    ):
         assert_image(smoke_run / fig, "PNG")
     assert_image(smoke_run / "episode.gif", "GIF")
     with Image.open(smoke_run / "episode.gif") as gif:
@@ -131,6 +136,7 @@ def test_plot_command_redraws_curves(smoke_run, tmp_path):
     assert "fig4_episode_reward.png" in proc.stdout
     assert_image(tmp_path / "fig4_episode_reward.png", "PNG")
     assert_image(tmp_path / "fig5_individual_rewards.png", "PNG")
+    assert_image(tmp_path / "training_metrics.png", "PNG")
 
 
 @pytest.mark.parametrize(
