@@ -68,9 +68,9 @@ def adjacency(
     return adjacency_from_distances(pairwise_distance(nodes, nodes), l_wave)
 
 
-def _square(reach: torch.Tensor) -> torch.Tensor:
-    # 0/1 floats summed over at most a few thousand terms are exact in float32.
-    return torch.matmul(reach, reach).clamp_(max=1.0)
+def _product(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Boolean product of 0/1 float matrices, kept 0/1 (exact in float32 for any swarm size)."""
+    return torch.matmul(a, b).clamp_(max=1.0)
 
 
 def transitive_closure(adj: torch.Tensor) -> torch.Tensor:
@@ -88,7 +88,7 @@ def transitive_closure(adj: torch.Tensor) -> torch.Tensor:
     reach = adj.to(torch.float32)
     n_nodes = adj.shape[-1]
     for _ in range(math.ceil(math.log2(n_nodes - 1)) if n_nodes > 2 else 0):
-        reach = _square(reach)
+        reach = _product(reach, reach)
     return reach > 0
 
 
@@ -116,10 +116,10 @@ def reachability(adj: torch.Tensor, hops: int | None = None) -> torch.Tensor:
     reach, power = eye, adj.to(torch.float32)
     while hops:
         if hops & 1:
-            reach = torch.matmul(reach, power).clamp_(max=1.0)
+            reach = _product(reach, power)
         hops >>= 1
         if hops:
-            power = _square(power)
+            power = _product(power, power)
     return reach > 0
 
 
