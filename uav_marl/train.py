@@ -85,10 +85,9 @@ def make_loggers(cfg: Config, run_dir: Path) -> list:
     backend = cfg.logger.backend
     if backend == "csv":
         return loggers
-    package = {"tensorboard": "tensorboard", "wandb": "wandb"}[backend]
-    if importlib.util.find_spec(package) is None:
+    if importlib.util.find_spec(backend) is None:  # the package is named like the backend
         raise ValueError(
-            f"logger.backend={backend} needs the {package} package: "
+            f"logger.backend={backend} needs the {backend} package: "
             f"pip install 'uav-marl[{backend}]'"
         )
     kwargs = {}
@@ -260,7 +259,6 @@ def train(cfg: Config, run_dir: Path) -> dict:
                 "rng": rng_state(env),
                 "config": OmegaConf.to_container(OmegaConf.structured(cfg)),
                 "obs_dim": obs_dim,
-                "run_dir": str(run_dir),
             },
         )
 
