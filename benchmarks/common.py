@@ -88,3 +88,30 @@ def grid_arguments(description: str, argv=None) -> argparse.Namespace:
     parser.add_argument("--uavs", type=int, nargs="+", default=[6])
     parser.add_argument("--repeats", type=int, default=5)
     return parser.parse_args(argv)
+
+
+def make_setup(
+    num_envs: int,
+    n_uavs: int,
+    *,
+    max_steps: int = 100,
+    algo=None,
+    device: torch.device | str = "cpu",
+    seed: int = 0,
+):
+    """``(env, actor, loss)`` as ``uav-marl-train`` builds them, with the default model."""
+    from uav_marl.builders import make_env, make_loss, make_policy
+    from uav_marl.config import AlgoConfig, EnvConfig, ModelConfig
+
+    device = torch.device(device)
+    env = make_env(
+        EnvConfig(n_uavs=n_uavs, max_steps=max_steps),
+        ModelConfig(),
+        num_envs=num_envs,
+        device=device,
+        seed=seed,
+    )
+    actor, critic = make_policy(
+        ModelConfig(), obs_dim=env.base_env.obs_dim, n_agents=n_uavs, value_norm=True, device=device
+    )
+    return env, actor, make_loss(algo or AlgoConfig(), actor, critic)

@@ -19,7 +19,13 @@ from benchmarks.common import (
     row,
 )
 from uav_marl.envs import REWARD_TERMS, UavSwarmEnv, reward_terms
-from uav_marl.envs.dynamics import integrate, observation, others_index, within_reach
+from uav_marl.envs.dynamics import (
+    ACTION_DIRECTIONS,
+    integrate,
+    observation,
+    others_index,
+    within_reach,
+)
 
 STEPS = 50
 
@@ -37,7 +43,7 @@ def torchrl_loop(env: UavSwarmEnv, actions: torch.Tensor):
 def raw_loop(env: UavSwarmEnv, actions: torch.Tensor):
     """The env's step maths on bare tensors: kinematics, visited, reward terms, observation."""
     b, n, m = env.num_envs, env.n_uavs, env.n_landmarks
-    directions = torch.tensor(env._directions.tolist(), device=env.device)
+    directions = torch.tensor(ACTION_DIRECTIONS, device=env.device)
     others, ids = others_index(n, env.device), torch.eye(n, device=env.device)
     weights = env.reward_weights
     landmarks = (torch.rand(b, m, 2, device=env.device) * 2 - 1) * env.limit

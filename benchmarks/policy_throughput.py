@@ -19,12 +19,13 @@ from benchmarks.common import (
     TABLE_HEADER,
     grid_arguments,
     machine,
+    make_setup,
     measure,
     measure_interleaved,
     rate,
     row,
 )
-from uav_marl.config import AlgoConfig, EnvConfig, ModelConfig
+from uav_marl.config import AlgoConfig
 from uav_marl.envs import UavSwarmEnv
 from uav_marl.modules import MATActor, MultiAgentTransformer
 from uav_marl.train import make_buffer, ppo_update
@@ -58,18 +59,6 @@ def sampling(
     with torch.no_grad():
         times = measure_interleaved(fns, repeats=repeats)
     return {k: rate(num_envs, v) for k, v in times.items()}
-
-
-def make_setup(num_envs: int, n_uavs: int, seed: int = 0):
-    from uav_marl.builders import make_env, make_loss, make_policy
-
-    env = make_env(
-        EnvConfig(n_uavs=n_uavs), ModelConfig(), num_envs=num_envs, device=CPU, seed=seed
-    )
-    actor, critic = make_policy(
-        ModelConfig(), obs_dim=env.base_env.obs_dim, n_agents=n_uavs, value_norm=True, device=CPU
-    )
-    return env, actor, make_loss(AlgoConfig(), actor, critic)
 
 
 def collection(num_envs: int, n_uavs: int, steps: int, repeats: int) -> tuple[float, float]:

@@ -17,9 +17,9 @@ import time
 import torch
 from torchrl.collectors import Collector
 
-from benchmarks.common import TABLE_HEADER, machine, peak_rss_mb, row
-from uav_marl.builders import make_env, make_loss, make_policy, resolve_device
-from uav_marl.config import AlgoConfig, EnvConfig, ModelConfig
+from benchmarks.common import TABLE_HEADER, machine, make_setup, peak_rss_mb, row
+from uav_marl.builders import resolve_device
+from uav_marl.config import AlgoConfig
 from uav_marl.train import make_buffer, ppo_update
 
 
@@ -27,12 +27,7 @@ def bench(
     num_envs: int, steps: int, n_uavs: int, iterations: int, algo: AlgoConfig, device: torch.device
 ) -> dict[str, list[float]]:
     torch.manual_seed(0)
-    env_cfg, model_cfg = EnvConfig(n_uavs=n_uavs, max_steps=steps), ModelConfig()
-    env = make_env(env_cfg, model_cfg, num_envs=num_envs, device=device, seed=0)
-    actor, critic = make_policy(
-        model_cfg, obs_dim=env.base_env.obs_dim, n_agents=n_uavs, value_norm=True, device=device
-    )
-    loss = make_loss(algo, actor, critic)
+    env, actor, loss = make_setup(num_envs, n_uavs, max_steps=steps, algo=algo, device=device)
     optimizer = torch.optim.Adam(actor.transformer.parameters(), lr=algo.lr, eps=algo.adam_eps)
     frames = num_envs * steps
     buffer = make_buffer(frames, algo.minibatches, device)
