@@ -81,12 +81,14 @@ def row(name: str, median: float, spread: float, unit: str) -> str:
 TABLE_HEADER = "| benchmark | median | spread | unit |\n|---|---:|---:|---|"
 
 
-def grid_arguments(description: str, argv=None) -> argparse.Namespace:
-    """``--envs``, ``--uavs``, ``--repeats``: the grid every benchmark script sweeps."""
+def grid_arguments(description: str, argv=None, compile_flag: bool = False) -> argparse.Namespace:
+    """``--envs``, ``--uavs``, ``--repeats`` (and ``--compile``): the grid a benchmark sweeps."""
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--envs", type=int, nargs="+", default=[256, 4096])
     parser.add_argument("--uavs", type=int, nargs="+", default=[6])
     parser.add_argument("--repeats", type=int, default=5)
+    if compile_flag:
+        parser.add_argument("--compile", action="store_true", help="add torch.compile rows")
     return parser.parse_args(argv)
 
 

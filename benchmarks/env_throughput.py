@@ -1,8 +1,9 @@
 """Env steps/s of ``UavSwarmEnv`` through the TorchRL API vs a raw-tensor loop of the same maths.
 
-``python -m benchmarks.env_throughput [--envs 256 4096] [--uavs 6]``. The raw loop calls the
-env's own pure functions (``dynamics.integrate``/``observation``, ``rewards.reward_terms``)
-on bare tensors, so the ratio is what TorchRL and TensorDict cost on top. Both run the same
+``python -m benchmarks.env_throughput [--envs 256 4096] [--uavs 6] [--compile]``. The raw
+loop calls the env's own pure step function (``envs.transition.transition``) on bare tensors,
+so the ratio is what TorchRL and TensorDict cost on top. ``--compile`` adds the same rows
+with ``UavSwarmEnv(compile=True)`` against the compiled raw loop. Both run the same
 pre-drawn actions for fewer steps than an episode (no resets on either side).
 """
 
@@ -18,14 +19,9 @@ from benchmarks.common import (
     rate,
     row,
 )
-from uav_marl.envs import REWARD_TERMS, UavSwarmEnv, reward_terms
-from uav_marl.envs.dynamics import (
-    ACTION_DIRECTIONS,
-    integrate,
-    observation,
-    others_index,
-    within_reach,
-)
+from uav_marl.envs import REWARD_TERMS, UavSwarmEnv
+from uav_marl.envs.dynamics import ACTION_DIRECTIONS, others_index, within_reach
+from uav_marl.envs.transition import transition
 
 STEPS = 50
 
@@ -40,13 +36,16 @@ def torchrl_loop(env: UavSwarmEnv, actions: torch.Tensor):
     return run
 
 
-def raw_loop(env: UavSwarmEnv, actions: torch.Tensor):
-    """The env's step maths on bare tensors: kinematics, visited, reward terms, observation."""
+def raw_loop(env: UavSwarmEnv, actions: torch.Tensor, compile: bool = False):
+    """The env's step maths on bare tensors: the action check, then
+    :func:`~uav_marl.envs.transition.transition` (kinematics, visited, rewards, observation)
+    and the step counter; with ``compile``, ``torch.compile(transition)`` as the env runs it."""
     b, n, m = env.num_envs, env.n_uavs, env.n_landmarks
     directions = torch.tensor(ACTION_DIRECTIONS, device=env.device)
     others, ids = others_index(n, env.device), torch.eye(n, device=env.device)
-    weights = env.reward_weights
+    weights = tuple(env.reward_weights[k] for k in REWARD_TERMS)
     landmarks = (torch.rand(b, m, 2, device=env.device) * 2 - 1) * env.limit
+    step = torch.compile(transition, dynamic=False) if compile else transition
 
     def run():
         pos = torch.zeros(b, n, 2, device=env.device)
@@ -56,43 +55,55 @@ def raw_loop(env: UavSwarmEnv, actions: torch.Tensor):
         for a in actions:
             if bool(((a < 0) | (a >= 5)).any()):  # the env's action check
                 raise ValueError
-            pos, vel = integrate(
+            pos, vel, visited, _, _, _ = step(
                 pos,
                 vel,
                 directions[a],
+                landmarks,
+                visited,
+                others,
+                ids,
                 accel=env.accel,
                 velocity_decay=env.velocity_decay,
                 dt=env.dt,
+                visit_radius=env.visit_radius,
+                l_wave=env.l_wave,
+                bs_radius=env.bs_radius,
+                weights=weights,
             )
-            visited = visited | within_reach(landmarks, pos, env.visit_radius)
             count = count + 1
-            terms = reward_terms(
-                pos, landmarks, visited, l_wave=env.l_wave, bs_radius=env.bs_radius
-            )
-            reward = sum(weights[k] * terms[k] for k in REWARD_TERMS)  # noqa: F841
-            obs = observation(pos, vel, landmarks, visited, others, ids)  # noqa: F841
             done = count >= env.max_steps  # noqa: F841
 
     return run
 
 
 def bench(
-    num_envs: int, n_uavs: int, repeats: int, steps: int = STEPS, device: str = "cpu"
+    num_envs: int,
+    n_uavs: int,
+    repeats: int,
+    steps: int = STEPS,
+    device: str = "cpu",
+    compile: bool = False,
 ) -> dict[str, tuple]:
-    env = UavSwarmEnv(num_envs=num_envs, n_uavs=n_uavs, accel=5.0, seed=0, device=device)
+    """Rates of the TorchRL env and the raw loop (both compiled with ``compile``; the first,
+    untimed, run compiles), interleaved, and their ratio."""
+    env = UavSwarmEnv(
+        num_envs=num_envs, n_uavs=n_uavs, accel=5.0, seed=0, device=device, compile=compile
+    )
     actions = torch.randint(0, 5, (steps, num_envs, n_uavs), device=env.device)
     work = num_envs * steps
-    times = measure_interleaved(
-        {"torchrl": torchrl_loop(env, actions), "raw": raw_loop(env, actions)}, repeats=repeats
-    )
+    loops = {"torchrl": torchrl_loop(env, actions), "raw": raw_loop(env, actions, compile)}
+    times = measure_interleaved(loops, repeats=repeats)
     torchrl, raw = rate(work, times["torchrl"]), rate(work, times["raw"])
     return {"torchrl": torchrl, "raw": raw, "ratio": torchrl[0] / raw[0]}
 
 
-def report(num_envs: int, n_uavs: int, repeats: int, steps: int = STEPS) -> list[str]:
+def report(
+    num_envs: int, n_uavs: int, repeats: int, steps: int = STEPS, compile: bool = False
+) -> list[str]:
     """The table rows of :func:`bench`: both rates and their ratio."""
-    r = bench(num_envs, n_uavs, repeats, steps=steps)
-    label = f"{num_envs} envs, n={n_uavs}"
+    r = bench(num_envs, n_uavs, repeats, steps=steps, compile=compile)
+    label = f"{num_envs} envs, n={n_uavs}" + (", compiled" if compile else "")
     return [
         row(f"env step, TorchRL API, {label}", *r["torchrl"], "env-steps/s"),
         row(f"env step, raw tensors, {label}", *r["raw"], "env-steps/s"),
@@ -101,12 +112,14 @@ def report(num_envs: int, n_uavs: int, repeats: int, steps: int = STEPS) -> list
 
 
 def main(argv=None) -> None:
-    args = grid_arguments(__doc__, argv)
+    args = grid_arguments(__doc__, argv, compile_flag=True)
     print(machine())
     print(TABLE_HEADER)
     for n in args.uavs:
         for b in args.envs:
             print("\n".join(report(b, n, args.repeats)))
+            if args.compile:
+                print("\n".join(report(b, n, args.repeats, compile=True)))
 
 
 if __name__ == "__main__":

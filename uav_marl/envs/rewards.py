@@ -31,7 +31,11 @@ def landmark_reward(
     Returns:
         ``[*B]`` (shared by all UAVs).
     """
-    nearest = pairwise_distance(landmark_pos, uav_pos).amin(dim=-1)  # [*B, m]
+    return _landmark(pairwise_distance(landmark_pos, uav_pos).amin(dim=-1), visited)
+
+
+def _landmark(nearest: torch.Tensor, visited: torch.Tensor) -> torch.Tensor:
+    """:func:`landmark_reward` from the ``[*B, m]`` landmark-to-nearest-UAV distances."""
     return -(nearest * (~visited).to(nearest.dtype)).sum(dim=-1)
 
 
@@ -93,6 +97,40 @@ def base_reward(at_bs: torch.Tensor) -> torch.Tensor:
     return -(~at_bs).to(torch.float32)
 
 
+def reward_term_tensors(
+    uav_pos: torch.Tensor,
+    landmark_pos: torch.Tensor,
+    visited: torch.Tensor,
+    *,
+    l_wave: float,
+    bs_radius: float,
+    bs_pos: torch.Tensor | None = None,
+    nearest: torch.Tensor | None = None,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """:func:`reward_terms` as a tuple of tensors in ``REWARD_TERMS`` order, each ``[*B, n]``
+    (plain tensors, so that ``torch.compile`` can fuse the whole step).
+
+    ``nearest`` optionally gives the ``[*B, m]`` distance from each landmark to its nearest
+    UAV, when the caller has it already (the env step does, to update ``visited``).
+    """
+    batch, n = uav_pos.shape[:-2], uav_pos.shape[-2]
+    nodes = node_positions(uav_pos, bs_pos)  # the BS is node 0
+    node_dist = pairwise_distance(nodes, nodes)
+    at_bs = node_dist[..., 0, 1:] <= bs_radius
+    shared_shape = (*batch, n)
+    if nearest is None:
+        landmark = landmark_reward(uav_pos, landmark_pos, visited)
+    else:
+        landmark = _landmark(nearest, visited)
+    connectivity = connectivity_reward(adjacency_from_distances(node_dist, l_wave))
+    return (
+        landmark.unsqueeze(-1).expand(shared_shape),
+        _separation(node_dist[..., 1:, 1:], at_bs, l_wave),
+        connectivity.unsqueeze(-1).expand(shared_shape),
+        base_reward(at_bs),
+    )
+
+
 def reward_terms(
     uav_pos: torch.Tensor,
     landmark_pos: torch.Tensor,
@@ -116,22 +154,11 @@ def reward_terms(
         TensorDict of batch size ``[*B, n]`` with ``landmark``, ``separation``,
         ``connectivity`` and ``base``, each ``[*B, n]`` (shared terms broadcast to every UAV).
     """
-    batch, n = uav_pos.shape[:-2], uav_pos.shape[-2]
-    nodes = node_positions(uav_pos, bs_pos)  # the BS is node 0
-    node_dist = pairwise_distance(nodes, nodes)
-    at_bs = node_dist[..., 0, 1:] <= bs_radius
-    shared_shape = (*batch, n)
+    terms = reward_term_tensors(
+        uav_pos, landmark_pos, visited, l_wave=l_wave, bs_radius=bs_radius, bs_pos=bs_pos
+    )
     return TensorDict(
-        {
-            "landmark": landmark_reward(uav_pos, landmark_pos, visited)
-            .unsqueeze(-1)
-            .expand(shared_shape),
-            "separation": _separation(node_dist[..., 1:, 1:], at_bs, l_wave),
-            "connectivity": connectivity_reward(adjacency_from_distances(node_dist, l_wave))
-            .unsqueeze(-1)
-            .expand(shared_shape),
-            "base": base_reward(at_bs),
-        },
-        batch_size=shared_shape,
+        dict(zip(REWARD_TERMS, terms, strict=True)),
+        batch_size=uav_pos.shape[:-1],
         device=uav_pos.device,
     )

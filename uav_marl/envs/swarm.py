@@ -19,12 +19,12 @@ from torchrl.envs import EnvBase
 from uav_marl.envs.dynamics import (
     ACTION_DIRECTIONS,
     N_ACTIONS,
-    integrate,
     observation,
     others_index,
     within_reach,
 )
 from uav_marl.envs.rewards import REWARD_TERMS, reward_terms
+from uav_marl.envs.transition import transition
 
 
 def _finite_number(name: str, value) -> float:
@@ -105,7 +105,12 @@ class UavSwarmEnv(EnvBase):
         agent_id: append a one-hot UAV index to each observation (MAT has no positional
             embedding; the index is how it tells agents apart).
         one_hot_actions: expect one-hot actions ``[B, n, 5]`` instead of indices.
-        check_actions: validate every action's range (one host sync per step on GPU).
+        check_actions: validate every action's range (one host sync per step on GPU;
+            compiled, no sync: the step raises a ``RuntimeError`` instead of a ``ValueError``).
+        compile: (TorchRL's ``EnvBase`` keyword, taken by its metaclass) ``True`` or a dict
+            of ``torch.compile`` arguments compiles ``step_and_maybe_reset``; about 2x the
+            env-steps/s at 4096 envs on a CPU, after a few seconds of compilation
+            (``benchmarks/env_throughput.py --compile``).
         device: torch device of every tensor (default CPU).
         seed: seed of the env's own generator (None draws one).
     """
@@ -319,6 +324,14 @@ class UavSwarmEnv(EnvBase):
             )
         if self.check_actions:
             bad = (action < 0) | (action >= N_ACTIONS)
+            if torch.compiler.is_compiling():
+                # No host sync (a graph break) in a compiled step: the graph itself raises a
+                # RuntimeError on a bad action; the clamp only keeps the lookup in bounds until
+                # the assertion runs, no clamped action is ever stepped.
+                torch._assert_async(
+                    ~bad.any(), f"('agents', 'action') must be in 0..{N_ACTIONS - 1}"
+                )
+                return self._directions[action.clamp(0, N_ACTIONS - 1)]
             if bool(bad.any()):
                 raise ValueError(
                     f"('agents', 'action') must be in 0..{N_ACTIONS - 1}; got "
@@ -328,22 +341,24 @@ class UavSwarmEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         direction = self._actions_to_directions(tensordict.get(("agents", "action")))
-        self._pos, self._vel = integrate(
+        self._pos, self._vel, self._visited, terms, reward, obs = transition(
             self._pos,
             self._vel,
             direction,
+            self._landmarks,
+            self._visited,
+            self._others,
+            self._agent_ids,
             accel=self.accel,
             velocity_decay=self.velocity_decay,
             dt=self.dt,
+            visit_radius=self.visit_radius,
+            l_wave=self.l_wave,
+            bs_radius=self.bs_radius,
+            weights=tuple(self.weights[k] for k in REWARD_TERMS),
         )
-        self._visited = self._visited | self._newly_visited()
         self._step_count = self._step_count + 1
-
-        terms = reward_terms(
-            self._pos, self._landmarks, self._visited, l_wave=self.l_wave, bs_radius=self.bs_radius
-        )
-        reward = sum(self.weights[k] * terms[k] for k in REWARD_TERMS)
-        out = self._observe(terms)
+        out = self._observe(dict(zip(REWARD_TERMS, terms, strict=True)), obs)
         out.set(("agents", "reward"), reward.unsqueeze(-1))
         truncated = (self._step_count >= self.max_steps).unsqueeze(-1)
         out.update(
@@ -355,17 +370,23 @@ class UavSwarmEnv(EnvBase):
         )
         return out
 
-    def _observe(self, terms: TensorDictBase) -> TensorDict:
-        """Observation, state and metrics of the current state as an output TensorDict."""
+    def _observe(
+        self, terms: Mapping[str, torch.Tensor], obs: torch.Tensor | None = None
+    ) -> TensorDict:
+        """Observation (computed unless given), state and metrics of the current state as an
+        output TensorDict; ``terms`` are the unweighted reward terms ``[B, n]``."""
         b, n = self.num_envs, self.n_uavs
         pos, vel = self._pos, self._vel
-        obs = observation(pos, vel, self._landmarks, self._visited, self._others, self._agent_ids)
+        if obs is None:
+            obs = observation(
+                pos, vel, self._landmarks, self._visited, self._others, self._agent_ids
+            )
         agents = TensorDict(
             {
                 "observation": obs,
                 "position": pos,
                 "velocity": vel,
-                "reward_terms": terms.apply(lambda x: x.unsqueeze(-1).contiguous()),
+                "reward_terms": {k: v.unsqueeze(-1).contiguous() for k, v in terms.items()},
             },
             batch_size=(b, n),
             device=self.device,

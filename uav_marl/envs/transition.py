@@ -1,0 +1,59 @@
+"""One env step's maths on plain tensors: kinematics, visited flags, rewards, observation.
+
+``UavSwarmEnv._step`` is :func:`transition` plus TorchRL bookkeeping (the action check, the
+step counter, the output TensorDict); the env benchmark runs it bare as its raw-tensor
+reference.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from uav_marl.envs.dynamics import integrate, observation
+from uav_marl.envs.graph import pairwise_distance
+from uav_marl.envs.rewards import reward_term_tensors
+
+
+def transition(
+    pos: torch.Tensor,
+    vel: torch.Tensor,
+    direction: torch.Tensor,
+    landmarks: torch.Tensor,
+    visited: torch.Tensor,
+    others: torch.Tensor,
+    agent_ids: torch.Tensor | None,
+    *,
+    accel: float,
+    velocity_decay: float,
+    dt: float,
+    visit_radius: float,
+    l_wave: float,
+    bs_radius: float,
+    weights: tuple[float, float, float, float],
+):
+    """Apply one step of actions and score the new state.
+
+    Args:
+        pos, vel: ``[B, n, 2]`` before the step; direction: ``[B, n, 2]`` unit action
+            directions; landmarks: ``[B, m, 2]``; visited: ``[B, m]`` bool.
+        others, agent_ids: as :func:`~uav_marl.envs.dynamics.observation` takes them.
+        accel, velocity_decay, dt: kinematics (:func:`~uav_marl.envs.dynamics.integrate`).
+        visit_radius: a landmark within this distance of a UAV becomes visited.
+        l_wave, bs_radius: as :func:`~uav_marl.envs.rewards.reward_terms` takes them.
+        weights: ``(w_l, w_u, w_c, w_b)``, in ``REWARD_TERMS`` order.
+
+    Returns:
+        ``(pos, vel, visited, terms, reward, obs)`` after the step: ``[B, n, 2]``,
+        ``[B, n, 2]``, ``[B, m]``, the four unweighted terms ``[B, n]`` each, the weighted
+        reward ``[B, n]`` and the observation ``[B, n, obs_dim]``.
+    """
+    pos, vel = integrate(pos, vel, direction, accel=accel, velocity_decay=velocity_decay, dt=dt)
+    # One landmark-UAV distance matrix serves the visited flags and R_l (which must see them).
+    nearest = pairwise_distance(landmarks, pos).amin(dim=-1)  # [B, m]
+    visited = visited | (nearest <= visit_radius)
+    terms = reward_term_tensors(
+        pos, landmarks, visited, l_wave=l_wave, bs_radius=bs_radius, nearest=nearest
+    )
+    reward = sum(w * term for w, term in zip(weights, terms, strict=True))
+    obs = observation(pos, vel, landmarks, visited, others, agent_ids)
+    return pos, vel, visited, terms, reward, obs
