@@ -83,6 +83,21 @@ def test_truncated_episodes_bootstrap_from_the_next_value():
     assert torch.allclose(last_target, reward + 0.9 * next_value, atol=1e-4)
 
 
+def test_next_values_reuse_the_following_step_and_recompute_only_after_resets():
+    env, actor, critic, loss = setup(value_norm=False)
+    data = collect(env, actor, steps=20)  # episodes of 8: resets after t = 7 and 15
+    with torch.no_grad():
+        value = critic(data.select(*critic.in_keys))["agents", "state_value"]
+        expected = critic(data["next"].select(*critic.in_keys))["agents", "state_value"]
+    frames = []
+    hook = critic.register_forward_pre_hook(lambda _, args: frames.append(args[0].numel()))
+    with torch.no_grad():
+        next_value = loss._next_values(data, value)
+    hook.remove()
+    assert torch.allclose(next_value, expected, rtol=1e-5, atol=1e-7)  # batching: float rounding
+    assert frames == [6 * 3]  # per env: the two episode ends and the rollout's last step
+
+
 def _critic_case(delta_error, old_offset=0.0, clip=0.05):
     env, actor, critic, loss = setup(value_norm=False, huber_delta=10.0, clip_epsilon=clip)
     data = collect(env, actor, steps=2).reshape(-1)

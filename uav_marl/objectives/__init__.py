@@ -1,5 +1,6 @@
-"""Training objectives built on the modules: the MAT PPO loss."""
+"""Training objectives built on the modules: the MAT PPO loss and its chunked gradient."""
 
+from uav_marl.objectives.chunked_gradient import ChunkedGradient, default_workers
 from uav_marl.objectives.mat_ppo import MATPPOLoss
 
-__all__ = ["MATPPOLoss"]
+__all__ = ["ChunkedGradient", "MATPPOLoss", "default_workers"]

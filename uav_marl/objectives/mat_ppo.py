@@ -115,15 +115,16 @@ class MATPPOLoss(ClipPPOLoss):
         """Per-agent GAE on a rollout ``[*B, T]`` (time last); writes the stored values,
         ``advantage`` and ``value_target``.
 
-        The critic runs once on the observations and once on the next observations (plain
-        batched calls; TorchRL's ``MultiAgentGAE`` would vmap the transformer). Values,
+        The critic runs once on the observations (a plain batched call; TorchRL's
+        ``MultiAgentGAE`` would vmap the transformer) and on the few next observations that
+        are not the following step's observations (see :meth:`_next_values`). Values,
         advantage and target are ``[*B, T, n, 1]`` in reward units. With ``normalize`` the
         advantage is standardised over the whole batch (all envs, steps and agents), once.
         """
         keys = self.tensor_keys
         critic = self.critic_network
         value = critic(data.select(*critic.in_keys)).get(keys.value)
-        next_value = critic(data.get("next").select(*critic.in_keys)).get(keys.value)
+        next_value = self._next_values(data, value)
         reward = data.get(("next", *_as_tuple(keys.reward)))
 
         def per_agent(flag: torch.Tensor) -> torch.Tensor:
@@ -145,6 +146,36 @@ class MATPPOLoss(ClipPPOLoss):
             advantage = (advantage - advantage.mean()) / (advantage.std() + 1e-5)
         data.set(keys.advantage, advantage)
         return data
+
+    def _next_values(self, data: TensorDictBase, value: torch.Tensor) -> torch.Tensor:
+        """Values ``[*B, T, n, 1]`` of the next states of a rollout ``[*B, T]``.
+
+        Within an episode the next state of step ``t`` *is* the state of step ``t + 1``, whose
+        value is already in ``value``: the critic runs only where the critic's inputs differ
+        (the last step of the rollout, and steps whose episode ended and was reset), about
+        ``1 / T`` of the frames. The comparison is exact, so any rollout layout is handled.
+        """
+        critic = self.critic_network
+        nxt = data.get("next")
+        time_dim = data.ndim - 1
+        follows = torch.ones(
+            data.batch_size[:time_dim] + (data.batch_size[time_dim] - 1,),
+            dtype=torch.bool,
+            device=value.device,
+        )
+        for key in critic.in_keys:
+            later = data.get(key).narrow(time_dim, 1, follows.shape[-1])
+            same = nxt.get(key).narrow(time_dim, 0, follows.shape[-1]) == later
+            follows &= same.flatten(data.ndim).all(-1) if same.ndim > data.ndim else same
+        recompute = torch.ones(data.batch_size, dtype=torch.bool, device=value.device)
+        recompute.narrow(time_dim, 0, follows.shape[-1]).copy_(~follows)
+        next_value = torch.empty_like(value)
+        length = follows.shape[-1]
+        next_value.narrow(time_dim, 0, length).copy_(value.narrow(time_dim, 1, length))
+        next_value[recompute] = critic(nxt.select(*critic.in_keys)[recompute]).get(
+            self.tensor_keys.value
+        )
+        return next_value
 
     def _log_weight(self, tensordict: TensorDictBase, adv_shape: torch.Size):
         # The actor's teacher-forced pass already ran the shared encoder: keep its values for
