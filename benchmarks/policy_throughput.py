@@ -6,10 +6,13 @@
   and values) against the naive decoding that reruns the whole decoder for every agent
   (what the original code does), measured alternately in the same run;
 - collection frames/s: TorchRL ``Collector`` over ``UavSwarmEnv`` with MAT as policy;
-- PPO epoch seconds for 25,600 frames (one minibatch, as the authors' MPE setting).
+- PPO epoch seconds for 25,600 frames (one minibatch, as the authors' MPE setting), with the
+  gradient chunks on one thread and on the default worker threads, and the speed-up.
 """
 
 from __future__ import annotations
+
+import statistics
 
 import torch
 from tensordict import TensorDict
@@ -28,7 +31,8 @@ from benchmarks.common import (
 from uav_marl.config import AlgoConfig
 from uav_marl.envs import UavSwarmEnv
 from uav_marl.modules import MATActor, MultiAgentTransformer
-from uav_marl.train import make_buffer, ppo_update
+from uav_marl.objectives import default_workers
+from uav_marl.train import make_buffer, make_gradient, ppo_update
 
 CPU = torch.device("cpu")
 
@@ -76,17 +80,22 @@ def collection(num_envs: int, n_uavs: int, steps: int, repeats: int) -> tuple[fl
     return result
 
 
-def ppo_epoch(num_envs: int, n_uavs: int, steps: int, repeats: int) -> tuple[float, float]:
+def ppo_epoch(num_envs: int, n_uavs: int, steps: int, repeats: int) -> dict[str, list[float]]:
+    """Seconds of one PPO iteration of 1 epoch (GAE included) with the gradient chunks on one
+    thread (torch's intra-op threads) and on the default worker threads, interleaved."""
     env, actor, loss = make_setup(num_envs, n_uavs)
     with torch.no_grad():
         data = env.rollout(steps, actor, break_when_any_done=False)
-    algo = AlgoConfig(epochs=1, minibatches=1)
-    optimizer = torch.optim.Adam(actor.transformer.parameters(), lr=algo.lr)
+    optimizer = torch.optim.Adam(actor.transformer.parameters(), lr=AlgoConfig.lr)
     buffer = make_buffer(num_envs * steps, 1, CPU)
-    times = measure(
-        lambda: ppo_update(data.clone(), loss, optimizer, buffer, algo), repeats=repeats
-    )
-    return sorted(times)[len(times) // 2], (max(times) - min(times)) / 2
+    fns = {}
+    for name, workers in (("one thread", 1), ("workers", 0)):
+        algo = AlgoConfig(epochs=1, minibatches=1, gradient_workers=workers)
+        gradient = make_gradient(loss, optimizer, algo, CPU)
+        fns[name] = lambda g=gradient, a=algo: ppo_update(
+            data.clone(), loss, g, optimizer, buffer, a
+        )
+    return measure_interleaved(fns, repeats=repeats)
 
 
 def sampling_report(num_envs: int, n_uavs: int, repeats: int, naive: bool = True) -> list[str]:
@@ -107,9 +116,20 @@ def collection_report(n_uavs: int, steps: int, repeats: int) -> str:
     return row(f"collection (Collector, env + MAT), 256 envs, n={n_uavs}", *c, "frames/s")
 
 
-def epoch_report(n_uavs: int, repeats: int) -> str:
-    median, spread = ppo_epoch(256, n_uavs, 100, repeats)
-    return f"| PPO epoch, 25,600 frames, n={n_uavs} | {median:.2f} | ±{spread:.2f} | s |"
+def epoch_report(n_uavs: int, repeats: int) -> list[str]:
+    times = ppo_epoch(256, n_uavs, 100, repeats)
+    workers = default_workers(CPU)
+    label = f"25,600 frames, n={n_uavs}"
+    rows = []
+    for name, t in (("one thread", times["one thread"]), (f"{workers} workers", times["workers"])):
+        median, spread = statistics.median(t), (max(t) - min(t)) / 2
+        rows.append(
+            f"| PPO epoch + GAE, gradient on {name}, {label} | {median:.2f} | ±{spread:.2f} | s |"
+        )  # noqa: E501
+    pairs = zip(times["one thread"], times["workers"], strict=True)
+    speedup = statistics.median([a / b for a, b in pairs])
+    rows.append(f"| speed-up of {workers} gradient workers, {label} | {speedup:.2f} | | |")
+    return rows
 
 
 def main(argv=None) -> None:
@@ -120,7 +140,7 @@ def main(argv=None) -> None:
         for b in args.envs:
             print("\n".join(sampling_report(b, n, args.repeats)))
         print(collection_report(n, 100, max(2, args.repeats // 2)))
-        print(epoch_report(n, max(2, args.repeats // 2)))
+        print("\n".join(epoch_report(n, max(2, args.repeats // 2))))
 
 
 if __name__ == "__main__":

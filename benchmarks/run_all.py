@@ -1,7 +1,8 @@
 """Every benchmark in one table: ``python -m benchmarks.run_all [--quick]``.
 
 Rows: the whole training iteration at the paper's size (256 envs x 100 steps, 10 epochs) and
-its peak memory, env step (TorchRL API vs the raw-tensor loop of the same maths, with their ratio),
+its peak memory, env step (TorchRL API vs the raw-tensor loop of the same maths, with their ratio;
+eager, and both compiled at n = 6),
 MAT sampling (KV cache vs rerunning the decoder per agent, with the speed-up), collection
 with MAT in the loop and one PPO epoch on 25,600 frames. Scaling: n = 6, 12, 24, 48 UAVs (m = 2)
 and 256 / 1024 / 4096 envs. Medians of repeated runs with half the min-max spread; ratios
@@ -42,6 +43,8 @@ def main(argv=None) -> None:
     for n in uavs:
         for b in envs:
             print("\n".join(env_throughput.report(b, n, repeats(n), steps=50 if n <= 12 else 10)))
+    for b in [256, 4096]:  # torch.compile (config compile=true): env and raw loop both compiled
+        print("\n".join(env_throughput.report(b, 6, args.repeats, compile=True)))
     for n in uavs:
         for b in envs:
             # The naive decoder rerun costs O(n^2) positions: too slow to time beyond n = 12.
@@ -49,7 +52,7 @@ def main(argv=None) -> None:
     for n in uavs:
         print(policy_throughput.collection_report(n, 100 if n <= 12 else 20, 3))
     for n in uavs:
-        print(policy_throughput.epoch_report(n, 3 if n <= 12 else 2))
+        print("\n".join(policy_throughput.epoch_report(n, 3 if n <= 12 else 2)))
     print(f"\n(benchmarks took {time.perf_counter() - started:.0f} s)")
 
 

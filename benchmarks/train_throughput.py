@@ -20,7 +20,8 @@ from torchrl.collectors import Collector
 from benchmarks.common import TABLE_HEADER, machine, make_setup, peak_rss_mb, row
 from uav_marl.builders import resolve_device
 from uav_marl.config import AlgoConfig
-from uav_marl.train import make_buffer, ppo_update
+from uav_marl.objectives import default_workers
+from uav_marl.train import make_buffer, make_gradient, ppo_update
 
 
 def bench(
@@ -31,6 +32,7 @@ def bench(
     optimizer = torch.optim.Adam(actor.transformer.parameters(), lr=algo.lr, eps=algo.adam_eps)
     frames = num_envs * steps
     buffer = make_buffer(frames, algo.minibatches, device)
+    gradient = make_gradient(loss, optimizer, algo, device)
     collector = Collector(
         env,
         actor,
@@ -43,7 +45,7 @@ def bench(
     start = time.perf_counter()
     for i, data in enumerate(collector):
         collected = time.perf_counter()
-        ppo_update(data, loss, optimizer, buffer, algo)
+        ppo_update(data, loss, gradient, optimizer, buffer, algo)
         collector.update_policy_weights_()
         if device.type == "cuda":
             torch.cuda.synchronize()
@@ -54,6 +56,7 @@ def bench(
             times["total"].append(done - start)
         start = time.perf_counter()
     collector.shutdown()
+    gradient.close()
     return times
 
 
@@ -63,7 +66,8 @@ def report(
     """Table rows of :func:`bench`: whole iteration, collection, update, 5,000 iterations."""
     t = bench(num_envs, steps, n_uavs, iterations, algo, device)
     frames = num_envs * steps
-    label = f"{num_envs} envs x {steps} steps, n={n_uavs}, {algo.epochs} epochs"
+    workers = algo.gradient_workers or default_workers(device)
+    label = f"{num_envs} envs x {steps} steps, n={n_uavs}, {algo.epochs} epochs, {workers} workers"
 
     def fps_row(name: str, seconds: list[float]) -> str:
         fps = [frames / x for x in seconds]
@@ -87,10 +91,11 @@ def main(argv=None) -> None:
     parser.add_argument("--uavs", type=int, nargs="+", default=[6])
     parser.add_argument("--iterations", type=int, default=3)
     parser.add_argument("--chunk-frames", type=int, default=AlgoConfig.chunk_frames)
+    parser.add_argument("--gradient-workers", type=int, default=AlgoConfig.gradient_workers)
     parser.add_argument("--device", default="auto")
     args = parser.parse_args(argv)
     device = resolve_device(args.device)
-    algo = AlgoConfig(chunk_frames=args.chunk_frames)
+    algo = AlgoConfig(chunk_frames=args.chunk_frames, gradient_workers=args.gradient_workers)
     print(machine())
     print(TABLE_HEADER)
     for n in args.uavs:

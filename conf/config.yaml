@@ -11,6 +11,10 @@ defaults:
   - experiment: quick
   - _self_
 
+# torch.compile the env step and MAT's teacher-forced pass. Off: on a 2-core CPU it gains
+# nothing at the paper's size after ~20 s of compiling (benchmarks/); meant for GPUs.
+compile: false
+
 hydra:
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${experiment.name}

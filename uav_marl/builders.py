@@ -40,20 +40,40 @@ def resolve_device(device: str, name: str = "experiment.device") -> torch.device
 
 
 def make_env(
-    env_cfg: EnvConfig, model_cfg: ModelConfig, *, num_envs: int, device: torch.device, seed: int
+    env_cfg: EnvConfig,
+    model_cfg: ModelConfig,
+    *,
+    num_envs: int,
+    device: torch.device,
+    seed: int,
+    compile: bool = False,
 ) -> EnvBase:
-    """``UavSwarmEnv`` with an episode-reward counter (and the random decoding order)."""
+    """``UavSwarmEnv`` with an episode-reward counter (and the random decoding order).
+
+    ``compile`` compiles the transformed env's ``step_and_maybe_reset`` (TorchRL's
+    ``compile=`` keyword of every env).
+    """
     base = UavSwarmEnv(num_envs=num_envs, device=device, seed=seed, **asdict(env_cfg))
     transforms = [RewardSum(in_keys=[("agents", "reward")], out_keys=[EPISODE_REWARD_KEY])]
     if model_cfg.random_order:
         transforms.append(RandomAgentOrder(base.n_uavs, order_key=ORDER_KEY, seed=seed + 1))
-    return TransformedEnv(base, Compose(*transforms))
+    return TransformedEnv(base, Compose(*transforms), compile=bool(compile))
 
 
 def make_policy(
-    model_cfg: ModelConfig, *, obs_dim: int, n_agents: int, value_norm: bool, device: torch.device
+    model_cfg: ModelConfig,
+    *,
+    obs_dim: int,
+    n_agents: int,
+    value_norm: bool,
+    device: torch.device,
+    compile: bool = False,
 ) -> tuple[MATActor, MATCritic]:
-    """MAT actor and critic sharing one transformer (and the value normaliser)."""
+    """MAT actor and critic sharing one transformer (and the value normaliser).
+
+    ``compile`` compiles the transformer's ``forward``, the teacher-forced pass of every PPO
+    step (sampling and the critic's encoder calls stay eager).
+    """
     if model_cfg.name != "mat":
         raise ValueError(
             f"model.name must be 'mat' (the only model so far), got {model_cfg.name!r}"
@@ -66,6 +86,8 @@ def make_policy(
         n_head=model_cfg.n_head,
         n_block=model_cfg.n_block,
     ).to(device)
+    if compile:
+        transformer.compile()  # parameters and state_dict keys stay those of the module
     norm = PopArtValueNorm(shape=1, device=device) if value_norm else None
     actor = MATActor(transformer, order_key=ORDER_KEY if model_cfg.random_order else None)
     return actor, MATCritic(transformer, value_norm=norm)

@@ -68,7 +68,8 @@ class AlgoConfig:
     max_grad_norm: float = 10.0
     epochs: int = 10
     minibatches: int = 1
-    chunk_frames: int = 3200  # gradient accumulation chunk (0: whole minibatch at once)
+    chunk_frames: int = 1600  # gradient accumulation chunk (0: whole minibatch at once)
+    gradient_workers: int = 0  # threads differentiating chunks (0: one per CPU thread; 1 on GPU)
 
 
 @dataclass
@@ -114,6 +115,7 @@ class Config:
     logger: LoggerConfig = field(default_factory=LoggerConfig)
     experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
     resume: Optional[str] = None  # a checkpoint file or a run directory
+    compile: bool = False  # torch.compile the env step and MAT's teacher-forced pass
 
 
 @dataclass

@@ -38,6 +38,7 @@ from uav_marl.checkpoint import (
 )
 from uav_marl.config import CONF_DIR, AlgoConfig, Config, register_configs
 from uav_marl.evaluate import episode_metrics, write_evaluation
+from uav_marl.objectives import ChunkedGradient, default_workers
 
 LOGGER_BACKENDS = ("csv", "tensorboard", "wandb")
 log = logging.getLogger("uav_marl.train")
@@ -59,6 +60,7 @@ def validate(cfg: Config) -> None:
     at_least("algo.epochs", cfg.algo.epochs, 1)
     at_least("algo.minibatches", cfg.algo.minibatches, 1)
     at_least("algo.chunk_frames", cfg.algo.chunk_frames, 0)
+    at_least("algo.gradient_workers", cfg.algo.gradient_workers, 0)
     frames = cfg.collector.num_envs * cfg.collector.steps_per_env
     if frames % cfg.algo.minibatches:
         raise ValueError(
@@ -147,28 +149,34 @@ def restore_rng_state(env, state: dict) -> None:
         torch.cuda.set_rng_state_all(state["cuda"])
 
 
-LOSS_STATS = (
-    "loss_objective",
-    "loss_critic",
-    "loss_entropy",
-    "entropy",
-    "clip_fraction",
-    "kl_approx",
-    "value_clip_fraction",
-    "explained_variance",
-)
+LOSS_TERMS = ("loss_objective", "loss_critic", "loss_entropy")
+LOSS_STATS = ("entropy", "clip_fraction", "kl_approx", "value_clip_fraction", "explained_variance")
 
 
-def ppo_update(data, loss, optimizer, buffer, algo: AlgoConfig) -> dict[str, float]:
+def make_gradient(loss, optimizer, algo: AlgoConfig, device) -> ChunkedGradient:
+    """The minibatch gradient of the PPO loss, over ``algo.chunk_frames`` chunks on
+    ``algo.gradient_workers`` threads (0: :func:`default_workers` of ``device``)."""
+    return ChunkedGradient(
+        loss,
+        [p for group in optimizer.param_groups for p in group["params"]],
+        loss_keys=LOSS_TERMS,
+        stat_keys=LOSS_STATS,
+        chunk_frames=algo.chunk_frames,
+        workers=algo.gradient_workers or default_workers(device),
+    )
+
+
+def ppo_update(
+    data, loss, gradient: ChunkedGradient, optimizer, buffer, algo: AlgoConfig
+) -> dict[str, float]:
     """One iteration's update: GAE, value-norm update, ``epochs`` x ``minibatches`` PPO steps.
 
-    Each minibatch's gradient is accumulated over chunks of at most ``algo.chunk_frames``
-    frames, each chunk's loss weighted by its share of the minibatch: the same step as one
-    pass over the whole minibatch (the losses are means), with a bounded peak memory and
-    activations that stay in the CPU caches.
+    Each step's gradient is the whole minibatch's, computed by ``gradient`` chunk by chunk
+    (see :class:`~uav_marl.objectives.ChunkedGradient`), then clipped to ``max_grad_norm``.
 
     Args:
         data: the rollout ``[num_envs, steps_per_env]``.
+        gradient: from :func:`make_gradient`.
         buffer: an on-policy buffer sampling ``frames / minibatches`` without replacement.
 
     Returns:
@@ -178,26 +186,15 @@ def ppo_update(data, loss, optimizer, buffer, algo: AlgoConfig) -> dict[str, flo
     loss.update_value_norm(data)
     buffer.empty()
     buffer.extend(data.select(*loss.training_keys).reshape(-1))
-    params = [p for group in optimizer.param_groups for p in group["params"]]
     stats: dict[str, list[torch.Tensor]] = {}
     for _ in range(algo.epochs):
         for _ in range(algo.minibatches):
-            batch = buffer.sample()
-            chunks = batch.split(algo.chunk_frames) if algo.chunk_frames else (batch,)
-            optimizer.zero_grad(set_to_none=True)
-            step_stats = dict.fromkeys(LOSS_STATS, 0.0)
-            for chunk in chunks:
-                share = chunk.numel() / batch.numel()
-                out = loss(chunk)
-                total = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
-                (total * share).backward()
-                for key in LOSS_STATS:
-                    step_stats[key] = step_stats[key] + out[key].detach().float() * share
-            grad_norm = torch.nn.utils.clip_grad_norm_(params, algo.max_grad_norm)
+            step_stats = gradient(buffer.sample())
+            grad_norm = torch.nn.utils.clip_grad_norm_(gradient.params, algo.max_grad_norm)
             optimizer.step()
+            step_stats["grad_norm"] = grad_norm.detach()
             for key, value in step_stats.items():
                 stats.setdefault(key, []).append(value)
-            stats.setdefault("grad_norm", []).append(grad_norm.detach())
     return {k: float(torch.stack(v).mean()) for k, v in stats.items()}
 
 
@@ -229,11 +226,21 @@ def train(cfg: Config, run_dir: Path) -> dict:
 
     # --- env, policy, loss, optimiser
     env = make_env(
-        cfg.env, cfg.model, num_envs=cfg.collector.num_envs, device=device, seed=cfg.experiment.seed
+        cfg.env,
+        cfg.model,
+        num_envs=cfg.collector.num_envs,
+        device=device,
+        seed=cfg.experiment.seed,
+        compile=cfg.compile,
     )
     obs_dim, n_uavs = env.base_env.obs_dim, env.base_env.n_uavs
     actor, critic = make_policy(
-        cfg.model, obs_dim=obs_dim, n_agents=n_uavs, value_norm=cfg.algo.value_norm, device=device
+        cfg.model,
+        obs_dim=obs_dim,
+        n_agents=n_uavs,
+        value_norm=cfg.algo.value_norm,
+        device=device,
+        compile=cfg.compile,
     )
     loss = make_loss(cfg.algo, actor, critic)
     optimizer = torch.optim.Adam(
@@ -279,6 +286,7 @@ def train(cfg: Config, run_dir: Path) -> dict:
         auto_register_policy_transforms=False,
     )
     buffer = make_buffer(frames_per_batch, cfg.algo.minibatches, device)
+    gradient = make_gradient(loss, optimizer, cfg.algo, device)
     loggers = make_loggers(cfg, run_dir)
     if start == 0:
         for logger in loggers:
@@ -297,7 +305,7 @@ def train(cfg: Config, run_dir: Path) -> dict:
         t_start = time.perf_counter()
         for data in collector:
             t_collected = time.perf_counter()
-            train_stats = ppo_update(data, loss, optimizer, buffer, cfg.algo)
+            train_stats = ppo_update(data, loss, gradient, optimizer, buffer, cfg.algo)
             collector.update_policy_weights_()
             iteration += 1
             t_done = time.perf_counter()
@@ -338,6 +346,7 @@ def train(cfg: Config, run_dir: Path) -> dict:
         raise
     finally:
         progress.close()
+        gradient.close()
         collector.shutdown()
     save(iteration)
 

@@ -14,7 +14,9 @@ adam_eps: 1.0e-5
 max_grad_norm: 10.0
 epochs: 10
 minibatches: 1
-# Speed only, same update: each minibatch's gradient is accumulated over chunks of at most
-# chunk_frames frames (0 = one pass): on a 2-core CPU 3200 frames per chunk runs an epoch
-# of 25,600 frames ~1.6x faster than one pass, at 0.7 GB instead of 2 GB peak.
-chunk_frames: 3200
+# Speed only, same update: each minibatch's gradient is the sum of the gradients of chunks of
+# at most chunk_frames frames (0 = one pass), differentiated concurrently by gradient_workers
+# threads with one torch thread each (0 = one per torch CPU thread; 1 on a GPU). Numbers in
+# uav_marl/objectives/chunked_gradient.py and benchmarks/train_throughput.py.
+chunk_frames: 1600
+gradient_workers: 0

@@ -147,6 +147,7 @@ def test_plot_command_redraws_curves(smoke_run, tmp_path):
         ("env.n_uavs=0", "n_uavs must be an integer >= 1"),
         ("env.velocity_decay=1.5", "velocity_decay must be in (0, 1]"),
         ("algo.minibatches=7", "algo.minibatches"),
+        ("algo.gradient_workers=-1", "algo.gradient_workers must be an integer >= 0"),
         ("collector.num_envs=0", "collector.num_envs"),
     ],
 )

@@ -1,0 +1,108 @@
+"""``compile=true``: the compiled env step and MAT pass give the eager numbers.
+
+Marked slow: compiling takes ~10-60 s on a cold 2-core machine (``-m 'not slow'`` skips).
+"""
+
+import pytest
+import torch
+
+from uav_marl.builders import make_env, make_loss, make_policy
+from uav_marl.config import AlgoConfig, EnvConfig, ModelConfig
+from uav_marl.envs import UavSwarmEnv
+from uav_marl.modules import MultiAgentTransformer
+from uav_marl.train import make_buffer, make_gradient, ppo_update
+
+STEPS = 12
+pytestmark = pytest.mark.slow
+
+
+def rollout(env, actions):
+    """Per-step outputs of ``env`` under fixed ``actions [T, B, n]``, through
+    ``step_and_maybe_reset`` (the compiled call), with a mid-rollout reset."""
+    td, outs = env.reset(), []
+    for a in actions:
+        td.set(("agents", "action"), a)
+        out, td = env.step_and_maybe_reset(td)
+        outs.append(out.get("next").clone())
+    return torch.stack(outs)
+
+
+def test_compiled_env_step_matches_eager():
+    kwargs = dict(num_envs=16, n_uavs=4, n_landmarks=2, accel=5.0, max_steps=7, seed=3)
+    actions = torch.randint(0, 5, (STEPS, 16, 4), generator=torch.Generator().manual_seed(0))
+    eager = rollout(UavSwarmEnv(**kwargs), actions)
+    compiled = rollout(UavSwarmEnv(**kwargs, compile=True), actions)
+    assert eager["done"].any()  # the rollout crossed an episode end
+    for key in eager.keys(True, True):
+        a, b = eager[key], compiled[key]
+        if a.dtype.is_floating_point:
+            assert torch.allclose(a, b, rtol=1e-5, atol=1e-5), key
+        else:
+            assert torch.equal(a, b), key
+
+
+def test_compiled_env_step_still_rejects_out_of_range_actions():
+    env = UavSwarmEnv(num_envs=16, n_uavs=4, n_landmarks=2, accel=5.0, max_steps=7, compile=True)
+    td = env.reset()
+    td.set(("agents", "action"), torch.zeros(16, 4, dtype=torch.long))
+    _, td = env.step_and_maybe_reset(td)  # compiles the step
+    action = torch.zeros(16, 4, dtype=torch.long)
+    action[3, 1] = 5
+    td.set(("agents", "action"), action)
+    with pytest.raises(RuntimeError, match=r"\('agents', 'action'\) must be in 0\.\.4"):
+        env.step_and_maybe_reset(td)
+
+
+def test_compiled_transformer_forward_and_gradients_match_eager():
+    torch.manual_seed(0)
+    eager = MultiAgentTransformer(10, 5, 4, n_embd=16, n_head=2, n_block=2)
+    compiled = MultiAgentTransformer(10, 5, 4, n_embd=16, n_head=2, n_block=2)
+    compiled.load_state_dict(eager.state_dict())
+    compiled.compile()
+    obs, action = torch.randn(32, 4, 10), torch.randint(0, 5, (32, 4))
+    results = []
+    for mat in (eager, compiled):
+        logits, value = mat(obs, action)
+        grads = torch.autograd.grad(logits.logsumexp(-1).sum() + value.sum(), mat.parameters())
+        results.append((logits, value, grads))
+    (l0, v0, g0), (l1, v1, g1) = results
+    assert torch.allclose(l0, l1, rtol=1e-5, atol=1e-6)
+    assert torch.allclose(v0, v1, rtol=1e-5, atol=1e-6)
+    for a, b in zip(g0, g1, strict=True):
+        assert torch.allclose(a, b, rtol=1e-4, atol=1e-6)
+
+
+def test_compile_flag_builds_a_pipeline_that_trains_like_the_eager_one():
+    """``make_env``/``make_policy`` with ``compile=True``: one PPO update on the same rollout
+    (chunked, on worker threads) moves the weights as the eager pipeline does."""
+    env_cfg = EnvConfig(n_uavs=3, n_landmarks=1, accel=5.0, max_steps=10)
+    algo = AlgoConfig(epochs=2, chunk_frames=40, gradient_workers=2)
+    weights = []
+    data = None
+    for compile in (False, True):
+        torch.manual_seed(0)
+        env = make_env(env_cfg, ModelConfig(), num_envs=8, device="cpu", seed=0, compile=compile)
+        actor, critic = make_policy(
+            ModelConfig(n_embd=16),
+            obs_dim=env.base_env.obs_dim,
+            n_agents=3,
+            value_norm=True,
+            device="cpu",
+            compile=compile,
+        )
+        if data is None:
+            with torch.no_grad():
+                data = env.rollout(10, actor, break_when_any_done=False)
+        else:  # the compiled env gives the same rollout under the same policy and seeds
+            with torch.no_grad():
+                again = env.rollout(10, actor, break_when_any_done=False)
+            assert torch.allclose(
+                again["next", "agents", "reward"], data["next", "agents", "reward"], atol=1e-5
+            )
+        loss = make_loss(algo, actor, critic)
+        optimizer = torch.optim.Adam(actor.transformer.parameters(), lr=algo.lr)
+        gradient = make_gradient(loss, optimizer, algo, torch.device("cpu"))
+        ppo_update(data.clone(), loss, gradient, optimizer, make_buffer(80, 1, "cpu"), algo)
+        weights.append([p.detach().clone() for p in actor.transformer.parameters()])
+    moved = [(a - b).abs().max() for a, b in zip(weights[0], weights[1], strict=True)]
+    assert max(moved) < 1e-4
