@@ -1,10 +1,11 @@
 import pytest
 import torch
+from torchrl.envs import TransformedEnv
 from torchrl.modules import PopArtValueNorm
 from torchrl.objectives.value import MultiAgentGAE
 
 from uav_marl.envs import UavSwarmEnv
-from uav_marl.modules import MATActor, MATCritic, MultiAgentTransformer
+from uav_marl.modules import MATActor, MATCritic, MultiAgentTransformer, RandomAgentOrder
 from uav_marl.objectives import MATPPOLoss
 
 
@@ -96,6 +97,28 @@ def test_next_values_reuse_the_following_step_and_recompute_only_after_resets():
     hook.remove()
     assert torch.allclose(next_value, expected, rtol=1e-5, atol=1e-7)  # batching: float rounding
     assert frames == [6 * 3]  # per env: the two episode ends and the rollout's last step
+
+
+def test_values_recorded_while_sampling_give_the_critics_advantage():
+    """The actor records the encoder's value while sampling (in a random decoding order,
+    under a non-trivial value normaliser): GAE from it equals GAE from a critic pass, and the
+    critic then runs only on the next states that follow no step of the rollout."""
+    env, _, critic, loss = setup(n_uavs=4)
+    actor = MATActor(critic.transformer, order_key="agent_order")
+    loss = MATPPOLoss(actor, critic)
+    env = TransformedEnv(env, RandomAgentOrder(4, order_key="agent_order", seed=1))
+    loss.update_value_norm(loss.compute_advantage(collect(env, actor)))  # mean, std != 0, 1
+    assert not torch.allclose(critic.value_norm.denormalize(torch.zeros(1)), torch.zeros(1))
+    data = collect(env, actor, steps=20)
+    assert data["agents", "encoder_value"].shape == (6, 20, 4, 1)
+    frames = []
+    hook = critic.register_forward_pre_hook(lambda _, args: frames.append(args[0].numel()))
+    recorded = loss.compute_advantage(data.clone())
+    hook.remove()
+    recomputed = loss.compute_advantage(data.clone(), recorded_values=False)
+    for key in (("agents", "state_value"), "advantage", "value_target"):
+        assert torch.allclose(recorded[key], recomputed[key], rtol=1e-5, atol=1e-5), key
+    assert frames == [6 * 3]  # the two episode ends and the last step, per env
 
 
 def _critic_case(delta_error, old_offset=0.0, clip=0.05):

@@ -63,14 +63,19 @@ class MATActor(_MATModule):
     """Autoregressive MAT policy.
 
     Reads ``observation_key`` ``[*B, n, O]`` (and ``order_key`` when set), writes
-    ``action_key`` ``[*B, n]`` (long) and ``log_prob_key`` ``[*B, n]``. Samples under
-    TorchRL's default (random) exploration and decodes by argmax under
-    ``set_exploration_type(ExplorationType.DETERMINISTIC)`` (or ``MODE``).
+    ``action_key`` ``[*B, n]`` (long), ``log_prob_key`` ``[*B, n]`` and
+    ``encoder_value_key`` ``[*B, n, 1]``. Samples under TorchRL's default (random)
+    exploration and decodes by argmax under ``set_exploration_type(ExplorationType.DETERMINISTIC)``
+    (or ``MODE``).
 
     Args:
         transformer: the shared :class:`MultiAgentTransformer`.
         observation_key, action_key, log_prob_key: TensorDict keys.
         order_key: optional key of a per-sample decoding permutation ``[*B, n]``.
+        encoder_value_key: where to record the value head's output of the encoder pass
+            that sampling runs anyway, in the network's (normalised) space; ``MATPPOLoss``
+            turns it into the rollout's values without a critic pass over the batch
+            (:meth:`MATCritic.from_encoder`). None records nothing.
     """
 
     def __init__(
@@ -81,10 +86,13 @@ class MATActor(_MATModule):
         action_key: NestedKey = ("agents", "action"),
         log_prob_key: NestedKey = ("agents", "action_log_prob"),
         order_key: NestedKey | None = None,
+        encoder_value_key: NestedKey | None = ("agents", "encoder_value"),
     ):
-        super().__init__(transformer, observation_key, order_key, [action_key, log_prob_key])
+        out_keys = [action_key, log_prob_key] + ([encoder_value_key] if encoder_value_key else [])
+        super().__init__(transformer, observation_key, order_key, out_keys)
         self.action_key = action_key
         self.log_prob_key = log_prob_key
+        self.encoder_value_key = encoder_value_key
 
     # ClipPPOLoss reads these to find the stored action and log-prob.
     @property
@@ -100,14 +108,17 @@ class MATActor(_MATModule):
         order = self._order(tensordict)
         if order is not None:
             obs = _permute(obs, order)
-        _, rep = self.transformer.encode(obs)
+        value, rep = self.transformer.encode(obs)
         action, log_prob = self.transformer.sample(
             rep, deterministic=exploration_type() in _DETERMINISTIC
         )
         if order is not None:
             action, log_prob = _unpermute(action, order), _unpermute(log_prob, order)
+            value = _unpermute(value, order)
         tensordict.set(self.action_key, action)
         tensordict.set(self.log_prob_key, log_prob)
+        if self.encoder_value_key is not None:
+            tensordict.set(self.encoder_value_key, value)
         return tensordict
 
     def get_dist(self, tensordict: TensorDictBase) -> Categorical:
@@ -161,9 +172,11 @@ class MATCritic(_MATModule):
         self.value_key = value_key
         self.value_norm = value_norm
 
+    def from_encoder(self, value: torch.Tensor) -> torch.Tensor:
+        """The encoder's value output ``[*B, n, 1]`` (normalised space) in reward units."""
+        return value if self.value_norm is None else self.value_norm.denormalize(value)
+
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         value, _ = self.transformer.encode(tensordict.get(self.observation_key))
-        if self.value_norm is not None:
-            value = self.value_norm.denormalize(value)
-        tensordict.set(self.value_key, value)
+        tensordict.set(self.value_key, self.from_encoder(value))
         return tensordict

@@ -111,19 +111,29 @@ class MATPPOLoss(ClipPPOLoss):
         return self.value_norm.normalize(value)
 
     @torch.no_grad()
-    def compute_advantage(self, data: TensorDictBase, normalize: bool = True) -> TensorDictBase:
+    def compute_advantage(
+        self, data: TensorDictBase, normalize: bool = True, recorded_values: bool = True
+    ) -> TensorDictBase:
         """Per-agent GAE on a rollout ``[*B, T]`` (time last); writes the stored values,
         ``advantage`` and ``value_target``.
 
-        The critic runs once on the observations (a plain batched call; TorchRL's
-        ``MultiAgentGAE`` would vmap the transformer) and on the few next observations that
-        are not the following step's observations (see :meth:`_next_values`). Values,
-        advantage and target are ``[*B, T, n, 1]`` in reward units. With ``normalize`` the
-        advantage is standardised over the whole batch (all envs, steps and agents), once.
+        The values of the observations are the ones the actor recorded while sampling them
+        (its ``encoder_value_key``; the same encoder pass and the same parameters, as long as
+        nothing was updated since the collection); without them, or with
+        ``recorded_values=False``, the critic runs once on the observations (a plain batched
+        call; TorchRL's ``MultiAgentGAE`` would vmap the transformer). The critic also runs
+        on the few next observations that are not the following step's observations (see
+        :meth:`_next_values`). Values, advantage and target are ``[*B, T, n, 1]`` in reward
+        units. With ``normalize`` the advantage is standardised over the whole batch (all
+        envs, steps and agents), once.
         """
         keys = self.tensor_keys
         critic = self.critic_network
-        value = critic(data.select(*critic.in_keys)).get(keys.value)
+        recorded = getattr(self.actor_network, "encoder_value_key", None)
+        if recorded_values and recorded is not None and recorded in data.keys(True):
+            value = critic.from_encoder(data.get(recorded))
+        else:
+            value = critic(data.select(*critic.in_keys)).get(keys.value)
         next_value = self._next_values(data, value)
         reward = data.get(("next", *_as_tuple(keys.reward)))
 
