@@ -20,8 +20,7 @@ from torchrl.collectors import Collector
 from benchmarks.common import TABLE_HEADER, machine, make_setup, peak_rss_mb, row
 from uav_marl.builders import resolve_device
 from uav_marl.config import AlgoConfig
-from uav_marl.objectives import default_workers
-from uav_marl.train import make_buffer, make_gradient, ppo_update
+from uav_marl.train import gradient_settings, make_buffer, make_gradient, ppo_update
 
 
 def bench(
@@ -66,8 +65,11 @@ def report(
     """Table rows of :func:`bench`: whole iteration, collection, update, 5,000 iterations."""
     t = bench(num_envs, steps, n_uavs, iterations, algo, device)
     frames = num_envs * steps
-    workers = algo.gradient_workers or default_workers(device)
-    label = f"{num_envs} envs x {steps} steps, n={n_uavs}, {algo.epochs} epochs, {workers} workers"
+    chunk, workers = gradient_settings(algo, device)
+    label = (
+        f"{num_envs} envs x {steps} steps, n={n_uavs}, {algo.epochs} epochs, "
+        f"{f'chunks of {chunk}' if chunk else 'one pass'}, {workers} workers"
+    )
 
     def fps_row(name: str, seconds: list[float]) -> str:
         fps = [frames / x for x in seconds]
@@ -90,7 +92,9 @@ def main(argv=None) -> None:
     parser.add_argument("--steps", type=int, default=100)
     parser.add_argument("--uavs", type=int, nargs="+", default=[6])
     parser.add_argument("--iterations", type=int, default=3)
-    parser.add_argument("--chunk-frames", type=int, default=AlgoConfig.chunk_frames)
+    parser.add_argument(
+        "--chunk-frames", type=int, default=None, help="default: 1600 on a CPU, one pass on a GPU"
+    )
     parser.add_argument("--gradient-workers", type=int, default=AlgoConfig.gradient_workers)
     parser.add_argument("--device", default="auto")
     args = parser.parse_args(argv)

@@ -68,7 +68,8 @@ class AlgoConfig:
     max_grad_norm: float = 10.0
     epochs: int = 10
     minibatches: int = 1
-    chunk_frames: int = 1600  # gradient accumulation chunk (0: whole minibatch at once)
+    # Gradient accumulation chunk (0: whole minibatch at once; None: 1600 on CPU, 0 on GPU).
+    chunk_frames: Optional[int] = None
     gradient_workers: int = 0  # threads differentiating chunks (0: one per CPU thread; 1 on GPU)
 
 

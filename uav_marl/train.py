@@ -38,7 +38,7 @@ from uav_marl.checkpoint import (
 )
 from uav_marl.config import CONF_DIR, AlgoConfig, Config, register_configs
 from uav_marl.evaluate import episode_metrics, write_evaluation
-from uav_marl.objectives import ChunkedGradient, default_workers
+from uav_marl.objectives import ChunkedGradient, default_chunk_frames, default_workers
 
 LOGGER_BACKENDS = ("csv", "tensorboard", "wandb")
 log = logging.getLogger("uav_marl.train")
@@ -59,7 +59,12 @@ def validate(cfg: Config) -> None:
     at_least("experiment.torch_threads", cfg.experiment.torch_threads, 0)
     at_least("algo.epochs", cfg.algo.epochs, 1)
     at_least("algo.minibatches", cfg.algo.minibatches, 1)
-    at_least("algo.chunk_frames", cfg.algo.chunk_frames, 0)
+    chunk = cfg.algo.chunk_frames
+    if chunk is not None and (isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 0):
+        raise ValueError(
+            f"algo.chunk_frames must be null (the device's default) or an integer >= 0, "
+            f"got {chunk!r}"
+        )
     at_least("algo.gradient_workers", cfg.algo.gradient_workers, 0)
     frames = cfg.collector.num_envs * cfg.collector.steps_per_env
     if frames % cfg.algo.minibatches:
@@ -153,16 +158,23 @@ LOSS_TERMS = ("loss_objective", "loss_critic", "loss_entropy")
 LOSS_STATS = ("entropy", "clip_fraction", "kl_approx", "value_clip_fraction", "explained_variance")
 
 
+def gradient_settings(algo: AlgoConfig, device) -> tuple[int, int]:
+    """``(chunk_frames, workers)`` on ``device``: ``algo.chunk_frames`` (None:
+    :func:`default_chunk_frames`) and ``algo.gradient_workers`` (0: :func:`default_workers`)."""
+    chunk_frames = default_chunk_frames(device) if algo.chunk_frames is None else algo.chunk_frames
+    return chunk_frames, algo.gradient_workers or default_workers(device)
+
+
 def make_gradient(loss, optimizer, algo: AlgoConfig, device) -> ChunkedGradient:
-    """The minibatch gradient of the PPO loss, over ``algo.chunk_frames`` chunks on
-    ``algo.gradient_workers`` threads (0: :func:`default_workers` of ``device``)."""
+    """The minibatch gradient of the PPO loss with :func:`gradient_settings`."""
+    chunk_frames, workers = gradient_settings(algo, device)
     return ChunkedGradient(
         loss,
         [p for group in optimizer.param_groups for p in group["params"]],
         loss_keys=LOSS_TERMS,
         stat_keys=LOSS_STATS,
-        chunk_frames=algo.chunk_frames,
-        workers=algo.gradient_workers or default_workers(device),
+        chunk_frames=chunk_frames,
+        workers=workers,
     )
 
 

@@ -15,8 +15,9 @@ max_grad_norm: 10.0
 epochs: 10
 minibatches: 1
 # Speed only, same update: each minibatch's gradient is the sum of the gradients of chunks of
-# at most chunk_frames frames (0 = one pass), differentiated concurrently by gradient_workers
-# threads with one torch thread each (0 = one per torch CPU thread; 1 on a GPU). Numbers in
-# uav_marl/objectives/chunked_gradient.py and benchmarks/train_throughput.py.
-chunk_frames: 1600
+# at most chunk_frames frames (0 = one pass; null = 1600 on a CPU, one pass on a GPU),
+# differentiated concurrently by gradient_workers threads with one torch thread each (0 = one
+# per torch CPU thread; 1 on a GPU). Numbers in uav_marl/objectives/chunked_gradient.py and
+# benchmarks/train_throughput.py.
+chunk_frames: null
 gradient_workers: 0

@@ -5,8 +5,9 @@ import threading
 import pytest
 import torch
 
-from uav_marl.objectives import ChunkedGradient, default_workers
-from uav_marl.train import LOSS_STATS, LOSS_TERMS
+from uav_marl.config import AlgoConfig
+from uav_marl.objectives import ChunkedGradient, default_chunk_frames, default_workers
+from uav_marl.train import LOSS_STATS, LOSS_TERMS, gradient_settings
 
 from .test_mat_ppo import collect, setup
 
@@ -67,9 +68,15 @@ def test_workers_run_single_threaded_and_leave_the_caller_alone():
     assert set(seen.values()) == {1}
 
 
-def test_default_workers():
+def test_defaults_per_device_and_explicit_settings_win():
     assert default_workers("cpu") == torch.get_num_threads()
     assert default_workers("cuda") == 1
+    assert default_chunk_frames("cpu") == 1600
+    assert default_chunk_frames("cuda") == 0  # one pass: chunks only add kernel launches
+    assert gradient_settings(AlgoConfig(), "cpu") == (1600, torch.get_num_threads())
+    assert gradient_settings(AlgoConfig(), "cuda") == (0, 1)
+    explicit = AlgoConfig(chunk_frames=0, gradient_workers=3)
+    assert gradient_settings(explicit, "cpu") == gradient_settings(explicit, "cuda") == (0, 3)
 
 
 @pytest.mark.parametrize(

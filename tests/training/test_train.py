@@ -148,6 +148,7 @@ def test_plot_command_redraws_curves(smoke_run, tmp_path):
         ("env.velocity_decay=1.5", "velocity_decay must be in (0, 1]"),
         ("algo.minibatches=7", "algo.minibatches"),
         ("algo.gradient_workers=-1", "algo.gradient_workers must be an integer >= 0"),
+        ("algo.chunk_frames=-1", "algo.chunk_frames must be null (the device's default) or an"),
         ("collector.num_envs=0", "collector.num_envs"),
     ],
 )

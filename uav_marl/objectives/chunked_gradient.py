@@ -37,6 +37,16 @@ from torchrl.envs.utils import set_exploration_type
 from torchrl.modules import set_recurrent_mode
 from torchrl.objectives import LossModule
 
+CPU_CHUNK_FRAMES = 1600
+
+
+def default_chunk_frames(device: torch.device | str) -> int:
+    """Frames per chunk for :class:`ChunkedGradient` on ``device``: ``CPU_CHUNK_FRAMES`` on a
+    CPU (on a 2-core CPU 1600 beat 3200 by ~8% at a quarter less peak memory, and 800
+    measured the same), 0 (the whole batch in one pass) on an accelerator, where chunks
+    would only multiply the kernel launches of a small model."""
+    return CPU_CHUNK_FRAMES if torch.device(device).type == "cpu" else 0
+
 
 def default_workers(device: torch.device | str) -> int:
     """Worker threads for :class:`ChunkedGradient` on ``device``: one per torch CPU thread
