@@ -125,7 +125,7 @@ def epoch_report(n_uavs: int, repeats: int) -> list[str]:
         median, spread = statistics.median(t), (max(t) - min(t)) / 2
         rows.append(
             f"| PPO epoch + GAE, gradient on {name}, {label} | {median:.2f} | ±{spread:.2f} | s |"
-        )  # noqa: E501
+        )
     pairs = zip(times["one thread"], times["workers"], strict=True)
     speedup = statistics.median([a / b for a, b in pairs])
     rows.append(f"| speed-up of {workers} gradient workers, {label} | {speedup:.2f} | | |")

@@ -65,8 +65,8 @@ class MATActor(_MATModule):
     Reads ``observation_key`` ``[*B, n, O]`` (and ``order_key`` when set), writes
     ``action_key`` ``[*B, n]`` (long), ``log_prob_key`` ``[*B, n]`` and
     ``encoder_value_key`` ``[*B, n, 1]``. Samples under TorchRL's default (random)
-    exploration and decodes by argmax under ``set_exploration_type(ExplorationType.DETERMINISTIC)``
-    (or ``MODE``).
+    exploration and decodes by argmax under
+    ``set_exploration_type(ExplorationType.DETERMINISTIC)`` (or ``MODE``).
 
     Args:
         transformer: the shared :class:`MultiAgentTransformer`.
@@ -88,7 +88,9 @@ class MATActor(_MATModule):
         order_key: NestedKey | None = None,
         encoder_value_key: NestedKey | None = ("agents", "encoder_value"),
     ):
-        out_keys = [action_key, log_prob_key] + ([encoder_value_key] if encoder_value_key else [])
+        out_keys = [action_key, log_prob_key]
+        if encoder_value_key is not None:
+            out_keys.append(encoder_value_key)
         super().__init__(transformer, observation_key, order_key, out_keys)
         self.action_key = action_key
         self.log_prob_key = log_prob_key

@@ -168,19 +168,17 @@ class MATPPOLoss(ClipPPOLoss):
         critic = self.critic_network
         nxt = data.get("next")
         time_dim = data.ndim - 1
+        length = data.batch_size[time_dim] - 1  # steps that have a following step
         follows = torch.ones(
-            data.batch_size[:time_dim] + (data.batch_size[time_dim] - 1,),
-            dtype=torch.bool,
-            device=value.device,
+            data.batch_size[:time_dim] + (length,), dtype=torch.bool, device=value.device
         )
         for key in critic.in_keys:
-            later = data.get(key).narrow(time_dim, 1, follows.shape[-1])
-            same = nxt.get(key).narrow(time_dim, 0, follows.shape[-1]) == later
+            later = data.get(key).narrow(time_dim, 1, length)
+            same = nxt.get(key).narrow(time_dim, 0, length) == later
             follows &= same.flatten(data.ndim).all(-1) if same.ndim > data.ndim else same
         recompute = torch.ones(data.batch_size, dtype=torch.bool, device=value.device)
-        recompute.narrow(time_dim, 0, follows.shape[-1]).copy_(~follows)
+        recompute.narrow(time_dim, 0, length).copy_(~follows)
         next_value = torch.empty_like(value)
-        length = follows.shape[-1]
         next_value.narrow(time_dim, 0, length).copy_(value.narrow(time_dim, 1, length))
         next_value[recompute] = critic(nxt.select(*critic.in_keys)[recompute]).get(
             self.tensor_keys.value
