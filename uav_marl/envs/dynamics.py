@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import torch
 
-from uav_marl.envs.graph import pairwise_distance
+from uav_marl.envs.graph import nearest_distance
 
 # MPE order: 0 none, 1 +x, 2 -x, 3 +y, 4 -y.
 ACTION_DIRECTIONS = ((0.0, 0.0), (1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0))
@@ -38,7 +38,7 @@ def integrate(
 
 def within_reach(landmark_pos: torch.Tensor, uav_pos: torch.Tensor, radius: float) -> torch.Tensor:
     """Landmarks ``[*B, m, 2]`` within ``radius`` of some UAV ``[*B, n, 2]`` -> ``[*B, m]`` bool."""
-    return pairwise_distance(landmark_pos, uav_pos).amin(dim=-1) <= radius
+    return nearest_distance(landmark_pos, uav_pos) <= radius
 
 
 def others_index(n: int, device: torch.device | str | None = None) -> torch.Tensor:

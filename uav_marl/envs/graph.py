@@ -45,6 +45,12 @@ def pairwise_distance(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return (a.unsqueeze(-2) - b.unsqueeze(-3)).norm(dim=-1)
 
 
+def nearest_distance(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Distance from each point of ``a [*B, p, 2]`` to its nearest point of ``b [*B, q, 2]``:
+    ``[*B, p]``."""
+    return pairwise_distance(a, b).amin(dim=-1)
+
+
 def adjacency_from_distances(node_dist: torch.Tensor, l_wave: float) -> torch.Tensor:
     """``[*B, N, N]`` node distances -> bool adjacency (``< l_wave``, true diagonal)."""
     eye = torch.eye(node_dist.shape[-1], dtype=torch.bool, device=node_dist.device)

@@ -12,6 +12,7 @@ from tensordict import TensorDict
 
 from uav_marl.envs.graph import (
     adjacency_from_distances,
+    nearest_distance,
     node_positions,
     pairwise_distance,
     transitive_closure,
@@ -31,7 +32,7 @@ def landmark_reward(
     Returns:
         ``[*B]`` (shared by all UAVs).
     """
-    return _landmark(pairwise_distance(landmark_pos, uav_pos).amin(dim=-1), visited)
+    return _landmark(nearest_distance(landmark_pos, uav_pos), visited)
 
 
 def _landmark(nearest: torch.Tensor, visited: torch.Tensor) -> torch.Tensor:

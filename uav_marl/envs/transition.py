@@ -10,7 +10,7 @@ from __future__ import annotations
 import torch
 
 from uav_marl.envs.dynamics import integrate, observation
-from uav_marl.envs.graph import pairwise_distance
+from uav_marl.envs.graph import nearest_distance
 from uav_marl.envs.rewards import reward_term_tensors
 
 
@@ -49,7 +49,7 @@ def transition(
     """
     pos, vel = integrate(pos, vel, direction, accel=accel, velocity_decay=velocity_decay, dt=dt)
     # One landmark-UAV distance matrix serves the visited flags and R_l (which must see them).
-    nearest = pairwise_distance(landmarks, pos).amin(dim=-1)  # [B, m]
+    nearest = nearest_distance(landmarks, pos)  # [B, m]
     visited = visited | (nearest <= visit_radius)
     terms = reward_term_tensors(
         pos, landmarks, visited, l_wave=l_wave, bs_radius=bs_radius, nearest=nearest
