@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import platform
 import resource
@@ -81,6 +82,16 @@ def row(name: str, median: float, spread: float, unit: str) -> str:
 TABLE_HEADER = "| benchmark | median | spread | unit |\n|---|---:|---:|---|"
 
 
+def print_header(blank_line: bool = False) -> None:
+    """Print the machine line and the table header; keep TorchRL's INFO lines (buffer set-up)
+    out of the table that follows."""
+    logging.getLogger("torchrl").setLevel(logging.WARNING)
+    print(machine())
+    if blank_line:
+        print()
+    print(TABLE_HEADER)
+
+
 def grid_arguments(description: str, argv=None, compile_flag: bool = False) -> argparse.Namespace:
     """``--envs``, ``--uavs``, ``--repeats`` (and ``--compile``): the grid a benchmark sweeps."""
     parser = argparse.ArgumentParser(description=description)
@@ -100,8 +111,10 @@ def make_setup(
     algo=None,
     device: torch.device | str = "cpu",
     seed: int = 0,
+    compile: bool = False,
 ):
-    """``(env, actor, loss)`` as ``uav-marl-train`` builds them, with the default model."""
+    """``(env, actor, loss)`` as ``uav-marl-train`` builds them, with the default model
+    (``compile``: the config's ``compile=true``, env step and MAT forward compiled)."""
     from uav_marl.builders import make_env, make_loss, make_policy
     from uav_marl.config import AlgoConfig, EnvConfig, ModelConfig
 
@@ -112,8 +125,14 @@ def make_setup(
         num_envs=num_envs,
         device=device,
         seed=seed,
+        compile=compile,
     )
     actor, critic = make_policy(
-        ModelConfig(), obs_dim=env.base_env.obs_dim, n_agents=n_uavs, value_norm=True, device=device
+        ModelConfig(),
+        obs_dim=env.base_env.obs_dim,
+        n_agents=n_uavs,
+        value_norm=True,
+        device=device,
+        compile=compile,
     )
     return env, actor, make_loss(algo or AlgoConfig(), actor, critic)

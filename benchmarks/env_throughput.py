@@ -9,18 +9,20 @@ pre-drawn actions for fewer steps than an episode (no resets on either side).
 
 from __future__ import annotations
 
+import statistics
+
 import torch
 
 from benchmarks.common import (
-    TABLE_HEADER,
     grid_arguments,
-    machine,
     measure_interleaved,
+    print_header,
     rate,
     row,
 )
 from uav_marl.envs import REWARD_TERMS, UavSwarmEnv
-from uav_marl.envs.dynamics import ACTION_DIRECTIONS, others_index, within_reach
+from uav_marl.envs.dynamics import ACTION_DIRECTIONS, observation, others_index, within_reach
+from uav_marl.envs.rewards import reward_term_tensors
 from uav_marl.envs.transition import transition
 
 STEPS = 50
@@ -37,20 +39,24 @@ def torchrl_loop(env: UavSwarmEnv, actions: torch.Tensor):
 
 
 def raw_loop(env: UavSwarmEnv, actions: torch.Tensor, compile: bool = False):
-    """The env's step maths on bare tensors: the action check, then
+    """The env's maths on bare tensors: the reset's, then per step the action check,
     :func:`~uav_marl.envs.transition.transition` (kinematics, visited, rewards, observation)
     and the step counter; with ``compile``, ``torch.compile(transition)`` as the env runs it."""
     b, n, m = env.num_envs, env.n_uavs, env.n_landmarks
     directions = torch.tensor(ACTION_DIRECTIONS, device=env.device)
     others, ids = others_index(n, env.device), torch.eye(n, device=env.device)
     weights = tuple(env.reward_weights[k] for k in REWARD_TERMS)
-    landmarks = (torch.rand(b, m, 2, device=env.device) * 2 - 1) * env.limit
     step = torch.compile(transition, dynamic=False) if compile else transition
 
     def run():
+        # The reset's maths, as the env's reset does it: landmarks, the start state, its
+        # reward terms (the env's metrics) and its observation.
+        landmarks = (torch.rand(b, m, 2, device=env.device) * 2 - 1) * env.limit
         pos = torch.zeros(b, n, 2, device=env.device)
         vel = torch.zeros_like(pos)
         visited = within_reach(landmarks, pos, env.visit_radius)
+        reward_term_tensors(pos, landmarks, visited, l_wave=env.l_wave, bs_radius=env.bs_radius)
+        observation(pos, vel, landmarks, visited, others, ids)
         count = torch.zeros(b, dtype=torch.long, device=env.device)
         for a in actions:
             if bool(((a < 0) | (a >= 5)).any()):  # the env's action check
@@ -95,7 +101,9 @@ def bench(
     loops = {"torchrl": torchrl_loop(env, actions), "raw": raw_loop(env, actions, compile)}
     times = measure_interleaved(loops, repeats=repeats)
     torchrl, raw = rate(work, times["torchrl"]), rate(work, times["raw"])
-    return {"torchrl": torchrl, "raw": raw, "ratio": torchrl[0] / raw[0]}
+    # The median of the paired ratios: each pair ran back to back, so drift cancels in it.
+    pairs = zip(times["raw"], times["torchrl"], strict=True)
+    return {"torchrl": torchrl, "raw": raw, "ratio": statistics.median(r / t for r, t in pairs)}
 
 
 def report(
@@ -113,8 +121,7 @@ def report(
 
 def main(argv=None) -> None:
     args = grid_arguments(__doc__, argv, compile_flag=True)
-    print(machine())
-    print(TABLE_HEADER)
+    print_header()
     for n in args.uavs:
         for b in args.envs:
             print("\n".join(report(b, n, args.repeats)))

@@ -19,12 +19,11 @@ from tensordict import TensorDict
 from torchrl.collectors import Collector
 
 from benchmarks.common import (
-    TABLE_HEADER,
     grid_arguments,
-    machine,
     make_setup,
     measure,
     measure_interleaved,
+    print_header,
     rate,
     row,
 )
@@ -134,8 +133,7 @@ def epoch_report(n_uavs: int, repeats: int) -> list[str]:
 
 def main(argv=None) -> None:
     args = grid_arguments(__doc__, argv)
-    print(machine())
-    print(TABLE_HEADER)
+    print_header()
     for n in args.uavs:
         for b in args.envs:
             print("\n".join(sampling_report(b, n, args.repeats)))

@@ -1,11 +1,13 @@
 """Whole-iteration training speed at the paper's iteration size, as ``uav-marl-train`` runs it.
 
 ``python -m benchmarks.train_throughput [--envs 256] [--steps 100] [--uavs 6] [--iterations 3]``
+``[--max-steps 100] [--chunk-frames N] [--gradient-workers N] [--compile] [--device cuda]``
 
 Per iteration: TorchRL ``Collector`` over ``UavSwarmEnv`` with ``MATActor`` (``--envs`` x
 ``--steps`` frames), then ``train.ppo_update`` (GAE, value norm, 10 epochs x 1 minibatch,
 gradient accumulated over ``chunk_frames`` chunks). Prints frames/s of the whole iteration,
 the collection / update split, the peak memory, and the time 5,000 such iterations take.
+``--compile`` builds the pipeline as ``compile=true`` does (env step and MAT forward compiled).
 """
 
 from __future__ import annotations
@@ -17,17 +19,29 @@ import time
 import torch
 from torchrl.collectors import Collector
 
-from benchmarks.common import TABLE_HEADER, machine, make_setup, peak_rss_mb, row
+from benchmarks.common import make_setup, peak_rss_mb, print_header, row
 from uav_marl.builders import resolve_device
 from uav_marl.config import AlgoConfig
 from uav_marl.train import gradient_settings, make_buffer, make_gradient, ppo_update
 
 
 def bench(
-    num_envs: int, steps: int, n_uavs: int, iterations: int, algo: AlgoConfig, device: torch.device
+    num_envs: int,
+    steps: int,
+    n_uavs: int,
+    iterations: int,
+    algo: AlgoConfig,
+    device: torch.device,
+    compile: bool = False,
+    max_steps: int = 100,
 ) -> dict[str, list[float]]:
+    """Seconds per iteration (``collect``, ``update``, ``total``) of ``iterations`` timed
+    iterations after a warm-up one; each collects ``steps`` steps of ``num_envs`` envs whose
+    episodes last ``max_steps``."""
     torch.manual_seed(0)
-    env, actor, loss = make_setup(num_envs, n_uavs, max_steps=steps, algo=algo, device=device)
+    env, actor, loss = make_setup(
+        num_envs, n_uavs, max_steps=max_steps, algo=algo, device=device, compile=compile
+    )
     optimizer = torch.optim.Adam(actor.transformer.parameters(), lr=algo.lr, eps=algo.adam_eps)
     frames = num_envs * steps
     buffer = make_buffer(frames, algo.minibatches, device)
@@ -60,15 +74,23 @@ def bench(
 
 
 def report(
-    num_envs: int, steps: int, n_uavs: int, iterations: int, algo: AlgoConfig, device: torch.device
+    num_envs: int,
+    steps: int,
+    n_uavs: int,
+    iterations: int,
+    algo: AlgoConfig,
+    device: torch.device,
+    compile: bool = False,
+    max_steps: int = 100,
 ) -> list[str]:
     """Table rows of :func:`bench`: whole iteration, collection, update, 5,000 iterations."""
-    t = bench(num_envs, steps, n_uavs, iterations, algo, device)
+    t = bench(num_envs, steps, n_uavs, iterations, algo, device, compile, max_steps)
     frames = num_envs * steps
     chunk, workers = gradient_settings(algo, device)
     label = (
         f"{num_envs} envs x {steps} steps, n={n_uavs}, {algo.epochs} epochs, "
         f"{f'chunks of {chunk}' if chunk else 'one pass'}, {workers} workers"
+        f"{', compiled' if compile else ''}"
     )
 
     def fps_row(name: str, seconds: list[float]) -> str:
@@ -89,7 +111,8 @@ def report(
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--envs", type=int, nargs="+", default=[256])
-    parser.add_argument("--steps", type=int, default=100)
+    parser.add_argument("--steps", type=int, default=100, help="rollout steps per iteration")
+    parser.add_argument("--max-steps", type=int, default=100, help="episode length")
     parser.add_argument("--uavs", type=int, nargs="+", default=[6])
     parser.add_argument("--iterations", type=int, default=3)
     parser.add_argument(
@@ -97,14 +120,19 @@ def main(argv=None) -> None:
     )
     parser.add_argument("--gradient-workers", type=int, default=AlgoConfig.gradient_workers)
     parser.add_argument("--device", default="auto")
+    parser.add_argument(
+        "--compile", action="store_true", help="as compile=true: env step and MAT forward compiled"
+    )
     args = parser.parse_args(argv)
     device = resolve_device(args.device)
     algo = AlgoConfig(chunk_frames=args.chunk_frames, gradient_workers=args.gradient_workers)
-    print(machine())
-    print(TABLE_HEADER)
+    print_header()
     for n in args.uavs:
         for b in args.envs:
-            print("\n".join(report(b, args.steps, n, args.iterations, algo, device)))
+            rows = report(
+                b, args.steps, n, args.iterations, algo, device, args.compile, args.max_steps
+            )
+            print("\n".join(rows))
     print(f"| peak memory (RSS) of this process | {peak_rss_mb():,.0f} | | MB |")
     if device.type == "cuda":
         print(f"| peak CUDA memory | {torch.cuda.max_memory_allocated() / 2**20:,.0f} | | MB |")

@@ -11,8 +11,9 @@ defaults:
   - experiment: quick
   - _self_
 
-# torch.compile the env step and MAT's teacher-forced pass. Off: on a 2-core CPU it gains
-# nothing at the paper's size after ~20 s of compiling (benchmarks/); meant for GPUs.
+# torch.compile the env step and MAT's teacher-forced pass. Off: on a 2-core CPU it slows
+# training (inductor's CPU kernels hold the GIL, so the gradient workers take turns on them)
+# after ~20 s of compiling (benchmarks/train_throughput.py --compile); meant for GPUs.
 compile: false
 
 hydra:

@@ -299,6 +299,13 @@ def train(cfg: Config, run_dir: Path) -> dict:
     )
     buffer = make_buffer(frames_per_batch, cfg.algo.minibatches, device)
     gradient = make_gradient(loss, optimizer, cfg.algo, device)
+    if cfg.compile and device.type == "cpu" and gradient.workers > 1:
+        log.warning(
+            "compile=true on a CPU: inductor's CPU kernels hold the GIL, so the %d gradient "
+            "workers take turns on them (2-core CPU: ~1,900 vs ~2,500 frames/s eager; README, "
+            "'Benchmarks'). Keep compile=false on CPUs.",
+            gradient.workers,
+        )
     loggers = make_loggers(cfg, run_dir)
     if start == 0:
         for logger in loggers:

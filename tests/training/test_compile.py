@@ -41,15 +41,33 @@ def test_compiled_env_step_matches_eager():
             assert torch.equal(a, b), key
 
 
-def test_compiled_env_step_still_rejects_out_of_range_actions():
-    env = UavSwarmEnv(num_envs=16, n_uavs=4, n_landmarks=2, accel=5.0, max_steps=7, compile=True)
+@pytest.mark.parametrize("one_hot", [False, True], ids=["indices", "one-hot"])
+def test_compiled_env_step_still_rejects_bad_actions(one_hot):
+    env = UavSwarmEnv(
+        num_envs=16,
+        n_uavs=4,
+        n_landmarks=2,
+        accel=5.0,
+        max_steps=7,
+        one_hot_actions=one_hot,
+        compile=True,
+    )
+
+    def actions(bad: bool) -> torch.Tensor:
+        index = torch.zeros(16, 4, dtype=torch.long)
+        if one_hot:
+            action = torch.nn.functional.one_hot(index, 5)
+            action[3, 1, 2] = int(bad)  # two 1s for UAV 1 of env 3
+            return action
+        index[3, 1] = 5 if bad else 0
+        return index
+
     td = env.reset()
-    td.set(("agents", "action"), torch.zeros(16, 4, dtype=torch.long))
+    td.set(("agents", "action"), actions(bad=False))
     _, td = env.step_and_maybe_reset(td)  # compiles the step
-    action = torch.zeros(16, 4, dtype=torch.long)
-    action[3, 1] = 5
-    td.set(("agents", "action"), action)
-    with pytest.raises(RuntimeError, match=r"\('agents', 'action'\) must be in 0\.\.4"):
+    td.set(("agents", "action"), actions(bad=True))
+    message = r"must be one-hot" if one_hot else r"\('agents', 'action'\) must be in 0\.\.4"
+    with pytest.raises(RuntimeError, match=message):
         env.step_and_maybe_reset(td)
 
 

@@ -308,10 +308,11 @@ class UavSwarmEnv(EnvBase):
                 )
             if self.check_actions:
                 valid = ((action == 0) | (action == 1)).all() & (action.sum(-1) == 1).all()
-                if not bool(valid):
-                    raise ValueError(
-                        "('agents', 'action') must be one-hot: entries 0/1, exactly one 1 per UAV"
-                    )
+                message = "('agents', 'action') must be one-hot: entries 0/1, exactly one 1 per UAV"
+                if torch.compiler.is_compiling():  # as for indices below: no host sync
+                    torch._assert_async(valid, message)
+                elif not bool(valid):
+                    raise ValueError(message)
             return action.to(self._directions.dtype) @ self._directions
         if tuple(action.shape) != (b, n):
             raise ValueError(
