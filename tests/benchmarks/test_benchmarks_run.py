@@ -2,6 +2,7 @@
 
 import re
 
+import pytest
 import torch
 
 from benchmarks import env_throughput, policy_throughput, train_throughput
@@ -34,3 +35,38 @@ def test_train_benchmark_rows():
     values = numbers(train_throughput.report(4, 5, 2, 1, algo, torch.device("cpu")))
     fps, collect_fps, update_s, hours = values
     assert fps > 0 and collect_fps > fps and update_s > 0 and hours >= 0
+
+
+def test_scaling_figure_reads_the_rows_the_benchmarks_print(tmp_path):
+    from benchmarks import plot_table
+
+    algo = AlgoConfig(epochs=1, chunk_frames=8)
+    rows = [
+        *train_throughput.report(4, 5, 2, 1, algo, torch.device("cpu")),
+        *train_throughput.report(4, 5, 3, 1, algo, torch.device("cpu")),
+        *env_throughput.report(8, 2, repeats=1, steps=2),
+        *env_throughput.report(16, 2, repeats=1, steps=2),
+        *policy_throughput.sampling_report(8, 2, repeats=1),
+    ]
+    table = tmp_path / "table.md"
+    table.write_text("machine line\n| benchmark | median | spread | unit |\n|---|---:|---:|---|\n")
+    table.write_text(table.read_text() + "\n".join(rows) + "\n")
+    parsed = plot_table.read_table(table)
+    assert len(parsed) == len(rows)
+    whole = plot_table.series(parsed, "whole iteration (collect + GAE + PPO), 4 envs", by="n")
+    assert [n for n, _ in whole[0]] == [2, 3]
+    env = plot_table.series(parsed, "env step, TorchRL API", by="envs")
+    assert list(env) == [2] and [b for b, _ in env[2]] == [8, 16]
+    first = next(r for r in rows if r.startswith("| env step, TorchRL API, 8 envs"))
+    assert env[2][0][1] == float(first.split("|")[2].replace(",", ""))
+    out = plot_table.plot(parsed, tmp_path / "fig.png")
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_scaling_figure_rejects_a_file_without_a_table(tmp_path):
+    from benchmarks import plot_table
+
+    path = tmp_path / "empty.md"
+    path.write_text("no table here\n")
+    with pytest.raises(ValueError, match="no benchmark table rows"):
+        plot_table.read_table(path)
