@@ -1,10 +1,11 @@
 """Env steps/s of ``UavSwarmEnv`` through the TorchRL API vs a raw-tensor loop of the same maths.
 
-``python -m benchmarks.env_throughput [--envs 256 4096] [--uavs 6] [--compile]``. The raw
-loop calls the env's own pure step function (``envs.transition.transition``) on bare tensors,
-so the ratio is what TorchRL and TensorDict cost on top. ``--compile`` adds the same rows
-with ``UavSwarmEnv(compile=True)`` against the compiled raw loop. Both run the same
-pre-drawn actions for fewer steps than an episode (no resets on either side).
+``python -m benchmarks.env_throughput [--envs 256 4096] [--uavs 6] [--compile]``. Each run
+is one reset, then steps. The raw loop does the reset's maths and then calls the env's own
+pure step function (``envs.transition.transition``) on bare tensors, so the ratio (the median
+of back-to-back pairs) is what TorchRL and TensorDict cost on top. ``--compile`` adds the same
+rows with ``UavSwarmEnv(compile=True)`` against the compiled raw loop. Both run the same
+pre-drawn actions for fewer steps than an episode (no resets after the first).
 """
 
 from __future__ import annotations

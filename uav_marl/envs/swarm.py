@@ -105,8 +105,9 @@ class UavSwarmEnv(EnvBase):
         agent_id: append a one-hot UAV index to each observation (MAT has no positional
             embedding; the index is how it tells agents apart).
         one_hot_actions: expect one-hot actions ``[B, n, 5]`` instead of indices.
-        check_actions: validate every action's range (one host sync per step on GPU;
-            compiled, no sync: the step raises a ``RuntimeError`` instead of a ``ValueError``).
+        check_actions: validate every action (range, or one-hot-ness): one host sync per
+            step on GPU; compiled, no sync, and a bad action raises a ``RuntimeError`` (from
+            the graph) instead of a ``ValueError``.
         compile: (TorchRL's ``EnvBase`` keyword, taken by its metaclass) ``True`` or a dict
             of ``torch.compile`` arguments compiles ``step_and_maybe_reset``; about 2x the
             env-steps/s at 4096 envs on a CPU, after a few seconds of compilation
