@@ -120,9 +120,8 @@ def reward_term_tensors(
     at_bs = node_dist[..., 0, 1:] <= bs_radius
     shared_shape = (*batch, n)
     if nearest is None:
-        landmark = landmark_reward(uav_pos, landmark_pos, visited)
-    else:
-        landmark = _landmark(nearest, visited)
+        nearest = nearest_distance(landmark_pos, uav_pos)
+    landmark = _landmark(nearest, visited)
     connectivity = connectivity_reward(adjacency_from_distances(node_dist, l_wave))
     return (
         landmark.unsqueeze(-1).expand(shared_shape),
