@@ -8,8 +8,8 @@ same step with a bounded peak memory and activations that stay in the CPU caches
 On a CPU the chunks can also be differentiated *concurrently*: ``workers`` threads each
 take whole chunks and run them with one intra-op torch thread. Small ``[rows, 64] x [64,
 64]`` GEMMs, LayerNorms and GELUs split poorly over cores inside one op, but independent
-chunks keep every core busy (on a 2-core CPU an epoch of 25,600 frames runs ~1.5x faster
-than with torch's two intra-op threads per op; ``benchmarks/train_throughput.py``). Torch
+chunks keep every core busy (on a 2-core CPU an epoch of 25,600 frames runs 1.1-1.5x faster
+than with torch's two intra-op threads per op; ``benchmarks/policy_throughput.py``). Torch
 releases the GIL inside its ops and its CPU autograd engine runs on the calling thread,
 so plain Python threads suffice.
 
@@ -42,9 +42,9 @@ CPU_CHUNK_FRAMES = 1600
 
 def default_chunk_frames(device: torch.device | str) -> int:
     """Frames per chunk for :class:`ChunkedGradient` on ``device``: ``CPU_CHUNK_FRAMES`` on a
-    CPU (on a 2-core CPU 1600 beat 3200 by ~8% at a quarter less peak memory, and 800
-    measured the same), 0 (the whole batch in one pass) on an accelerator, where chunks
-    would only multiply the kernel launches of a small model."""
+    CPU (on a 2-core CPU 1600 beat 3200 by ~8% at a quarter less peak memory, and 800 and 400
+    were 3-5% and 10-18% slower), 0 (the whole batch in one pass) on an accelerator, where
+    chunks would only multiply the kernel launches of a small model."""
     return CPU_CHUNK_FRAMES if torch.device(device).type == "cpu" else 0
 
 
