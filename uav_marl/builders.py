@@ -67,9 +67,13 @@ def make_policy(
     n_agents: int,
     value_norm: bool,
     device: torch.device,
+    value_norm_beta: float = 0.9,
     compile: bool = False,
 ) -> tuple[MATActor, MATCritic]:
     """MAT actor and critic sharing one transformer (and the value normaliser).
+
+    ``value_norm_beta`` is the decay of the normaliser's running statistics per update, i.e.
+    per iteration (``algo.value_norm_beta``).
 
     ``compile`` compiles the transformer's ``forward``, the teacher-forced pass of every PPO
     step (sampling and the critic's encoder calls stay eager).
@@ -88,7 +92,9 @@ def make_policy(
     ).to(device)
     if compile:
         transformer.compile()  # parameters and state_dict keys stay those of the module
-    norm = PopArtValueNorm(shape=1, device=device) if value_norm else None
+    if not 0.0 < value_norm_beta < 1.0:
+        raise ValueError(f"algo.value_norm_beta must be in (0, 1), got {value_norm_beta!r}")
+    norm = PopArtValueNorm(shape=1, beta=value_norm_beta, device=device) if value_norm else None
     actor = MATActor(transformer, order_key=ORDER_KEY if model_cfg.random_order else None)
     return actor, MATCritic(transformer, value_norm=norm)
 

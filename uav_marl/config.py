@@ -34,6 +34,7 @@ class EnvConfig:
     w_separation: float = 1.0
     w_connectivity: Optional[float] = None
     w_base: Optional[float] = None
+    shared_reward: bool = False
     agent_id: bool = True
     check_actions: bool = True
 
@@ -62,6 +63,10 @@ class AlgoConfig:
     gamma: float = 0.99
     lmbda: float = 0.95
     value_norm: bool = True
+    # Decay of the value normaliser's running mean / mean-square per update (one per
+    # iteration): a time constant of 1 / (1 - beta) = 10 iterations tracks a return that
+    # changes as the policy learns (the authors' 0.99999 averages over the whole run).
+    value_norm_beta: float = 0.9
     normalize_advantage: bool = True
     lr: float = 7e-4
     adam_eps: float = 1e-5
@@ -121,9 +126,14 @@ class Config:
 
 @dataclass
 class EvalConfig:
-    """``uav-marl-eval``: deterministic episodes of a checkpoint on fixed seeds."""
+    """``uav-marl-eval``: episodes of a checkpoint (``checkpoint=``, on its own env plus
+    ``overrides``) or of a scripted policy (``policy=stay|random|relay``, on ``env``) on
+    fixed seeds."""
 
-    checkpoint: str = "???"
+    checkpoint: Optional[str] = None
+    policy: Optional[str] = None
+    env: EnvConfig = field(default_factory=EnvConfig)
+    sampled: bool = True  # also evaluate with sampled actions (checkpoints, random)
     episodes: int = 16
     seed: int = 12345
     device: str = "auto"

@@ -1,14 +1,20 @@
-"""Evaluate a checkpoint: deterministic episodes on fixed seeds -> metrics JSON and figures.
+"""Evaluate a policy on fixed seeds -> metrics JSON (with the normalised score) and figures.
 
 ``uav-marl-eval checkpoint=<run_dir or checkpoint.pt> episodes=16 seed=12345`` (Hydra app;
-``overrides`` changes env keys, e.g. ``+overrides.l_wave=4``). ``run_episodes`` is also what
-``train`` calls at the end of every run.
+``overrides`` changes env keys, e.g. ``+overrides.l_wave=4``) evaluates a trained policy;
+``uav-marl-eval policy=relay env=mpe env.n_uavs=4`` (``stay``, ``random``) a scripted one on
+the env group given. Every evaluation runs the scripted references ``StayPolicy`` and
+``RelayPolicy`` on the same seeds and reports ``score = (R - R_stay) / (R_relay - R_stay)``
+(R: the team return per episode), greedy and with sampled actions. ``write_evaluation`` is
+also what ``train`` calls at the end of every run.
 """
 
 from __future__ import annotations
 
 import json
+import warnings
 from dataclasses import asdict
+from functools import partial
 from pathlib import Path
 
 import hydra
@@ -20,26 +26,45 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from uav_marl.builders import EPISODE_REWARD_KEY, make_env, make_policy, resolve_device
 from uav_marl.checkpoint import load_checkpoint
 from uav_marl.config import CONF_DIR, Config, EvalConfig, register_configs
-from uav_marl.envs import REWARD_TERMS
+from uav_marl.envs import REWARD_TERMS, RandomPolicy, RelayPolicy, StayPolicy
 from uav_marl.modules import MATActor
+
+SCRIPTED_POLICIES = {"stay": StayPolicy, "random": RandomPolicy, "relay": RelayPolicy}
+REFERENCES = ("stay", "relay")  # the score's 0 and 1
 
 
 @torch.no_grad()
 def run_episodes(
-    actor: MATActor, cfg: Config, *, episodes: int, seed: int, device: torch.device
+    policy,
+    cfg: Config,
+    *,
+    episodes: int,
+    seed: int,
+    device: torch.device,
+    greedy: bool = True,
 ) -> tuple[dict[str, float | list[float]], dict]:
-    """Run ``episodes`` deterministic (argmax) episodes in one batched env seeded with ``seed``.
+    """Run ``episodes`` episodes in one batched env seeded with ``seed`` (so every policy
+    evaluated with the same seed meets the same landmarks).
+
+    Args:
+        policy: a TensorDict module (e.g. a :class:`MATActor`), or a callable that builds one
+            from the env (a scripted policy class such as ``RelayPolicy``).
+        greedy: argmax decoding (TorchRL's ``DETERMINISTIC`` exploration) or, if False,
+            actions sampled from the policy (seeded by ``seed`` too).
 
     Returns:
-        ``(metrics, episode)``: metrics averaged over episodes, and the trajectory of the
-        first episode for the figures (``position [T+1, n, 2]``, ``landmark_position``,
-        ``landmark_visited [T+1, m]``, ``l_wave``, ``limit``).
+        ``(metrics, episode)``: :func:`episode_metrics` over the episodes, and the trajectory
+        of the first episode for the figures (``position [T+1, n, 2]``,
+        ``landmark_position``, ``landmark_visited [T+1, m]``, ``l_wave``, ``limit``).
     """
     torch.manual_seed(seed)
     env = make_env(cfg.env, cfg.model, num_envs=episodes, device=device, seed=seed)
-    with set_exploration_type(ExplorationType.DETERMINISTIC):
+    if not isinstance(policy, torch.nn.Module):
+        policy = policy(env)
+    mode = ExplorationType.DETERMINISTIC if greedy else ExplorationType.RANDOM
+    with set_exploration_type(mode):
         reset = env.reset()
-        data = env.rollout(cfg.env.max_steps, actor, tensordict=reset, auto_reset=False)
+        data = env.rollout(cfg.env.max_steps, policy, tensordict=reset, auto_reset=False)
     metrics = episode_metrics(data)
     first = data[0]
     episode = {
@@ -60,13 +85,67 @@ def run_episodes(
     return metrics, episode
 
 
+def normalised_score(team_return: float, stay_return: float, relay_return: float) -> float:
+    """``(R - R_stay) / (R_relay - R_stay)``: 0 is no better than hovering at the BS, 1 is as
+    good as the scripted relay. NaN, with a warning saying why, where the relay does not beat
+    hovering (e.g. the paper's actuation, under which no UAV reaches a landmark): the scale
+    is then meaningless."""
+    if not relay_return > stay_return:
+        warnings.warn(
+            f"score is NaN: the scripted relay (team return {relay_return:.1f}) does not beat "
+            f"hovering at the BS ({stay_return:.1f}) on these episodes, so there is no scale "
+            "from 'staying home' to 'relaying': flying does not pay on this task (under the "
+            "paper's actuation no UAV reaches a landmark, env=mpe is the one that flies; "
+            "landmarks near the BS are not worth w_b per step in the air)",
+            stacklevel=2,
+        )
+        return float("nan")
+    return (team_return - stay_return) / (relay_return - stay_return)
+
+
+SUMMARY = (
+    "team_return_mean",
+    "episode_reward_mean",
+    "coverage_final",
+    "connected_rate",
+    "n_flying_mean",
+)
+
+
+def scored_metrics(
+    policy, cfg: Config, *, episodes: int, seed: int, device: torch.device, sampled: bool
+) -> tuple[dict, dict]:
+    """Greedy metrics of ``policy`` with the references and the score on the same seeds.
+
+    Returns ``(metrics, episode)``: the greedy :func:`episode_metrics`, plus
+    ``<stay|relay>/<summary>`` of the scripted references, ``score``, and, with ``sampled``,
+    ``sampled/<summary>`` and ``sampled/score`` of sampled actions; the first greedy episode.
+    """
+    kwargs = dict(cfg=cfg, episodes=episodes, seed=seed, device=device)
+    metrics, episode = run_episodes(policy, **kwargs)
+    refs = {name: run_episodes(SCRIPTED_POLICIES[name], **kwargs)[0] for name in REFERENCES}
+    for name, ref in refs.items():
+        metrics.update({f"{name}/{k}": ref[k] for k in SUMMARY})
+    stay, relay = refs["stay"]["team_return_mean"], refs["relay"]["team_return_mean"]
+    metrics["score"] = normalised_score(metrics["team_return_mean"], stay, relay)
+    if sampled:
+        with warnings.catch_warnings():  # said once above
+            warnings.simplefilter("ignore")
+            sample, _ = run_episodes(policy, **kwargs, greedy=False)
+            metrics.update({f"sampled/{k}": sample[k] for k in SUMMARY})
+            metrics["sampled/score"] = normalised_score(sample["team_return_mean"], stay, relay)
+    return metrics, episode
+
+
 def episode_metrics(data: TensorDictBase) -> dict[str, float | list[float]]:
     """Scalar metrics of a rollout ``[B, T]``.
 
     ``episode_reward_mean``: return of finished episodes averaged over episodes and UAVs (the
-    paper's Fig. 4); ``episode_reward_per_uav`` (Fig. 5); ``term_per_step/<k>``: mean
-    unweighted reward term per UAV and step; ``connected_rate``, ``n_flying_mean``: per-step
-    means; ``coverage_final``: landmarks visited at the end of finished episodes.
+    paper's Fig. 4); ``team_return_mean``: the sum over UAVs of it, averaged over episodes
+    (the same with or without ``shared_reward``); ``episode_reward_per_uav`` (Fig. 5);
+    ``term_per_step/<k>``: mean unweighted reward term per UAV and step; ``connected_rate``,
+    ``n_flying_mean``: per-step means; ``coverage_final``: landmarks visited at the end of
+    finished episodes.
     """
     nxt = data.get("next")
     done = nxt.get("done").squeeze(-1)
@@ -74,6 +153,7 @@ def episode_metrics(data: TensorDictBase) -> dict[str, float | list[float]]:
     if bool(done.any()):
         ep_reward = nxt.get(EPISODE_REWARD_KEY)[done]  # [episodes, n, 1]
         metrics["episode_reward_mean"] = float(ep_reward.mean())
+        metrics["team_return_mean"] = float(ep_reward.sum((-2, -1)).mean())
         metrics["episode_reward_per_uav"] = ep_reward.mean(0).squeeze(-1).tolist()
         metrics["coverage_final"] = float(nxt.get("coverage")[done].mean())
         metrics["episodes"] = int(done.sum())
@@ -95,6 +175,7 @@ def load_policy(checkpoint: dict, device: torch.device) -> tuple[MATActor, Confi
         obs_dim=checkpoint["obs_dim"],
         n_agents=cfg.env.n_uavs,
         value_norm=checkpoint["value_norm"] is not None,
+        value_norm_beta=cfg.algo.value_norm_beta,
         device=device,
     )
     actor.transformer.load_state_dict(checkpoint["transformer"])
@@ -105,7 +186,7 @@ def load_policy(checkpoint: dict, device: torch.device) -> tuple[MATActor, Confi
 
 
 def write_evaluation(
-    actor,
+    policy,
     cfg: Config,
     out_dir: Path,
     *,
@@ -114,12 +195,17 @@ def write_evaluation(
     device: torch.device,
     figures: bool,
     gif: bool,
+    sampled: bool = True,
+    label: str = "checkpoint",
 ) -> dict:
-    """Run the episodes and write ``eval_metrics.json`` and the Fig. 6 snapshots / GIF."""
+    """Run :func:`scored_metrics` and write ``eval_metrics.json`` and the Fig. 6 snapshots /
+    GIF of the first greedy episode. ``label`` names the policy in the JSON."""
     from uav_marl import plotting
 
-    metrics, episode = run_episodes(actor, cfg, episodes=episodes, seed=seed, device=device)
-    metrics = {"episodes": episodes, "seed": seed, **metrics}
+    metrics, episode = scored_metrics(
+        policy, cfg, episodes=episodes, seed=seed, device=device, sampled=sampled
+    )
+    metrics = {"policy": label, "episodes": episodes, "seed": seed, **metrics}
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "eval_metrics.json").write_text(json.dumps(metrics, indent=2))
     if figures:
@@ -132,6 +218,12 @@ def write_evaluation(
 register_configs()
 
 
+def _env_overrides_on_the_command_line() -> list[str]:
+    from hydra.core.hydra_config import HydraConfig
+
+    return [o for o in HydraConfig.get().overrides.task if o.lstrip("+~").startswith("env")]
+
+
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="eval")
 def main(dict_cfg: DictConfig) -> dict:
     from hydra.core.hydra_config import HydraConfig
@@ -140,17 +232,43 @@ def main(dict_cfg: DictConfig) -> dict:
     if eval_cfg.episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {eval_cfg.episodes}")
     device = resolve_device(eval_cfg.device, name="device")
-    checkpoint = load_checkpoint(eval_cfg.checkpoint, map_location=device)
-    actor, cfg = load_policy(checkpoint, device)
-    for key, value in eval_cfg.overrides.items():
-        if key not in asdict(cfg.env):
+    if eval_cfg.policy is not None:
+        if eval_cfg.policy not in SCRIPTED_POLICIES:
             raise ValueError(
-                f"overrides.{key}: not an env key; choose from {sorted(asdict(cfg.env))}"
+                f"policy must be one of {sorted(SCRIPTED_POLICIES)} (a scripted policy), "
+                f"got {eval_cfg.policy!r}; for a trained one pass checkpoint=<run dir> instead"
             )
-        setattr(cfg.env, key, value)
+        if eval_cfg.checkpoint is not None:
+            raise ValueError("pass either policy= (a scripted policy) or checkpoint=, not both")
+        if eval_cfg.overrides:
+            raise ValueError("overrides.* is for checkpoints; set env.<key>=... for policy=")
+        cfg = Config(env=eval_cfg.env)
+        policy = SCRIPTED_POLICIES[eval_cfg.policy]
+        if eval_cfg.policy == "random":
+            policy = partial(RandomPolicy, seed=eval_cfg.seed)
+        label = eval_cfg.policy
+    else:
+        if eval_cfg.checkpoint is None:
+            raise ValueError(
+                "pass checkpoint=<run dir or checkpoint.pt>, or policy=stay|random|relay"
+            )
+        if _env_overrides_on_the_command_line():
+            raise ValueError(
+                "a checkpoint is evaluated on its own env: change env keys with "
+                f"+overrides.<key>=..., not {_env_overrides_on_the_command_line()}"
+            )
+        checkpoint = load_checkpoint(eval_cfg.checkpoint, map_location=device)
+        policy, cfg = load_policy(checkpoint, device)
+        for key, value in eval_cfg.overrides.items():
+            if key not in asdict(cfg.env):
+                raise ValueError(
+                    f"overrides.{key}: not an env key; choose from {sorted(asdict(cfg.env))}"
+                )
+            setattr(cfg.env, key, value)
+        label = "checkpoint"
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     metrics = write_evaluation(
-        actor,
+        policy,
         cfg,
         out_dir,
         episodes=eval_cfg.episodes,
@@ -158,13 +276,24 @@ def main(dict_cfg: DictConfig) -> dict:
         device=device,
         figures=eval_cfg.figures,
         gif=eval_cfg.gif,
+        sampled=eval_cfg.sampled and label in ("checkpoint", "random"),
+        label=label,
     )
     print(json.dumps({k: v for k, v in metrics.items() if not isinstance(v, list)}, indent=2))
     print(f"wrote {out_dir}")
     return metrics
 
 
-__all__ = ["episode_metrics", "load_policy", "run_episodes", "write_evaluation", "main"]
+__all__ = [
+    "SCRIPTED_POLICIES",
+    "episode_metrics",
+    "load_policy",
+    "main",
+    "normalised_score",
+    "run_episodes",
+    "scored_metrics",
+    "write_evaluation",
+]
 
 
 if __name__ == "__main__":

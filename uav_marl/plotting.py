@@ -8,6 +8,7 @@ positions can be drawn. Imported by the entry points only, never by the env or m
 from __future__ import annotations
 
 import csv
+import json
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -46,12 +47,24 @@ def _smooth(values: np.ndarray, window: int) -> np.ndarray:
     return np.convolve(padded, kernel, mode="valid")
 
 
+REFERENCE_STYLE = {"stay": ("C3", "--", "stay at the BS"), "relay": ("C2", ":", "scripted relay")}
+
+
 def plot_episode_reward(run_dir: str | Path, out: str | Path) -> Path:
-    """Fig. 4: mean episode reward (per UAV, over the episodes of each iteration)."""
+    """Fig. 4: mean episode reward (per UAV, over the episodes of each iteration), with the
+    levels of the scripted references (hovering at the BS, the relay) from the run's
+    ``eval_metrics.json`` when it has them (the evaluation seeds' episodes)."""
     steps, values = read_scalar(run_dir, "train/episode_reward_mean")
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(steps, values, alpha=0.35, color="C0", label="per iteration")
     ax.plot(steps, _smooth(values, max(1, len(values) // 20)), color="C0", label="smoothed")
+    evaluation = Path(run_dir) / "eval_metrics.json"
+    if evaluation.is_file():
+        metrics = json.loads(evaluation.read_text())
+        for name, (color, style, label) in REFERENCE_STYLE.items():
+            level = metrics.get(f"{name}/episode_reward_mean")
+            if level is not None:
+                ax.axhline(level, color=color, linestyle=style, label=f"{label} ({level:.0f})")
     ax.set(xlabel="iteration (episode)", ylabel="average episode reward", title="Episode reward")
     ax.grid(alpha=0.3)
     ax.legend()

@@ -251,6 +251,7 @@ def train(cfg: Config, run_dir: Path) -> dict:
         obs_dim=obs_dim,
         n_agents=n_uavs,
         value_norm=cfg.algo.value_norm,
+        value_norm_beta=cfg.algo.value_norm_beta,
         device=device,
         compile=cfg.compile,
     )

@@ -8,6 +8,11 @@ clip_value_loss: true
 gamma: 0.99
 lmbda: 0.95
 value_norm: true
+# Decay of the value normaliser's running statistics per iteration (it is updated once per
+# iteration with the whole batch of returns): time constant 1 / (1 - beta) = 10 iterations,
+# so it tracks a return that changes as the policy learns. The authors' 0.99999 per minibatch
+# averages over the whole run.
+value_norm_beta: 0.9
 normalize_advantage: true
 lr: 7.0e-4
 adam_eps: 1.0e-5

@@ -15,5 +15,8 @@ w_landmark: 1.0
 w_separation: 1.0
 w_connectivity: null  # paper: limit * (n + 1) / 2
 w_base: null          # paper: L_wave
+# false: each UAV its own reward (the paper's text); true: every UAV the team's mean reward
+# (MPE's cooperative scenarios). Team returns and the score are the same either way.
+shared_reward: false
 agent_id: true
 check_actions: true

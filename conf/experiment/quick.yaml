@@ -1,21 +1,30 @@
 # @package _global_
-# The README's main command: learning you can watch on a laptop CPU in about two minutes.
-# A small swarm (3 UAVs, 1 landmark within 6 units, 50-step episodes) with the MPE actuation,
-# under which UAVs can actually fly to the landmark (README: kinematic reach);
-# 64 envs x 50 steps per iteration, 50 iterations = 160,000 steps.
-# On a 2-core CPU the episode reward climbs from about -415 to about -220.
+# The README's main command: a swarm that learns to fly out, in under 5 minutes on a 2-core
+# CPU. A small task where flying pays (docs/science.md): 3 UAVs, 1 landmark within 6 units,
+# the MPE actuation (under which a UAV can reach it: README, kinematic reach), 100-step
+# episodes (with 50 the scripted relay scores below hovering: staying home is optimal), a
+# landmark counts as visited within 1.0 of a UAV (with 0.5 the learned policy stops short of
+# it within this budget), and every UAV gets the team's mean reward (with its own reward a
+# relay pays w_b alone while every UAV gains R_l). 64 envs x 100 steps per iteration, 5 PPO
+# epochs (more iterations of fresh data beat 10 epochs in the same time), 180 iterations =
+# 1,152,000 steps.
 defaults:
   - override /env: mpe
 
 experiment:
   name: quick
-  iterations: 50
-  checkpoint_every: 10
+  iterations: 180
+  checkpoint_every: 20
+  eval_episodes: 32
 collector:
   num_envs: 64
-  steps_per_env: 50
+  steps_per_env: 100
 env:
   n_uavs: 3
   n_landmarks: 1
   limit: 6.0
-  max_steps: 50
+  max_steps: 100
+  visit_radius: 1.0
+  shared_reward: true
+algo:
+  epochs: 5

@@ -275,3 +275,18 @@ def test_bad_actions_fail_clearly():
                 {("agents", "action"): torch.tensor([[[1, 1, 0, 0, 0], [1, 0, 0, 0, 0]]])}, [1]
             )
         )
+
+
+@pytest.mark.parametrize("n_uavs", [1, 3, 6])
+def test_shared_reward_keeps_the_team_return_of_any_action_sequence(n_uavs):
+    kwargs = dict(num_envs=16, n_uavs=n_uavs, n_landmarks=2, accel=5.0, max_steps=30, seed=4)
+    own, shared = UavSwarmEnv(**kwargs), UavSwarmEnv(shared_reward=True, **kwargs)
+    actions = torch.randint(0, 5, (30, 16, n_uavs), generator=torch.Generator().manual_seed(0))
+    td_own, td_shared = own.reset(), shared.reset()
+    for action in actions:
+        td_own["agents", "action"], td_shared["agents", "action"] = action, action.clone()
+        step_own, step_shared = own.step(td_own)["next"], shared.step(td_shared)["next"]
+        r_own, r_shared = step_own["agents", "reward"], step_shared["agents", "reward"]
+        assert torch.allclose(r_own.sum(-2), r_shared.sum(-2), rtol=1e-5, atol=1e-4)
+        assert torch.equal(r_shared, r_shared[:, :1].expand_as(r_shared))  # one value per team
+        td_own, td_shared = step_own, step_shared  # the env carries its state itself

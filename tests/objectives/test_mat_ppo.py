@@ -39,14 +39,23 @@ def test_forward_backward_on_a_real_rollout_trains_every_parameter():
         assert p.grad.abs().sum() > 0, f"{name} gets no gradient"
 
 
-def test_first_epoch_ratio_is_one():
+@pytest.mark.parametrize("recorded_values", [True, False])
+def test_first_epoch_ratio_is_one_and_no_value_is_clipped(recorded_values):
+    """Nothing was updated yet: every ratio is 1 and no value prediction is clipped, even
+    though the value normaliser's statistics moved between collection and the loss (as in
+    training: ``update_value_norm`` runs on the rollout before the first epoch)."""
     env, actor, critic, loss = setup()
-    data = collect(env, actor)
-    loss.compute_advantage(data)
+    for _ in range(2):  # the second rollout meets non-trivial, then updated, statistics
+        data = collect(env, actor)
+        loss.compute_advantage(data, recorded_values=recorded_values)
+        before = critic.value_norm.denormalize(torch.zeros(1)).clone()
+        loss.update_value_norm(data)
+    assert not torch.allclose(before, critic.value_norm.denormalize(torch.zeros(1)))
     out = loss(data.reshape(-1))
     assert abs(out["mean_ratio"].item() - 1) < 1e-5 and abs(out["max_ratio"].item() - 1) < 1e-4
     assert abs(out["kl_approx"].item()) < 1e-5
     assert out["clip_fraction"].item() == 0
+    assert out["value_clip_fraction"].item() == 0
 
 
 def test_per_agent_shapes():
@@ -127,7 +136,7 @@ def _critic_case(delta_error, old_offset=0.0, clip=0.05):
     with torch.no_grad():
         value = critic(data.clone())["agents", "state_value"]
     data["value_target"] = value + delta_error
-    data["agents", "state_value"] = value + old_offset
+    data["agents", "state_value_normalised"] = value + old_offset  # no normaliser: same space
     loss_value, clip_fraction, _ = loss.loss_critic(data)
     return loss_value, clip_fraction
 

@@ -1,6 +1,7 @@
 """The Hydra entry points end to end: smoke training, resume, figures, evaluation, bad input."""
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -84,6 +85,11 @@ def test_smoke_run_leaves_logs_checkpoint_and_figures(smoke_run):
         assert gif.n_frames == 21  # reset state + 20 steps
     metrics = json.loads((smoke_run / "eval_metrics.json").read_text())
     assert metrics["episodes"] == 2 and len(metrics["episode_reward_per_uav"]) == 6
+    for key in ("score", "sampled/score", "stay/team_return_mean", "relay/team_return_mean"):
+        assert key in metrics, key
+    stay, relay = metrics["stay/team_return_mean"], metrics["relay/team_return_mean"]
+    expected = (metrics["team_return_mean"] - stay) / (relay - stay) if relay > stay else math.nan
+    assert metrics["score"] == pytest.approx(expected, nan_ok=True)
     assert (smoke_run / ".hydra" / "config.yaml").is_file()
 
 
@@ -129,6 +135,41 @@ def test_evaluation_reproduces_its_metrics(smoke_run, tmp_path):
         "episode_reward_mean"
     ] == pytest.approx(first["episode_reward_mean"])
     assert_image(out / "fig6_snapshots.png", "PNG")
+
+
+def test_scripted_policies_are_evaluated_without_a_checkpoint(tmp_path):
+    out = tmp_path / "relay"
+    run(
+        "uav_marl.evaluate",
+        "policy=relay",
+        "env=mpe",
+        "env.n_uavs=4",
+        "env.n_landmarks=1",
+        "env.limit=6",
+        "episodes=4",
+        "gif=false",
+        f"hydra.run.dir={out}",
+    )
+    metrics = json.loads((out / "eval_metrics.json").read_text())
+    assert metrics["policy"] == "relay" and metrics["score"] == 1.0
+    assert len(metrics["episode_reward_per_uav"]) == 4
+    assert_image(out / "fig6_snapshots.png", "PNG")
+
+
+@pytest.mark.parametrize(
+    "overrides,message",
+    [
+        (["policy=teleport"], "policy must be one of ['random', 'relay', 'stay']"),
+        (["policy=relay", "checkpoint=somewhere"], "either policy= (a scripted policy) or"),
+        ([], "pass checkpoint=<run dir or checkpoint.pt>, or policy="),
+        (["checkpoint={run}", "env.l_wave=4"], "change env keys with +overrides.<key>"),
+    ],
+)
+def test_bad_evaluation_requests_are_reported(overrides, message, smoke_run, tmp_path):
+    overrides = [o.format(run=smoke_run) for o in overrides]
+    proc = run("uav_marl.evaluate", *overrides, f"hydra.run.dir={tmp_path}", check=False)
+    assert proc.returncode != 0
+    assert message in proc.stderr + proc.stdout
 
 
 def test_plot_command_redraws_curves(smoke_run, tmp_path):
@@ -189,6 +230,7 @@ def test_presets_compose():
     assert (sweep.env.n_uavs, sweep.env.l_wave, sweep.env.w_connectivity) == (8, 4.0, 20.0)
 
 
+@pytest.mark.filterwarnings("ignore:score is NaN")  # landmarks too near for flying to pay
 def test_training_beats_the_untrained_policy_on_the_same_seeds(tmp_path):
     cfg = compose_config(
         "env.n_uavs=2",
@@ -214,6 +256,35 @@ def test_training_beats_the_untrained_policy_on_the_same_seeds(tmp_path):
     )
     gap = trained["episode_reward_mean"] - untrained["episode_reward_mean"]
     assert gap > 0.3 * abs(untrained["episode_reward_mean"]), (trained, untrained)
+
+
+@pytest.mark.slow
+def test_training_learns_to_fly_where_flying_pays(tmp_path):
+    """A small flying-pays task (one UAV, a landmark within 4.2 units, w_b = 1: the relay
+    beats hovering by about a third of its return): after training, the greedy policy
+    leaves the BS and beats hovering on held-out seeds."""
+    cfg = compose_config(
+        "env=mpe",
+        "env.n_uavs=1",
+        "env.n_landmarks=1",
+        "env.limit=3.0",
+        "env.max_steps=30",
+        "env.w_base=1.0",
+        "collector.num_envs=64",
+        "collector.steps_per_env=30",
+        "model.n_embd=32",
+        "algo.epochs=5",
+        "experiment.iterations=100",
+        "experiment.eval_episodes=64",
+        "experiment.figures=false",
+        "experiment.progress=false",
+    )
+    result = train(cfg, tmp_path)
+    stay = result["stay/team_return_mean"]
+    assert result["relay/team_return_mean"] - stay >= 0.2 * abs(stay)  # flying pays
+    assert result["n_flying_mean"] > 0, result
+    assert result["team_return_mean"] > stay, result
+    assert result["score"] > 0.3 and result["coverage_final"] > 0.3, result
 
 
 def test_resume_refuses_a_different_network_or_a_finished_run(smoke_run, tmp_path):

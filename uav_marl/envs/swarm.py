@@ -75,7 +75,8 @@ class UavSwarmEnv(EnvBase):
       index order, skipping ``i``. ``obs_dim = 4 + 3m + 4(n-1) (+ n)``.
     - ``("agents", "action")``: ``[B, n]`` int in ``0..4`` (``[B, n, 5]`` with
       ``one_hot_actions=True``).
-    - ``("agents", "reward")`` ``[B, n, 1]``: ``w_l R_l + w_u R_u + w_c R_c + w_b R_b``.
+    - ``("agents", "reward")`` ``[B, n, 1]``: ``w_l R_l + w_u R_u + w_c R_c + w_b R_b``, each
+      UAV's own, or with ``shared_reward=True`` the team's mean of them for every UAV.
     - ``("agents", "reward_terms", k)`` ``[B, n, 1]`` for ``k`` in ``landmark``,
       ``separation``, ``connectivity``, ``base``: the unweighted terms of the current state.
     - State: ``("agents", "position")`` / ``("agents", "velocity")`` ``[B, n, 2]``,
@@ -102,6 +103,12 @@ class UavSwarmEnv(EnvBase):
         w_landmark, w_separation: weights w_l and w_u.
         w_connectivity: w_c; None gives the paper's ``limit * (n + 1) / 2``.
         w_base: w_b; None gives the paper's ``l_wave``.
+        shared_reward: False (the paper's text): each UAV gets its own reward (R_l and R_c
+            are the same for all, R_u and R_b its own). True (MPE's cooperative scenarios):
+            every UAV gets the team's *mean* reward, so the team return (the sum over UAVs)
+            of any action sequence is the same either way. With own rewards a relay UAV
+            pays ``w_b`` alone while every UAV gains from R_l, which can teach each UAV to
+            stay home.
         agent_id: append a one-hot UAV index to each observation (MAT has no positional
             embedding; the index is how it tells agents apart).
         one_hot_actions: expect one-hot actions ``[B, n, 5]`` instead of indices.
@@ -134,6 +141,7 @@ class UavSwarmEnv(EnvBase):
         w_separation: float = 1.0,
         w_connectivity: float | None = None,
         w_base: float | None = None,
+        shared_reward: bool = False,
         agent_id: bool = True,
         one_hot_actions: bool = False,
         check_actions: bool = True,
@@ -162,6 +170,7 @@ class UavSwarmEnv(EnvBase):
             else _finite_number("w_connectivity", w_connectivity),
             "base": self.l_wave if w_base is None else _finite_number("w_base", w_base),
         }
+        self.shared_reward = bool(shared_reward)
         self.agent_id = bool(agent_id)
         self.one_hot_actions = bool(one_hot_actions)
         self.check_actions = bool(check_actions)
@@ -181,6 +190,7 @@ class UavSwarmEnv(EnvBase):
         self._landmarks = torch.zeros(*batch, m, 2, device=dev)
         self._visited = torch.zeros(*batch, m, dtype=torch.bool, device=dev)
         self._step_count = torch.zeros(*batch, dtype=torch.long, device=dev)
+        self._layout: torch.Tensor | None = None
         self._set_seed(seed)
 
     # ------------------------------------------------------------------ multi-agent API
@@ -258,6 +268,32 @@ class UavSwarmEnv(EnvBase):
         self.rng = torch.Generator(device=self.device)
         self.rng.manual_seed(self._seed)
 
+    def reset_with_landmarks(self, landmark_position) -> TensorDictBase:
+        """Reset every env with the landmarks given instead of random ones (a hand-built
+        layout: tests, figures, case studies); later resets draw at random again.
+
+        Args:
+            landmark_position: ``[B, m, 2]`` (or ``[m, 2]``, the same layout in every env),
+                anywhere in the plane (``limit`` bounds only the random draw).
+
+        Returns:
+            The reset TensorDict, as :meth:`reset` returns it.
+        """
+        layout = torch.as_tensor(landmark_position, dtype=torch.float32, device=self.device)
+        b, m = self.num_envs, self.n_landmarks
+        if layout.shape == (m, 2):
+            layout = layout.expand(b, m, 2)
+        if tuple(layout.shape) != (b, m, 2) or not bool(torch.isfinite(layout).all()):
+            raise ValueError(
+                f"landmark_position must be finite, of shape {(b, m, 2)} or {(m, 2)} "
+                f"(num_envs, n_landmarks, 2), got {tuple(layout.shape)}"
+            )
+        self._layout = layout.clone()
+        try:
+            return self.reset()
+        finally:
+            self._layout = None
+
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         mask = None if tensordict is None else tensordict.get("_reset", None)
         b, m = self.num_envs, self.n_landmarks
@@ -265,6 +301,8 @@ class UavSwarmEnv(EnvBase):
         landmarks = (
             torch.rand(b, m, 2, generator=self.rng, device=self.device) * 2 - 1
         ) * self.limit
+        if self._layout is not None:
+            landmarks = self._layout
         if mask is None:
             self._landmarks = landmarks
             self._pos = torch.zeros_like(self._pos)
@@ -361,7 +399,9 @@ class UavSwarmEnv(EnvBase):
         )
         self._step_count = self._step_count + 1
         out = self._observe(dict(zip(REWARD_TERMS, terms, strict=True)), obs)
-        out.set(("agents", "reward"), reward.unsqueeze(-1))
+        if self.shared_reward:
+            reward = reward.mean(-1, keepdim=True).expand_as(reward)
+        out.set(("agents", "reward"), reward.unsqueeze(-1).contiguous())
         truncated = (self._step_count >= self.max_steps).unsqueeze(-1)
         out.update(
             {

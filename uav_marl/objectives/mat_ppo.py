@@ -10,8 +10,13 @@ batch shape ``[*B, n]``, the advantage is ``[*B, n, 1]``.
 Defaults follow the authors' MPE settings (``notes/mat-reference.md``): clip 0.05, entropy
 0.01, value coefficient 1, Huber delta 10, GAE gamma 0.99 / lambda 0.95.
 
-Two deliberate departures from the authors' code:
+Deliberate departures from the authors' code:
 
+- the value clip is centred on the network's raw output recorded at collection
+  (``old_value_key``, normalised space): the prediction it is compared with lives in the same
+  space, so an update of the normaliser's statistics does not move the centre (converting a
+  stored reward-unit value back with the *updated* statistics clipped nearly every value in
+  the first epoch and left the value head without gradient);
 - the value normaliser is updated once per iteration with the whole batch of returns
   (``update_value_norm``), not once per minibatch, so the targets stay fixed across epochs;
 - episodes end by truncation, so GAE bootstraps from the value of the last next-state
@@ -31,6 +36,7 @@ from torchrl.objectives.value.functional import vec_generalized_advantage_estima
 from uav_marl.modules.mat_actor import MATActor, MATCritic
 
 _ENCODER_VALUE = "_mat_encoder_value"
+OLD_VALUE_KEY = ("agents", "state_value_normalised")
 
 
 def _as_tuple(key: NestedKey) -> tuple[str, ...]:
@@ -52,6 +58,9 @@ class MATPPOLoss(ClipPPOLoss):
         reward_key, done_key, terminated_key: keys in the collected data (the reward is per
             agent ``[*B, T, n, 1]``; done flags at the root ``[*B, T, 1]`` are broadcast over
             agents, as TorchRL's ``MultiAgentGAE`` does).
+        old_value_key: where :meth:`compute_advantage` stores the network's raw value output
+            of the rollout ``[*B, T, n, 1]`` (normalised space, the statistics at collection),
+            the centre of the value clip.
     """
 
     def __init__(
@@ -69,6 +78,7 @@ class MATPPOLoss(ClipPPOLoss):
         reward_key: NestedKey = ("agents", "reward"),
         done_key: NestedKey = "done",
         terminated_key: NestedKey = "terminated",
+        old_value_key: NestedKey = OLD_VALUE_KEY,
     ):
         for name, value, low, high in (
             ("clip_epsilon", clip_epsilon, 0.0, 1.0),
@@ -93,6 +103,7 @@ class MATPPOLoss(ClipPPOLoss):
             functional=False,
         )
         self.huber_delta = huber_delta
+        self.old_value_key = old_value_key
         self.set_keys(
             reward=reward_key,
             value=critic.value_key,
@@ -125,15 +136,19 @@ class MATPPOLoss(ClipPPOLoss):
         on the few next observations that are not the following step's observations (see
         :meth:`_next_values`). Values, advantage and target are ``[*B, T, n, 1]`` in reward
         units. With ``normalize`` the advantage is standardised over the whole batch (all
-        envs, steps and agents), once.
+        envs, steps and agents), once. The network's raw values (normalised space, the
+        normaliser's statistics now, i.e. before :meth:`update_value_norm`) go to
+        ``old_value_key``: the centre of the value clip.
         """
         keys = self.tensor_keys
         critic = self.critic_network
         recorded = getattr(self.actor_network, "encoder_value_key", None)
         if recorded_values and recorded is not None and recorded in data.keys(True):
-            value = critic.from_encoder(data.get(recorded))
+            raw_value = data.get(recorded)
+            value = critic.from_encoder(raw_value)
         else:
             value = critic(data.select(*critic.in_keys)).get(keys.value)
+            raw_value = self._to_normalised(value)
         next_value = self._next_values(data, value)
         reward = data.get(("next", *_as_tuple(keys.reward)))
 
@@ -151,6 +166,7 @@ class MATPPOLoss(ClipPPOLoss):
             time_dim=data.ndim - 1,
         )
         data.set(keys.value, value)
+        data.set(self.old_value_key, raw_value)
         data.set(keys.value_target, value_target)
         if normalize:
             advantage = (advantage - advantage.mean()) / (advantage.std() + 1e-5)
@@ -206,7 +222,7 @@ class MATPPOLoss(ClipPPOLoss):
             keys.sample_log_prob,
             keys.advantage,
             keys.value_target,
-            keys.value,
+            self.old_value_key,
         ]
         return list(dict.fromkeys(wanted))
 
@@ -219,11 +235,15 @@ class MATPPOLoss(ClipPPOLoss):
     def loss_critic(self, tensordict: TensorDictBase):
         """Clipped Huber value loss in normalised space, ``[*B, n, 1]`` before reduction.
 
+        The target is normalised with the normaliser's current statistics; the clip is centred
+        on the raw output recorded at collection (``old_value_key``), the space the prediction
+        lives in.
+
         Returns ``(critic_coeff * loss, clip_fraction | None, explained_variance | None)``
         as ``ClipPPOLoss.loss_critic`` does.
         """
         target = self._to_normalised(tensordict.get(self.tensor_keys.value_target))
-        old_value = self._to_normalised(tensordict.get(self.tensor_keys.value, None))
+        old_value = tensordict.get(self.old_value_key, None)
         value = tensordict.get(_ENCODER_VALUE, None)  # raw head output = normalised space
         if value is None:
             value = self._to_normalised(
@@ -236,7 +256,7 @@ class MATPPOLoss(ClipPPOLoss):
         if self.clip_value:
             if old_value is None:
                 raise KeyError(
-                    f"clip_value_loss needs the stored value {self.tensor_keys.value!r} in the "
+                    f"clip_value_loss needs the recorded raw value {self.old_value_key!r} in the "
                     "data; run compute_advantage on the rollout first"
                 )
             delta = (value - old_value).clamp(-self.clip_value, self.clip_value)

@@ -1,0 +1,171 @@
+"""Scripted policies of the swarm: the references a learned policy is scored against.
+
+Each policy is a TensorDict module that reads only the env's public state keys
+(``("agents", "position")``, ``("agents", "velocity")``, ``"landmark_position"``,
+``"landmark_visited"``) and writes ``("agents", "action")``, so it runs wherever a learned
+policy does: ``env.rollout(T, RelayPolicy(env))`` or as a ``Collector``'s policy. Every
+policy is batched over any leading dims ``[*B]``; no Python loop over envs or UAVs.
+
+- :class:`StayPolicy`: every UAV hovers at the BS (action 0): the "no better than staying
+  home" reference (score 0).
+- :class:`RandomPolicy`: uniform random actions from its own generator.
+- :class:`RelayPolicy`: chains of relays from the BS to the landmarks (score 1).
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+
+from uav_marl.envs.dynamics import N_ACTIONS
+
+POSITION_KEY = ("agents", "position")
+VELOCITY_KEY = ("agents", "velocity")
+ACTION_KEY = ("agents", "action")
+
+
+def _swarm(env):
+    """The ``UavSwarmEnv`` under any TorchRL transforms."""
+    return getattr(env, "base_env", env)
+
+
+class _ScriptedPolicy(TensorDictModuleBase):
+    """Writes index actions ``[*B, n]`` (one-hot ``[*B, n, 5]`` if the env expects them)."""
+
+    def __init__(self, env, in_keys):
+        super().__init__()
+        swarm = _swarm(env)
+        self.n_uavs = swarm.n_uavs
+        self.one_hot = swarm.one_hot_actions
+        self.in_keys = list(in_keys)
+        self.out_keys = [ACTION_KEY]
+
+    def _write(self, tensordict: TensorDictBase, action: torch.Tensor) -> TensorDictBase:
+        if self.one_hot:
+            action = torch.nn.functional.one_hot(action, N_ACTIONS)
+        tensordict.set(ACTION_KEY, action)
+        return tensordict
+
+
+class StayPolicy(_ScriptedPolicy):
+    """Every UAV hovers: action 0 everywhere (the swarm never leaves the BS).
+
+    Its return has a closed form: with every UAV at the BS, R_u, R_c and R_b are 0 and each
+    UAV gets ``w_l * R_l`` of the landmarks that are not visited (those within
+    ``visit_radius`` of the BS are visited at reset).
+    """
+
+    def __init__(self, env):
+        super().__init__(env, [POSITION_KEY])
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        pos = tensordict.get(POSITION_KEY)  # [*B, n, 2]
+        hover = torch.zeros(pos.shape[:-1], dtype=torch.long, device=pos.device)
+        return self._write(tensordict, hover)
+
+
+class RandomPolicy(_ScriptedPolicy):
+    """Uniform random actions in ``0..4`` from the policy's own generator (``seed``)."""
+
+    def __init__(self, env, seed: int = 0):
+        super().__init__(env, [POSITION_KEY])
+        self.generator = torch.Generator(device=_swarm(env).device)
+        self.generator.manual_seed(int(seed))
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        pos = tensordict.get(POSITION_KEY)
+        action = torch.randint(
+            N_ACTIONS, pos.shape[:-1], generator=self.generator, device=pos.device
+        )
+        return self._write(tensordict, action)
+
+
+class RelayPolicy(_ScriptedPolicy):
+    """Chains of relay UAVs from the BS to the landmarks, flown out, held, flown home.
+
+    Allocation (recomputed each step from the state, so it needs no memory):
+
+    - landmarks are served nearest to the BS first; landmark ``l`` at distance ``D_l`` needs
+      a chain of ``k_l = ceil(D_l / (spacing * l_wave))`` UAVs, placed at ``j / k_l`` of the
+      way for ``j = 1..k_l`` (the last one on the landmark), so consecutive UAVs, and the
+      first one and the BS, are less than ``spacing * l_wave`` apart: linked;
+    - the unvisited landmarks are served in that order while their chains fit in the swarm;
+      a landmark whose chain would not fit waits until a served one is visited and frees
+      its UAVs;
+    - chains occupy consecutive UAV indices (modulo ``n``) in service order, from an offset
+      that counts every landmark visited before the first unvisited one, so a chain keeps
+      its UAVs while the landmarks before it are visited;
+    - every other UAV (all of them, once every landmark is visited) flies to the BS.
+
+    Under the same thrust along the same line the UAVs of a chain move together, the nearer
+    stopping first, so the chain stays linked on the way out and back.
+
+    Controller: per UAV the point it would coast to with no more thrust is
+    ``p + v * dt * velocity_decay / (1 - velocity_decay)`` (the geometric sum of the decaying
+    velocity; braking distance ``v |v| / (2 accel)`` when ``velocity_decay = 1``). The UAV
+    thrusts along the axis on which that point misses the target most, toward the target,
+    and hovers (action 0) when it misses by less than half of what one step of thrust moves
+    it (``accel * dt^2 / (1 - velocity_decay)``): bang-bang control that respects ``accel``,
+    ``velocity_decay`` and ``dt`` and settles on its target.
+
+    Args:
+        env: the ``UavSwarmEnv`` (or a ``TransformedEnv`` over one): its ``l_wave``,
+            ``accel``, ``velocity_decay``, ``dt`` and ``n_uavs``.
+        spacing: chain spacing as a fraction of ``l_wave``, in (0, 1): links need a distance
+            below ``l_wave``. Default 0.9.
+    """
+
+    def __init__(self, env, spacing: float = 0.9):
+        super().__init__(env, [POSITION_KEY, VELOCITY_KEY, "landmark_position", "landmark_visited"])
+        if not 0.0 < spacing < 1.0:
+            raise ValueError(f"spacing must be in (0, 1) (a fraction of l_wave), got {spacing!r}")
+        swarm = _swarm(env)
+        self.link_length = spacing * swarm.l_wave
+        self.accel, self.decay, self.dt = swarm.accel, swarm.velocity_decay, swarm.dt
+        self.deadband = 0.5 * swarm.accel * swarm.dt**2 / max(1.0 - swarm.velocity_decay, 1e-6)
+        if swarm.velocity_decay == 1.0:
+            self.deadband = 0.5 * swarm.accel * swarm.dt**2
+
+    def targets(self, tensordict: TensorDictBase) -> torch.Tensor:
+        """Where each UAV should be now: ``[*B, n, 2]`` (the BS is the origin)."""
+        landmarks = tensordict.get("landmark_position")  # [*B, m, 2]
+        visited = tensordict.get("landmark_visited")  # [*B, m]
+        n = self.n_uavs
+        dist = landmarks.norm(dim=-1)  # [*B, m]
+        order = dist.argsort(dim=-1)  # service order: nearest first
+        dist = dist.gather(-1, order)
+        sorted_lm = landmarks.gather(-2, order.unsqueeze(-1).expand_as(landmarks))
+        open_ = ~visited.gather(-1, order)
+        chain = torch.ceil(dist / self.link_length).clamp(min=1).long()  # k_l: [*B, m]
+        need = torch.where(open_, chain, 0)
+        served = open_ & (need.cumsum(-1) <= n)
+        # Offset of each chain: every chain before it that is still open, plus those visited
+        # before the first open landmark (their UAVs keep their slots' numbering).
+        before_first_open = (open_.long().cumsum(-1) == 0) & ~open_
+        counted = torch.where(open_ | before_first_open, chain, 0)
+        start = (counted.cumsum(-1) - counted) % n  # [*B, m]
+        uav = torch.arange(n, device=landmarks.device)  # [n]
+        rank = (uav.view(n, 1) - start.unsqueeze(-2)) % n  # [*B, n, m]: index inside chain
+        member = served.unsqueeze(-2) & (rank < chain.unsqueeze(-2))  # at most one per UAV
+        fraction = (rank + 1).to(landmarks.dtype) / chain.unsqueeze(-2).to(landmarks.dtype)
+        weight = torch.where(member, fraction, 0.0)  # [*B, n, m]
+        return weight @ sorted_lm  # [*B, n, 2]
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        pos = tensordict.get(POSITION_KEY)
+        vel = tensordict.get(VELOCITY_KEY)
+        if self.decay < 1.0:
+            coast = vel * (self.dt * self.decay / (1.0 - self.decay))
+        else:
+            coast = vel * vel.abs() / (2 * self.accel)
+        miss = self.targets(tensordict) - (pos + coast)  # [*B, n, 2]
+        axis = miss.abs().argmax(-1, keepdim=True)  # 0: x, 1: y
+        along = miss.gather(-1, axis).squeeze(-1)
+        # MPE order: 1 +x, 2 -x, 3 +y, 4 -y.
+        action = 1 + 2 * axis.squeeze(-1) + (along < 0).long()
+        action = torch.where(along.abs() < self.deadband, 0, action)
+        return self._write(tensordict, action)
+
+
+__all__ = ["RandomPolicy", "RelayPolicy", "StayPolicy"]
