@@ -40,6 +40,18 @@ def test_relay_holds_the_network_visits_the_landmark_and_comes_home(layout, home
     assert (int(flying[-1]) == 0) == home, "the swarm should be home once it can be"
 
 
+@pytest.mark.parametrize("accel,velocity_decay", [(1.0, 0.9), (10.0, 0.5)])
+def test_relay_controller_follows_the_envs_kinematics(accel, velocity_decay):
+    env = UavSwarmEnv(
+        num_envs=1, n_uavs=3, n_landmarks=1, accel=accel, velocity_decay=velocity_decay
+    )
+    data = rollout(env, RelayPolicy(env), env.reset_with_landmarks([[9.0, 0.0]]))
+    assert bool(data["next", "connected"].all())
+    assert bool(data["next", "landmark_visited"][:, -1].all())
+    speed = data["next", "agents", "velocity"].norm(dim=-1)
+    assert float(speed[0, -1].max()) < 0.5 * float(speed.max())  # it settles, no oscillation
+
+
 def test_relay_serves_two_landmarks_with_two_chains_and_stays_connected():
     env = UavSwarmEnv(num_envs=2, n_uavs=6, n_landmarks=2, **MPE)
     layout = torch.tensor([[[8.0, 3.0], [-4.0, -9.0]], [[12.0, 0.0], [0.0, 2.0]]])

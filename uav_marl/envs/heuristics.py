@@ -99,7 +99,9 @@ class RelayPolicy(_ScriptedPolicy):
     - every other UAV (all of them, once every landmark is visited) flies to the BS.
 
     Under the same thrust along the same line the UAVs of a chain move together, the nearer
-    stopping first, so the chain stays linked on the way out and back.
+    stopping first, so the chain stays linked on the way out and back. (Without any velocity
+    decay, ``velocity_decay = 1``, the braking rule lets a chain stretch past ``l_wave`` for
+    a few steps.)
 
     Controller: per UAV the point it would coast to with no more thrust is
     ``p + v * dt * velocity_decay / (1 - velocity_decay)`` (the geometric sum of the decaying
@@ -123,9 +125,9 @@ class RelayPolicy(_ScriptedPolicy):
         swarm = _swarm(env)
         self.link_length = spacing * swarm.l_wave
         self.accel, self.decay, self.dt = swarm.accel, swarm.velocity_decay, swarm.dt
-        self.deadband = 0.5 * swarm.accel * swarm.dt**2 / max(1.0 - swarm.velocity_decay, 1e-6)
-        if swarm.velocity_decay == 1.0:
-            self.deadband = 0.5 * swarm.accel * swarm.dt**2
+        # Half of what one step of thrust moves the coasting point (without decay: the step).
+        coast_gain = 1.0 / (1.0 - self.decay) if self.decay < 1.0 else 1.0
+        self.deadband = 0.5 * self.accel * self.dt**2 * coast_gain
 
     def targets(self, tensordict: TensorDictBase) -> torch.Tensor:
         """Where each UAV should be now: ``[*B, n, 2]`` (the BS is the origin)."""
