@@ -145,10 +145,9 @@ class MATPPOLoss(ClipPPOLoss):
         recorded = getattr(self.actor_network, "encoder_value_key", None)
         if recorded_values and recorded is not None and recorded in data.keys(True):
             raw_value = data.get(recorded)
-            value = critic.from_encoder(raw_value)
-        else:
-            value = critic(data.select(*critic.in_keys)).get(keys.value)
-            raw_value = self._to_normalised(value)
+        else:  # the critic's own encoder pass, before it denormalises
+            raw_value, _ = critic.transformer.encode(data.get(critic.observation_key))
+        value = critic.from_encoder(raw_value)
         next_value = self._next_values(data, value)
         reward = data.get(("next", *_as_tuple(keys.reward)))
 
