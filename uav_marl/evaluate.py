@@ -252,10 +252,11 @@ def main(dict_cfg: DictConfig) -> dict:
             raise ValueError(
                 "pass checkpoint=<run dir or checkpoint.pt>, or policy=stay|random|relay"
             )
-        if _env_overrides_on_the_command_line():
+        env_overrides = _env_overrides_on_the_command_line()
+        if env_overrides:
             raise ValueError(
                 "a checkpoint is evaluated on its own env: change env keys with "
-                f"+overrides.<key>=..., not {_env_overrides_on_the_command_line()}"
+                f"+overrides.<key>=..., not {env_overrides}"
             )
         checkpoint = load_checkpoint(eval_cfg.checkpoint, map_location=device)
         policy, cfg = load_policy(checkpoint, device)
@@ -276,7 +277,7 @@ def main(dict_cfg: DictConfig) -> dict:
         device=device,
         figures=eval_cfg.figures,
         gif=eval_cfg.gif,
-        sampled=eval_cfg.sampled and label in ("checkpoint", "random"),
+        sampled=eval_cfg.sampled and eval_cfg.policy in (None, "random"),  # stay, relay: deterministic
         label=label,
     )
     print(json.dumps({k: v for k, v in metrics.items() if not isinstance(v, list)}, indent=2))
