@@ -277,7 +277,7 @@ def main(dict_cfg: DictConfig) -> dict:
         device=device,
         figures=eval_cfg.figures,
         gif=eval_cfg.gif,
-        sampled=eval_cfg.sampled and eval_cfg.policy in (None, "random"),  # stay, relay: deterministic
+        sampled=eval_cfg.sampled and eval_cfg.policy in (None, "random"),  # stay/relay: fixed
         label=label,
     )
     print(json.dumps({k: v for k, v in metrics.items() if not isinstance(v, list)}, indent=2))
