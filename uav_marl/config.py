@@ -36,6 +36,7 @@ class EnvConfig:
     w_base: Optional[float] = None
     shared_reward: bool = False
     agent_id: bool = True
+    normalize_observations: bool = False
     check_actions: bool = True
 
 

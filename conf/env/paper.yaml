@@ -19,4 +19,7 @@ w_base: null          # paper: L_wave
 # (MPE's cooperative scenarios). Team returns and the score are the same either way.
 shared_reward: false
 agent_id: true
+# true: positions / limit and velocities / terminal speed in the observation (order 1, like
+# the flags and ids); false: world units.
+normalize_observations: false
 check_actions: true

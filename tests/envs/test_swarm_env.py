@@ -221,6 +221,53 @@ def test_observation_layout():
     assert UavSwarmEnv(n_uavs=3, agent_id=False).obs_dim == 4 + 6 + 8
 
 
+@pytest.mark.parametrize("decay", [0.75, 1.0])
+def test_normalized_observations_divide_positions_by_limit_and_velocities_by_top_speed(decay):
+    kw = dict(num_envs=4, n_uavs=3, n_landmarks=2, accel=5.0, velocity_decay=decay, seed=3)
+    raw, scaled = UavSwarmEnv(**kw), UavSwarmEnv(normalize_observations=True, **kw)
+    top_speed = 5.0 * 0.1 / (1 - decay) if decay < 1 else 5.0 * 0.1 * 100
+    assert scaled.observation_scale() == pytest.approx((13.0, top_speed))
+    td_raw, td_scaled = raw.reset(), scaled.reset()
+    actions = torch.randint(0, 5, (6, 4, 3), generator=torch.Generator().manual_seed(0))
+    n, m = 3, 2
+    for t in range(6):
+        td_raw["agents", "action"] = actions[t]
+        td_scaled["agents", "action"] = actions[t]
+        td_raw, td_scaled = raw.step(td_raw), scaled.step(td_scaled)
+        # Same world: state and reward do not depend on the observation's units.
+        assert torch.equal(
+            td_raw["next", "agents", "position"], td_scaled["next", "agents", "position"]
+        )
+        assert torch.equal(
+            td_raw["next", "agents", "reward"], td_scaled["next", "agents", "reward"]
+        )
+        o_raw, o_scaled = (
+            td_raw["next", "agents", "observation"],
+            td_scaled["next", "agents", "observation"],
+        )
+        vel = torch.cat(
+            [o_raw[..., 0:2], o_raw[..., 4 + 3 * m + 2 * (n - 1) : 4 + 3 * m + 4 * (n - 1)]], -1
+        )
+        vel_s = torch.cat(
+            [o_scaled[..., 0:2], o_scaled[..., 4 + 3 * m + 2 * (n - 1) : 4 + 3 * m + 4 * (n - 1)]],
+            -1,
+        )
+        pos = torch.cat(
+            [o_raw[..., 2 : 4 + 2 * m], o_raw[..., 4 + 3 * m : 4 + 3 * m + 2 * (n - 1)]], -1
+        )
+        pos_s = torch.cat(
+            [o_scaled[..., 2 : 4 + 2 * m], o_scaled[..., 4 + 3 * m : 4 + 3 * m + 2 * (n - 1)]], -1
+        )
+        assert torch.allclose(vel_s, vel / top_speed, atol=1e-6)
+        assert torch.allclose(pos_s, pos / 13.0, atol=1e-6)
+        flags_and_ids = list(range(4 + 2 * m, 4 + 3 * m)) + list(
+            range(4 + 3 * m + 4 * (n - 1), raw.obs_dim)
+        )
+        assert torch.equal(o_raw[..., flags_and_ids], o_scaled[..., flags_and_ids])
+        td_raw, td_scaled = td_raw["next"], td_scaled["next"]
+    check_env_specs(scaled)
+
+
 def test_large_batch_step():
     env = UavSwarmEnv(num_envs=4096, n_uavs=12, seed=0)
     td = env.rollout(3)

@@ -55,6 +55,7 @@ def observation(
     visited: torch.Tensor,
     others: torch.Tensor,
     agent_ids: torch.Tensor | None,
+    scale: tuple[float, float] | None = None,
 ) -> torch.Tensor:
     """Per-UAV observation (layout documented on ``UavSwarmEnv``).
 
@@ -62,11 +63,16 @@ def observation(
         pos, vel: ``[B, n, 2]``; landmark_pos: ``[B, m, 2]``; visited: ``[B, m]`` bool.
         others: :func:`others_index` of ``n``.
         agent_ids: ``[n, n]`` identity to append as one-hot ids, or None.
+        scale: ``(position_scale, velocity_scale)``: every position feature (own, relative
+            landmark and relative UAV positions) is divided by the first, every velocity
+            feature by the second; None leaves them in world units.
 
     Returns:
         ``[B, n, 4 + 3m + 4(n - 1) (+ n)]``.
     """
     b, n, _ = pos.shape
+    if scale is not None:
+        pos, landmark_pos, vel = pos / scale[0], landmark_pos / scale[0], vel / scale[1]
     rel_landmarks = landmark_pos.unsqueeze(-3) - pos.unsqueeze(-2)  # [B, n, m, 2]
     flags = visited.to(pos.dtype).unsqueeze(-2).expand(b, n, visited.shape[-1])
     parts = [vel, pos, rel_landmarks.flatten(-2), flags]

@@ -111,6 +111,10 @@ class UavSwarmEnv(EnvBase):
             stay home.
         agent_id: append a one-hot UAV index to each observation (MAT has no positional
             embedding; the index is how it tells agents apart).
+        normalize_observations: divide every position feature of the observation by
+            ``limit`` and every velocity feature by the terminal speed
+            (:meth:`observation_scale`), so that they are of order 1 like the flags and ids;
+            False keeps world units. The state keys stay in world units either way.
         one_hot_actions: expect one-hot actions ``[B, n, 5]`` instead of indices.
         check_actions: validate every action (range, or one-hot-ness): one host sync per
             step on GPU; compiled, no sync, and a bad action raises a ``RuntimeError`` (from
@@ -143,6 +147,7 @@ class UavSwarmEnv(EnvBase):
         w_base: float | None = None,
         shared_reward: bool = False,
         agent_id: bool = True,
+        normalize_observations: bool = False,
         one_hot_actions: bool = False,
         check_actions: bool = True,
         device: torch.device | str | None = None,
@@ -172,6 +177,7 @@ class UavSwarmEnv(EnvBase):
         }
         self.shared_reward = bool(shared_reward)
         self.agent_id = bool(agent_id)
+        self.normalize_observations = bool(normalize_observations)
         self.one_hot_actions = bool(one_hot_actions)
         self.check_actions = bool(check_actions)
         super().__init__(device=device or "cpu", batch_size=torch.Size([self.num_envs]))
@@ -182,6 +188,7 @@ class UavSwarmEnv(EnvBase):
         self._directions = torch.tensor(ACTION_DIRECTIONS, device=dev)
         self._others = others_index(n, dev)
         self._agent_ids = torch.eye(n, device=dev) if self.agent_id else None
+        self._obs_scale = self.observation_scale() if self.normalize_observations else None
         self._make_specs()
 
         batch = (self.num_envs,)
@@ -192,6 +199,18 @@ class UavSwarmEnv(EnvBase):
         self._step_count = torch.zeros(*batch, dtype=torch.long, device=dev)
         self._layout: torch.Tensor | None = None
         self._set_seed(seed)
+
+    def observation_scale(self) -> tuple[float, float]:
+        """``(position_scale, velocity_scale)`` of ``normalize_observations``: ``limit`` and
+        the fastest speed a UAV can reach, the terminal speed ``accel dt / (1 - decay)``
+        (``accel dt max_steps`` without decay)."""
+        gain = self.accel * self.dt
+        top_speed = (
+            gain * self.max_steps
+            if self.velocity_decay == 1.0
+            else gain / (1.0 - self.velocity_decay)
+        )
+        return self.limit, top_speed
 
     # ------------------------------------------------------------------ multi-agent API
     @property
@@ -396,6 +415,7 @@ class UavSwarmEnv(EnvBase):
             l_wave=self.l_wave,
             bs_radius=self.bs_radius,
             weights=tuple(self.weights[k] for k in REWARD_TERMS),
+            obs_scale=self._obs_scale,
         )
         self._step_count = self._step_count + 1
         out = self._observe(dict(zip(REWARD_TERMS, terms, strict=True)), obs)
@@ -421,7 +441,13 @@ class UavSwarmEnv(EnvBase):
         pos, vel = self._pos, self._vel
         if obs is None:
             obs = observation(
-                pos, vel, self._landmarks, self._visited, self._others, self._agent_ids
+                pos,
+                vel,
+                self._landmarks,
+                self._visited,
+                self._others,
+                self._agent_ids,
+                self._obs_scale,
             )
         agents = TensorDict(
             {

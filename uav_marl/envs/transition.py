@@ -30,6 +30,7 @@ def transition(
     l_wave: float,
     bs_radius: float,
     weights: tuple[float, float, float, float],
+    obs_scale: tuple[float, float] | None = None,
 ):
     """Apply one step of actions and score the new state.
 
@@ -41,6 +42,7 @@ def transition(
         visit_radius: a landmark within this distance of a UAV becomes visited.
         l_wave, bs_radius: as :func:`~uav_marl.envs.rewards.reward_terms` takes them.
         weights: ``(w_l, w_u, w_c, w_b)``, in ``REWARD_TERMS`` order.
+        obs_scale: the observation's ``scale`` (:func:`~uav_marl.envs.dynamics.observation`).
 
     Returns:
         ``(pos, vel, visited, terms, reward, obs)`` after the step: ``[B, n, 2]``,
@@ -55,5 +57,5 @@ def transition(
         pos, landmarks, visited, l_wave=l_wave, bs_radius=bs_radius, nearest=nearest
     )
     reward = sum(w * term for w, term in zip(weights, terms, strict=True))
-    obs = observation(pos, vel, landmarks, visited, others, agent_ids)
+    obs = observation(pos, vel, landmarks, visited, others, agent_ids, obs_scale)
     return pos, vel, visited, terms, reward, obs
