@@ -53,8 +53,11 @@ def run_episodes(
             actions sampled from the policy (seeded by ``seed`` too).
 
     Returns:
-        ``(metrics, episode)``: :func:`episode_metrics` over the episodes, and the trajectory
-        of the first episode for the figures (``position [T+1, n, 2]``,
+        ``(metrics, episode)``: :func:`episode_metrics` over the episodes plus
+        ``per_episode/<team_return|coverage_final|connected_rate>``, one figure per episode in
+        env order (the first k of them are what ``episodes=k`` with the same seed gives under
+        greedy decoding: the landmarks are drawn row by row), and the trajectory of the first
+        episode for the figures (``position [T+1, n, 2]``,
         ``landmark_position``, ``landmark_visited [T+1, m]``, ``l_wave``, ``limit``).
     """
     torch.manual_seed(seed)
@@ -66,6 +69,10 @@ def run_episodes(
         reset = env.reset()
         data = env.rollout(cfg.env.max_steps, policy, tensordict=reset, auto_reset=False)
     metrics = episode_metrics(data)
+    nxt = data["next"]  # [episodes, max_steps]: one episode per env, ending at the last step
+    metrics["per_episode/team_return"] = nxt["agents", "reward"].sum((1, 2, 3)).tolist()
+    metrics["per_episode/coverage_final"] = nxt["coverage"][:, -1].tolist()
+    metrics["per_episode/connected_rate"] = nxt["connected"].float().mean(1).tolist()
     first = data[0]
     episode = {
         "position": torch.cat(

@@ -125,9 +125,12 @@ def flat_hparams(cfg: Config) -> dict[str, int | float | str | bool]:
 
 
 def check_resumable(cfg: Config, checkpoint: dict) -> None:
-    """The network of a checkpoint only fits the same swarm and model sizes."""
-    saved = checkpoint["config"]
-    keys = [("env", k) for k in ("n_uavs", "n_landmarks", "agent_id")]
+    """The network of a checkpoint only fits the same swarm, observation and model sizes."""
+    # Keys added after the checkpoint was written take their defaults (its behaviour).
+    saved = OmegaConf.to_container(
+        OmegaConf.merge(OmegaConf.structured(Config), checkpoint["config"])
+    )
+    keys = [("env", k) for k in ("n_uavs", "n_landmarks", "agent_id", "normalize_observations")]
     keys += [("model", k) for k in ("n_embd", "n_head", "n_block", "random_order")]
     keys += [("algo", "value_norm")]
     now = {(group, key): getattr(getattr(cfg, group), key) for group, key in keys}
