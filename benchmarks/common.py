@@ -92,10 +92,13 @@ def print_header(blank_line: bool = False) -> None:
     print(TABLE_HEADER)
 
 
-def grid_arguments(description: str, argv=None, compile_flag: bool = False) -> argparse.Namespace:
-    """``--envs``, ``--uavs``, ``--repeats`` (and ``--compile``): the grid a benchmark sweeps."""
+def grid_arguments(
+    description: str, argv=None, compile_flag: bool = False, envs: tuple[int, ...] = (256, 4096)
+) -> argparse.Namespace:
+    """``--envs`` (default ``envs``), ``--uavs``, ``--repeats`` (and ``--compile``): the grid a
+    benchmark sweeps."""
     parser = argparse.ArgumentParser(description=description)
-    parser.add_argument("--envs", type=int, nargs="+", default=[256, 4096])
+    parser.add_argument("--envs", type=int, nargs="+", default=list(envs))
     parser.add_argument("--uavs", type=int, nargs="+", default=[6])
     parser.add_argument("--repeats", type=int, default=5)
     if compile_flag:

@@ -5,7 +5,7 @@ import re
 import pytest
 import torch
 
-from benchmarks import env_throughput, policy_throughput, train_throughput
+from benchmarks import env_throughput, gym_vector_throughput, policy_throughput, train_throughput
 from uav_marl.config import AlgoConfig
 
 ROW = re.compile(r"^\| .+? \| [\d,.]+ \| (±[\d,.]+ )?\| .*\|$")
@@ -18,6 +18,11 @@ def numbers(rows):
 
 def test_env_benchmark_rows():
     values = numbers(env_throughput.report(16, 3, repeats=1, steps=3))
+    assert len(values) == 3 and all(v > 0 for v in values)
+
+
+def test_gym_vector_benchmark_rows():
+    values = numbers(gym_vector_throughput.report(4, 3, repeats=1, steps=3))
     assert len(values) == 3 and all(v > 0 for v in values)
 
 
