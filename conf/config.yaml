@@ -9,6 +9,7 @@ defaults:
   - collector: default
   - logger: csv
   - experiment: quick
+  - search: null  # search=reward_weights: the Optuna reward-weight search
   - _self_
 
 # torch.compile the env step and MAT's teacher-forced pass. Off: on a 2-core CPU it slows
@@ -24,6 +25,19 @@ hydra:
     subdir: ${hydra.job.num}_${hydra.job.override_dirname}
   job:
     chdir: false
+    config:
+      override_dirname:  # job folder names: what the job learns, not speed or output keys
+        exclude_keys:
+          - experiment.progress
+          - experiment.gif
+          - experiment.figures
+          - experiment.torch_threads
+          - experiment.device
+          - algo.gradient_workers
+          - experiment.objective  # its values hold a '/'
+  callbacks:  # <sweep dir>/sweep_summary.md when a multirun ends (uav_marl/sweep_summary.py)
+    sweep_summary:
+      _target_: uav_marl.sweep_summary.SweepSummary
   job_logging:  # per-iteration lines go to <run_dir>/train.log; the console has the tqdm bar
     handlers:
       console:

@@ -104,13 +104,18 @@ class ExperimentConfig:
     iterations: int = 5000
     seed: int = 0
     device: str = "auto"  # "auto" picks cuda when present
-    torch_threads: int = 0  # 0 keeps torch's default
+    # 0: torch's default, or in a multirun whose jobs share the machine, cores per job
+    # (uav_marl.train.threads_per_job)
+    torch_threads: int = 0
     checkpoint_every: int = 25
     eval_episodes: int = 8
     eval_seed: int = 12345
     figures: bool = True
     gif: bool = True
     progress: bool = True
+    # What uav-marl-train returns to a sweeper: a figure of the final greedy evaluation
+    # (uav_marl.train.OBJECTIVES); table2/*: under the paper's reward weights.
+    objective: str = "table2/score"
 
 
 @dataclass

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 import warnings
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from functools import partial
 from pathlib import Path
 
@@ -108,6 +108,27 @@ def normalised_score(team_return: float, stay_return: float, relay_return: float
         )
         return float("nan")
     return (team_return - stay_return) / (relay_return - stay_return)
+
+
+# The paper's weights (Table II): w_c and w_b derived from limit, n and L_wave (None).
+TABLE_II_WEIGHTS = {"w_landmark": 1.0, "w_separation": 1.0, "w_connectivity": None, "w_base": None}
+TABLE_II_KEYS = ("score", "team_return_mean", "coverage_final", "connected_rate")
+
+
+def table_two_metrics(
+    policy, cfg: Config, metrics: dict, *, episodes: int, seed: int, device: torch.device
+) -> dict[str, float]:
+    """``table2/<score|team_return_mean|coverage_final|connected_rate>``: the greedy evaluation
+    of ``policy`` on the same seeds with the paper's reward weights, whatever weights it was
+    trained with: a sweep over weights ranks its runs by this (a run's own return would favour
+    small penalties). With Table II's weights already, these are ``metrics``' own figures."""
+    if all(getattr(cfg.env, k) == v for k, v in TABLE_II_WEIGHTS.items()):
+        return {f"table2/{k}": metrics[k] for k in TABLE_II_KEYS}
+    paper = replace(cfg, env=replace(cfg.env, **TABLE_II_WEIGHTS))
+    ours, _ = scored_metrics(
+        policy, paper, episodes=episodes, seed=seed, device=device, sampled=False
+    )
+    return {f"table2/{k}": ours[k] for k in TABLE_II_KEYS}
 
 
 SUMMARY = (
@@ -205,12 +226,16 @@ def write_evaluation(
     sampled: bool = True,
     label: str = "checkpoint",
 ) -> dict:
-    """Run :func:`scored_metrics` and write ``eval_metrics.json`` and the Fig. 6 snapshots /
-    GIF of the first greedy episode. ``label`` names the policy in the JSON."""
+    """Run :func:`scored_metrics` (plus :func:`table_two_metrics`) and write
+    ``eval_metrics.json`` and the Fig. 6 snapshots / GIF of the first greedy episode. ``label``
+    names the policy in the JSON."""
     from uav_marl import plotting
 
     metrics, episode = scored_metrics(
         policy, cfg, episodes=episodes, seed=seed, device=device, sampled=sampled
+    )
+    metrics.update(
+        table_two_metrics(policy, cfg, metrics, episodes=episodes, seed=seed, device=device)
     )
     metrics = {"policy": label, "episodes": episodes, "seed": seed, **metrics}
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -17,12 +17,14 @@ from __future__ import annotations
 
 import importlib.util
 import logging
+import os
 import time
 from pathlib import Path
 
 import hydra
 import torch
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, SamplerWithoutReplacement, TensorDictReplayBuffer
@@ -41,6 +43,17 @@ from uav_marl.evaluate import episode_metrics, write_evaluation
 from uav_marl.objectives import ChunkedGradient, default_chunk_frames, default_workers
 
 LOGGER_BACKENDS = ("csv", "tensorboard", "wandb")
+# What uav-marl-train returns to a sweeper (experiment.objective): figures of the final
+# greedy evaluation; table2/* are measured with the paper's reward weights whatever the run's.
+OBJECTIVES = (
+    "table2/score",
+    "table2/coverage_final",
+    "table2/team_return_mean",
+    "score",
+    "coverage_final",
+    "team_return_mean",
+    "episode_reward_mean",
+)
 log = logging.getLogger("uav_marl.train")
 
 
@@ -79,6 +92,10 @@ def validate(cfg: Config) -> None:
     ):
         if not value > 0:
             raise ValueError(f"{name} must be > 0, got {value!r}")
+    if cfg.experiment.objective not in OBJECTIVES:
+        raise ValueError(
+            f"experiment.objective must be one of {OBJECTIVES}, got {cfg.experiment.objective!r}"
+        )
     if cfg.logger.backend not in LOGGER_BACKENDS:
         raise ValueError(
             f"logger.backend must be one of {LOGGER_BACKENDS}, got {cfg.logger.backend!r}"
@@ -404,15 +421,67 @@ def train(cfg: Config, run_dir: Path) -> dict:
     return results
 
 
+def threads_per_job(launcher) -> int | None:
+    """Torch threads for one job of a multirun whose jobs share this machine's cores, or None
+    (keep torch's default) when one job runs at a time.
+
+    ``launcher`` is the Hydra launcher config: joblib runs ``n_jobs`` jobs at once (-1: one per
+    core), so each gets ``cores // n_jobs`` threads; submitit (local or Slurm) gives each job
+    ``cpus_per_task`` cores (1 when unset: Slurm's default, and submitit_local starts every job
+    at once); Ray reserves ``ray.remote.num_cpus`` per job (Ray's default: 1).
+    """
+    target = str(launcher.get("_target_", "")) if launcher is not None else ""
+    cores = os.cpu_count() or 1
+    if target.endswith("JoblibLauncher"):
+        n_jobs = launcher.get("n_jobs", -1)
+        n_jobs = cores if n_jobs is None or n_jobs < 1 else n_jobs
+        return max(1, cores // n_jobs) if n_jobs > 1 else None
+    if "submitit_launcher" in target:
+        return launcher.get("cpus_per_task") or 1
+    if target.endswith("RayLauncher"):
+        remote = (launcher.get("ray") or {}).get("remote") or {}
+        return int(remote.get("num_cpus") or 1)
+    return None
+
+
+def requeued_checkpoint(launcher, run_dir: Path) -> Path | None:
+    """The checkpoint a submitit job (Slurm or local) finds in its own run directory: it was
+    preempted and requeued (submitit reruns it in the same directory), so it continues from
+    there instead of starting over; None for other launchers or a fresh directory."""
+    target = str(launcher.get("_target_", "")) if launcher is not None else ""
+    path = run_dir / "checkpoints" / CHECKPOINT_NAME
+    return path if "submitit_launcher" in target and path.is_file() else None
+
+
 register_configs()
 
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
 def main(dict_cfg: DictConfig) -> float:
-    """Hydra entry point; returns the final evaluation reward (for sweepers such as Optuna)."""
+    """Hydra entry point; returns ``experiment.objective`` of the final evaluation (what a
+    sweeper such as Optuna maximises; NaN without an evaluation)."""
     cfg: Config = OmegaConf.to_object(dict_cfg)
-    results = train(cfg, Path(HydraConfig.get().runtime.output_dir))
-    return float(results.get("episode_reward_mean", float("nan")))
+    hydra_cfg = HydraConfig.get()
+    if cfg.experiment.torch_threads == 0 and hydra_cfg.mode == RunMode.MULTIRUN:
+        threads = threads_per_job(hydra_cfg.launcher)
+        if threads is not None:
+            cfg.experiment.torch_threads = threads
+            log.info("multirun: %d torch thread(s) per job (experiment.torch_threads)", threads)
+    run_dir = Path(hydra_cfg.runtime.output_dir)
+    if cfg.resume is None and hydra_cfg.mode == RunMode.MULTIRUN:
+        requeued = requeued_checkpoint(hydra_cfg.launcher, run_dir)
+        if requeued is not None:
+            log.warning("requeued job: continuing from %s", requeued)
+            cfg.resume = str(requeued)
+    results = train(cfg, run_dir)
+    objective = float(results.get(cfg.experiment.objective, float("nan")))
+    if objective != objective:
+        log.warning(
+            "experiment.objective %s is NaN (no evaluation, or a score where the scripted relay "
+            "does not beat hovering): a sweeper will count this run as failed",
+            cfg.experiment.objective,
+        )
+    return objective
 
 
 if __name__ == "__main__":

@@ -1,0 +1,195 @@
+"""Multiruns on real Hydra launchers (joblib, submitit_local), the Optuna reward-weight search,
+the sweep summary, and the objective measured under Table II's weights."""
+
+import json
+import math
+
+import pytest
+import torch
+import yaml
+
+from tests.training.test_train import run
+from uav_marl.config import Config
+from uav_marl.envs import RelayPolicy, StayPolicy
+from uav_marl.evaluate import scored_metrics, table_two_metrics
+from uav_marl.sweep_summary import group_name, summarise
+from uav_marl.train import threads_per_job
+
+SMOKE = ("experiment=smoke", "experiment.progress=false", "experiment.gif=false")
+
+
+def job_dirs(sweep_dir):
+    return sorted(p.parent.parent for p in sweep_dir.glob("*/.hydra/overrides.yaml"))
+
+
+def assert_two_finished_jobs(sweep_dir):
+    jobs = job_dirs(sweep_dir)
+    assert len(jobs) == 2, list(sweep_dir.iterdir())
+    for job in jobs:
+        assert (job / "checkpoints" / "checkpoint.pt").is_file()
+        metrics = json.loads((job / "eval_metrics.json").read_text())
+        assert "table2/score" in metrics
+    summary = (sweep_dir / "sweep_summary.md").read_text()
+    rows = [line for line in summary.splitlines() if line.startswith("| `")]
+    assert len(rows) == 1 and "| 0, 1 |" in rows[0]  # the two seeds pooled in one group
+    return jobs
+
+
+@pytest.mark.slow
+def test_joblib_multirun_runs_two_jobs_with_one_thread_each(tmp_path):
+    sweep = tmp_path / "joblib"
+    run(
+        "uav_marl.train",
+        "-m",
+        *SMOKE,
+        "hydra/launcher=joblib",
+        "hydra.launcher.n_jobs=2",
+        "experiment.seed=0,1",
+        f"hydra.sweep.dir={sweep}",
+    )
+    for job in assert_two_finished_jobs(sweep):
+        assert "1 torch thread(s) per job" in (job / "train.log").read_text()
+
+
+@pytest.mark.slow
+def test_submitit_local_multirun_runs_two_jobs(tmp_path):
+    sweep = tmp_path / "submitit"
+    run(
+        "uav_marl.train",
+        "-m",
+        *SMOKE,
+        "hydra/launcher=submitit_local",
+        "hydra.launcher.timeout_min=10",
+        "experiment.seed=0,1",
+        f"hydra.sweep.dir={sweep}",
+    )
+    assert_two_finished_jobs(sweep)
+
+
+@pytest.mark.slow
+@pytest.mark.slow
+def test_ray_multirun_on_a_local_ray_instance(tmp_path):
+    """hydra/launcher=ray starts a local Ray instance (no address) and runs both jobs on it;
+    needs the [ray] extra (not in [dev]: Ray is heavy), skipped without it."""
+    pytest.importorskip("hydra_plugins.hydra_ray_launcher")
+    sweep = tmp_path / "ray"
+    run(
+        "uav_marl.train",
+        "-m",
+        *SMOKE,
+        "hydra/launcher=ray",
+        "experiment.seed=0,1",
+        f"hydra.sweep.dir={sweep}",
+    )
+    for job in assert_two_finished_jobs(sweep):
+        assert "1 torch thread(s) per job" in (job / "train.log").read_text()
+
+
+@pytest.mark.slow
+def test_a_requeued_submitit_job_continues_its_run(tmp_path):
+    """submitit reruns a preempted job in the same directory: the rerun finds the job's
+    checkpoint and continues from it. Preemption is simulated by winding the finished job's
+    checkpoint back to iteration 2 (where a job killed after its iteration-2 save would be)."""
+    sweep = tmp_path / "requeue"
+    args = (
+        *SMOKE,
+        "hydra/launcher=submitit_local",
+        "experiment.seed=0",
+        f"hydra.sweep.dir={sweep}",
+    )
+    run("uav_marl.train", "-m", *args)
+    (job,) = job_dirs(sweep)
+    path = job / "checkpoints" / "checkpoint.pt"
+    checkpoint = torch.load(path, weights_only=False)
+    assert checkpoint["iteration"] == 3
+    torch.save({**checkpoint, "iteration": 2}, path)
+    run("uav_marl.train", "-m", *args)
+    assert job_dirs(sweep) == [job]
+    assert torch.load(path, weights_only=False)["iteration"] == 3
+    log = (job / "train.log").read_text()
+    assert "requeued job: continuing from" in log and "at iteration 2" in log
+
+
+def test_optuna_reward_weight_search_writes_its_best_weights(tmp_path):
+    sweep = tmp_path / "optuna"
+    run(
+        "uav_marl.train",
+        "-m",
+        *SMOKE,
+        "search=reward_weights",
+        "hydra.sweeper.n_trials=3",
+        # Smoke episodes are too short for the relay to beat hovering (the score is NaN).
+        "experiment.objective=table2/coverage_final",
+        f"hydra.sweep.dir={sweep}",
+    )
+    results = yaml.safe_load((sweep / "optimization_results.yaml").read_text())
+    assert set(results["best_params"]) == {"env.w_connectivity", "env.w_base", "env.w_separation"}
+    assert 0.0 <= results["best_value"] <= 1.0
+    jobs = job_dirs(sweep)
+    assert len(jobs) == 3
+    trial_weights = {
+        json.dumps(yaml.safe_load((j / ".hydra" / "config.yaml").read_text())["env"]["w_base"])
+        for j in jobs
+    }
+    assert len(trial_weights) == 3  # three different trials
+    best = max(
+        json.loads((j / "eval_metrics.json").read_text())["table2/coverage_final"] for j in jobs
+    )
+    assert results["best_value"] == pytest.approx(best)
+
+
+def test_threads_per_job_share_the_cores():
+    cores = __import__("os").cpu_count()
+    joblib = "hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher"
+    assert threads_per_job({"_target_": joblib, "n_jobs": -1}) == 1
+    assert threads_per_job({"_target_": joblib, "n_jobs": 1}) is None
+    assert threads_per_job({"_target_": joblib, "n_jobs": 2}) == max(1, cores // 2)
+    local = "hydra_plugins.hydra_submitit_launcher.submitit_launcher.LocalLauncher"
+    assert threads_per_job({"_target_": local, "cpus_per_task": None}) == 1
+    assert threads_per_job({"_target_": local, "cpus_per_task": 4}) == 4
+    ray = "hydra_plugins.hydra_ray_launcher.ray_launcher.RayLauncher"
+    assert threads_per_job({"_target_": ray, "ray": {"init": {}, "remote": {}}}) == 1
+    assert threads_per_job({"_target_": ray, "ray": {"remote": {"num_cpus": 2}}}) == 2
+    basic = "hydra._internal.core_plugins.basic_launcher.BasicLauncher"
+    assert threads_per_job({"_target_": basic}) is None
+
+
+def test_sweep_summary_groups_jobs_by_overrides_and_pools_seeds(tmp_path):
+    def job(num, overrides, score):
+        d = tmp_path / f"{num}_job"
+        (d / ".hydra").mkdir(parents=True)
+        (d / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(overrides))
+        if score is not None:
+            metrics = {"score": score, "table2/score": score / 2, "coverage_final": 0.5}
+            (d / "eval_metrics.json").write_text(json.dumps(metrics))
+
+    job(0, ["env.w_base=1", "experiment.seed=0", "experiment.progress=false"], 0.2)
+    job(1, ["env.w_base=1", "experiment.seed=1"], 0.4)
+    job(2, ["env.w_base=5", "experiment.seed=0"], 0.9)
+    job(3, ["env.w_base=5", "experiment.seed=1"], None)  # still running
+    rows = [line for line in summarise(tmp_path).splitlines() if line.startswith("| `")]
+    assert len(rows) == 2
+    first, second = rows
+    assert first.startswith("| `env.w_base=1` | 0, 1 | 0.30 ± 0.14 | 0.15 ± 0.07 | 0.50 ± 0.00")
+    assert first.endswith("| 0 |")
+    assert second.startswith("| `env.w_base=5` | 0 | 0.90 | 0.45 |") and second.endswith("| 1 |")
+    assert group_name(["experiment.seed=3", "hydra.launcher.n_jobs=2"]) == "(no overrides)"
+
+
+def test_the_objective_is_measured_with_table_two_weights():
+    """A run trained (and scored) with other weights is ranked under the paper's: the relay
+    stays at score 1 and hovering at 0 under any weights, and table2/team_return_mean is what
+    an evaluation with Table II's weights gives."""
+    cfg = Config()
+    cfg.env.accel, cfg.env.w_base, cfg.env.w_connectivity = 5.0, 0.5, 3.0
+    kwargs = dict(episodes=8, seed=4, device=torch.device("cpu"))
+    paper = Config()
+    paper.env.accel = 5.0
+    for policy, score in ((RelayPolicy, 1.0), (StayPolicy, 0.0)):
+        own, _ = scored_metrics(policy, cfg, sampled=False, **kwargs)
+        ranked = table_two_metrics(policy, cfg, own, **kwargs)
+        assert ranked["table2/score"] == pytest.approx(score, abs=1e-6)
+        reference, _ = scored_metrics(policy, paper, sampled=False, **kwargs)
+        assert ranked["table2/team_return_mean"] == pytest.approx(reference["team_return_mean"])
+        if policy is RelayPolicy:  # it flies: the weights change its return (hovering's not)
+            assert not math.isclose(own["team_return_mean"], reference["team_return_mean"])

@@ -1,0 +1,139 @@
+"""Summarise a Hydra multirun directory: one row per group of jobs that share their overrides
+(seeds pooled), with the final greedy evaluation of each, written to ``sweep_summary.md``.
+
+Written at the end of every ``uav-marl-train -m ...`` by the :class:`SweepSummary` callback
+(``conf/config.yaml``), whatever the launcher (basic, joblib, submitit, ray) or sweeper
+(basic, Optuna); ``uav-marl-sweep-summary <multirun dir>`` (or ``python -m
+uav_marl.sweep_summary``) redraws it, e.g. while jobs still run. A job counts once its
+``eval_metrics.json`` exists; the others are counted as unfinished.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+from pathlib import Path
+
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig, OmegaConf
+
+SUMMARY_NAME = "sweep_summary.md"
+# Overrides that do not change what a job learns: pooled (seeds) or ignored (speed, outputs).
+POOLED = ("experiment.seed",)
+COSMETIC = (
+    "experiment.progress",
+    "experiment.gif",
+    "experiment.figures",
+    "experiment.torch_threads",
+    "experiment.device",
+    "experiment.objective",
+    "algo.gradient_workers",
+    "algo.chunk_frames",
+    "logger.",
+    "hydra.",
+)
+COLUMNS = (
+    ("score", "score"),
+    ("table2/score", "score, Table II weights"),
+    ("coverage_final", "coverage"),
+    ("connected_rate", "connected"),
+    ("n_flying_mean", "UAVs away"),
+    ("team_return_mean", "team return"),
+)
+
+
+def job_dirs(sweep_dir: Path) -> list[Path]:
+    """Job directories of a multirun (those with ``.hydra/overrides.yaml``), in job order."""
+    jobs = [p.parent.parent for p in Path(sweep_dir).glob("*/.hydra/overrides.yaml")]
+    return sorted(jobs, key=lambda p: (len(p.name.split("_")[0]), p.name))
+
+
+def _key(override: str) -> str:
+    return override.split("=", 1)[0].lstrip("+~")
+
+
+def group_name(overrides: list[str]) -> str:
+    """The overrides that define a group: all but seeds and speed / output keys."""
+    kept = [
+        o
+        for o in overrides
+        if _key(o) not in POOLED and not any(_key(o).startswith(c) for c in COSMETIC)
+    ]
+    return " ".join(sorted(kept)) or "(no overrides)"
+
+
+def _cell(values: list[float]) -> str:
+    values = [v for v in values if not math.isnan(v)]
+    if not values:
+        return "n/a"
+    mean = statistics.fmean(values)
+    if len(values) == 1:
+        return f"{mean:,.2f}"
+    return f"{mean:,.2f} ± {statistics.stdev(values):,.2f}"
+
+
+def summarise(sweep_dir: str | Path) -> str:
+    """The Markdown table of :func:`write_summary` (mean ± standard deviation over seeds)."""
+    sweep_dir = Path(sweep_dir)
+    groups: dict[str, dict] = {}
+    for job in job_dirs(sweep_dir):
+        overrides = OmegaConf.to_container(OmegaConf.load(job / ".hydra" / "overrides.yaml"))
+        group = groups.setdefault(group_name(overrides), {"seeds": [], "metrics": [], "open": 0})
+        seed = next((o.split("=", 1)[1] for o in overrides if _key(o) == "experiment.seed"), "0")
+        metrics_file = job / "eval_metrics.json"
+        if metrics_file.is_file():
+            group["seeds"].append(seed)
+            group["metrics"].append(json.loads(metrics_file.read_text()))
+        else:
+            group["open"] += 1
+    header = ["overrides", "seeds", *(title for _, title in COLUMNS), "unfinished"]
+    lines = [
+        f"# Sweep summary: `{sweep_dir}`",
+        "",
+        "Final greedy evaluation of each job (mean ± standard deviation over the seeds of a "
+        "group); `score` is 0 for hovering at the BS and 1 for the scripted relay, under the "
+        "run's own weights and under Table II's.",
+        "",
+        "| " + " | ".join(header) + " |",
+        "|" + "---|" * len(header),
+    ]
+    for name, group in groups.items():
+        cells = [
+            _cell([float(m.get(key, math.nan)) for m in group["metrics"]]) for key, _ in COLUMNS
+        ]
+        seeds = ", ".join(group["seeds"]) or "-"
+        lines.append(f"| `{name}` | {seeds} | " + " | ".join(cells) + f" | {group['open']} |")
+    return "\n".join(lines) + "\n"
+
+
+def write_summary(sweep_dir: str | Path) -> Path:
+    """Write ``<sweep_dir>/sweep_summary.md`` and return its path."""
+    path = Path(sweep_dir) / SUMMARY_NAME
+    path.write_text(summarise(sweep_dir))
+    return path
+
+
+class SweepSummary(Callback):
+    """Hydra callback: :func:`write_summary` of the sweep directory when a multirun ends."""
+
+    def on_multirun_end(self, config: DictConfig, **kwargs) -> None:
+        sweep_dir = Path(config.hydra.sweep.dir)
+        if sweep_dir.is_dir():
+            print(f"sweep summary: {write_summary(sweep_dir)}")
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("sweep_dir", type=Path, help="a Hydra multirun directory")
+    args = parser.parse_args(argv)
+    if not args.sweep_dir.is_dir() or not job_dirs(args.sweep_dir):
+        raise SystemExit(f"{args.sweep_dir} is not a Hydra multirun directory (no */.hydra/)")
+    path = write_summary(args.sweep_dir)
+    print(path.read_text())
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
