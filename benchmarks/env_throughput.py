@@ -116,7 +116,7 @@ def report(
     return [
         row(f"env step, TorchRL API, {label}", *r["torchrl"], "env-steps/s"),
         row(f"env step, raw tensors, {label}", *r["raw"], "env-steps/s"),
-        f"| ratio TorchRL / raw, {label} | {r['ratio']:.2f} | | |",
+        f"| ratio TorchRL / raw, {label} | {r['ratio']:.3g} | | |",
     ]
 
 

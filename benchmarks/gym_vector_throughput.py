@@ -58,7 +58,7 @@ def report(num_envs: int, n_uavs: int, repeats: int, steps: int = STEPS) -> list
     return [
         row(f"gymnasium make_vec (one batched env), {label}", *r["native"], "env-steps/s"),
         row(f"gymnasium SyncVectorEnv of single envs, {label}", *r["sync"], "env-steps/s"),
-        f"| speed-up make_vec / SyncVectorEnv, {label} | {r['ratio']:.2f} | | |",
+        f"| speed-up make_vec / SyncVectorEnv, {label} | {r['ratio']:.3g} | | |",
     ]
 
 

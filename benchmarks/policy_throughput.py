@@ -105,7 +105,7 @@ def sampling_report(num_envs: int, n_uavs: int, repeats: int, naive: bool = True
         speedup = r["cached"][0] / r["naive"][0]
         rows += [
             row(f"MAT sampling (decoder rerun per agent), {label}", *r["naive"], "env-steps/s"),
-            f"| speed-up of the KV cache, {label} | {speedup:.2f} | | |",
+            f"| speed-up of the KV cache, {label} | {speedup:.3g} | | |",
         ]
     return rows
 
@@ -127,7 +127,7 @@ def epoch_report(n_uavs: int, repeats: int) -> list[str]:
         )
     pairs = zip(times["one thread"], times["workers"], strict=True)
     speedup = statistics.median([a / b for a, b in pairs])
-    rows.append(f"| speed-up of {workers} gradient workers, {label} | {speedup:.2f} | | |")
+    rows.append(f"| speed-up of {workers} gradient workers, {label} | {speedup:.3g} | | |")
     return rows
 
 

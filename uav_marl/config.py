@@ -110,6 +110,9 @@ class ExperimentConfig:
     checkpoint_every: int = 25
     eval_episodes: int = 8
     eval_seed: int = 12345
+    # Every eval_every iterations a greedy evaluation on the eval seeds, logged under eval/
+    # (the learning curves of uav-marl-report); 0: only the final one.
+    eval_every: int = 0
     figures: bool = True
     gif: bool = True
     progress: bool = True

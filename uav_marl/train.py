@@ -19,6 +19,7 @@ import importlib.util
 import logging
 import os
 import time
+import warnings
 from pathlib import Path
 
 import hydra
@@ -39,7 +40,14 @@ from uav_marl.checkpoint import (
     save_checkpoint,
 )
 from uav_marl.config import CONF_DIR, AlgoConfig, Config, register_configs
-from uav_marl.evaluate import episode_metrics, write_evaluation
+from uav_marl.evaluate import (
+    REFERENCES,
+    SCRIPTED_POLICIES,
+    episode_metrics,
+    normalised_score,
+    run_episodes,
+    write_evaluation,
+)
 from uav_marl.objectives import ChunkedGradient, default_chunk_frames, default_workers
 
 LOGGER_BACKENDS = ("csv", "tensorboard", "wandb")
@@ -69,6 +77,12 @@ def validate(cfg: Config) -> None:
     at_least("experiment.iterations", cfg.experiment.iterations, 1)
     at_least("experiment.checkpoint_every", cfg.experiment.checkpoint_every, 1)
     at_least("experiment.eval_episodes", cfg.experiment.eval_episodes, 0)
+    at_least("experiment.eval_every", cfg.experiment.eval_every, 0)
+    if cfg.experiment.eval_every and not cfg.experiment.eval_episodes:
+        raise ValueError(
+            "experiment.eval_every needs experiment.eval_episodes >= 1 (the episodes of each "
+            f"evaluation), got eval_episodes=0 with eval_every={cfg.experiment.eval_every}"
+        )
     at_least("experiment.torch_threads", cfg.experiment.torch_threads, 0)
     at_least("algo.epochs", cfg.algo.epochs, 1)
     at_least("algo.minibatches", cfg.algo.minibatches, 1)
@@ -172,6 +186,39 @@ def restore_rng_state(env, state: dict) -> None:
     env.base_env.rng.set_state(state["env"])
     if "cuda" in state and torch.cuda.is_available():
         torch.cuda.set_rng_state_all(state["cuda"])
+
+
+def reference_returns(cfg: Config, device) -> dict[str, float]:
+    """Team returns of the scripted references on the evaluation seeds (the score's 0 and 1),
+    computed once for :func:`periodic_evaluation`."""
+    kwargs = dict(episodes=cfg.experiment.eval_episodes, seed=cfg.experiment.eval_seed)
+    with torch.random.fork_rng(devices=[]):
+        return {
+            name: run_episodes(SCRIPTED_POLICIES[name], cfg, device=device, **kwargs)[0][
+                "team_return_mean"
+            ]
+            for name in REFERENCES
+        }
+
+
+def periodic_evaluation(actor, cfg: Config, device, references: dict[str, float]) -> dict:
+    """``eval/*`` of a greedy evaluation on the fixed evaluation seeds during training (the
+    learning curves of ``uav-marl-report``): team return, score, coverage, connectivity and
+    flying UAVs. The training's random generators are left as they were."""
+    with torch.random.fork_rng(devices=[]), warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a NaN score is explained in the final evaluation
+        metrics, _ = run_episodes(
+            actor,
+            cfg,
+            episodes=cfg.experiment.eval_episodes,
+            seed=cfg.experiment.eval_seed,
+            device=device,
+        )
+        score = normalised_score(
+            metrics["team_return_mean"], references["stay"], references["relay"]
+        )
+    keys = ("team_return_mean", "coverage_final", "connected_rate", "n_flying_mean")
+    return {"eval/score": score, **{f"eval/{k}": metrics[k] for k in keys}}
 
 
 LOSS_TERMS = ("loss_objective", "loss_critic", "loss_entropy")
@@ -328,6 +375,7 @@ def train(cfg: Config, run_dir: Path) -> dict:
             gradient.workers,
         )
     loggers = make_loggers(cfg, run_dir)
+    references = reference_returns(cfg, device) if cfg.experiment.eval_every else {}
     if start == 0:
         for logger in loggers:
             logger.log_hparams(flat_hparams(cfg))
@@ -377,6 +425,10 @@ def train(cfg: Config, run_dir: Path) -> dict:
                 metrics.get("train/coverage_final", float("nan")),
                 metrics["time/fps"],
             )
+            if cfg.experiment.eval_every and iteration % cfg.experiment.eval_every == 0:
+                curve_point = periodic_evaluation(actor, cfg, device, references)
+                for logger in loggers:
+                    logger.log_metrics(curve_point, step=iteration)
             if iteration % cfg.experiment.checkpoint_every == 0:
                 save(iteration)
             t_start = time.perf_counter()

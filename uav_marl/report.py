@@ -1,0 +1,386 @@
+"""Results report over run directories: interquartile means with 95% stratified-bootstrap
+confidence intervals (rliable; Agarwal et al. 2021, the protocol Gorsane et al. 2022 use for
+cooperative MARL), the normalised score, coverage, connectivity and speed, with the scripted
+references as rows.
+
+``uav-marl-report DIR... [--out OUT]`` (or ``python -m uav_marl.report``): each DIR is a run
+directory or a Hydra multirun directory (its jobs). Writes ``report.md``, ``report.csv`` and
+``report.png`` to ``OUT`` (default: the first DIR) and prints the Markdown table.
+
+Rows group runs by task (experiment name and swarm), algorithm and overrides (all but the
+seed); a run's entry in the score matrix (runs x tasks, one task per row here) is its mean
+over its final evaluation episodes. The bootstrap uses ``reps`` resamples from a fixed seed,
+so a report is reproducible; with few runs the intervals are wide, and the table gives
+their width. ``report.png``: IQM learning curves against frames with 95% CI bands, one line
+per algorithm and task, from the ``eval/`` curves a run logs with ``experiment.eval_every``
+(else from its training rollouts, labelled so).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from omegaconf import OmegaConf
+
+from uav_marl.plotting import read_scalar
+from uav_marl.sweep_summary import group_name
+
+BOOTSTRAP_SEED = 0
+BOOTSTRAP_REPS = 2000
+CURVE_POINTS = 40  # learning-curve points bootstrapped per line
+REFERENCES = ("stay", "relay")
+
+
+@dataclass
+class Run:
+    """One finished run: where, what, and its final greedy evaluation."""
+
+    path: Path
+    task: str
+    algorithm: str
+    group: str  # overrides other than the seed (multirun jobs), or ""
+    seed: int
+    metrics: dict
+    fps: float = math.nan
+    wall_s: float = math.nan
+    curve: tuple[np.ndarray, np.ndarray] | None = None  # (frames, team return)
+    curve_source: str = ""
+    references: dict = field(default_factory=dict)
+
+
+def algorithm_name(cfg: dict) -> str:
+    """The algorithm of a run's config: ``algo.name``, where MAT-PPO runs written before the
+    algorithm registry say ``ppo`` (their model is MAT)."""
+    name = cfg.get("algo", {}).get("name", "ppo")
+    return cfg.get("model", {}).get("name", "mat") if name == "ppo" else name
+
+
+def task_name(cfg: dict) -> str:
+    env = cfg["env"]
+    actuation = "mpe" if env.get("accel", 0.5) >= 5.0 else "paper"
+    return (
+        f"{cfg['experiment']['name']} (n={env['n_uavs']}, m={env['n_landmarks']}, "
+        f"limit {env['limit']:g}, {actuation} actuation)"
+    )
+
+
+def _config(run_dir: Path) -> dict | None:
+    hydra_cfg = run_dir / ".hydra" / "config.yaml"
+    if hydra_cfg.is_file():
+        return OmegaConf.to_container(OmegaConf.load(hydra_cfg))
+    return None
+
+
+def _overrides(run_dir: Path) -> list[str]:
+    path = run_dir / ".hydra" / "overrides.yaml"
+    return list(OmegaConf.to_container(OmegaConf.load(path))) if path.is_file() else []
+
+
+def _speed(run_dir: Path) -> tuple[float, float]:
+    """Mean frames/s and wall time (the sum of iteration times) from the logged ``time/*``."""
+    try:
+        _, fps = read_scalar(run_dir, "time/fps")
+        _, frames = read_scalar(run_dir, "time/frames")
+    except FileNotFoundError:
+        return math.nan, math.nan
+    per_iteration = np.diff(np.concatenate([[0.0], frames]))
+    return float(fps.mean()), float((per_iteration / fps).sum())
+
+
+def _curve(run_dir: Path) -> tuple[tuple[np.ndarray, np.ndarray] | None, str]:
+    """``(frames, team return)`` of the greedy evaluations during training (``eval/``), or of
+    the training rollouts, and which it is."""
+    for name, source in (("eval/team_return_mean", "eval"), ("train/team_return_mean", "train")):
+        try:
+            steps, values = read_scalar(run_dir, name)
+            frame_steps, frames = read_scalar(run_dir, "time/frames")
+        except FileNotFoundError:
+            continue
+        if len(steps) < 2:  # the final evaluation alone (no experiment.eval_every)
+            continue
+        by_step = dict(zip(frame_steps.tolist(), frames.tolist(), strict=True))
+        keep = [i for i, s in enumerate(steps.tolist()) if s in by_step]
+        return (np.array([by_step[steps[i]] for i in keep]), values[keep]), source
+    return None, ""
+
+
+def load_run(run_dir: Path) -> Run | None:
+    """A :class:`Run` from a run directory with ``eval_metrics.json``, or None."""
+    metrics_file = run_dir / "eval_metrics.json"
+    cfg = _config(run_dir)
+    if not metrics_file.is_file() or cfg is None:
+        return None
+    metrics = json.loads(metrics_file.read_text())
+    overrides = _overrides(run_dir)
+    # What the runs of a row share besides task and algorithm: the learning overrides.
+    kept = [o for o in overrides if not o.lstrip("+~").startswith(("experiment=", "algo="))]
+    group = "" if not kept else group_name(kept).replace("(no overrides)", "")
+    fps, wall = _speed(run_dir)
+    curve, source = _curve(run_dir)
+    references = {
+        name: {k.split("/", 1)[1]: v for k, v in metrics.items() if k.startswith(f"{name}/")}
+        for name in REFERENCES
+    }
+    return Run(
+        path=run_dir,
+        task=task_name(cfg),
+        algorithm=algorithm_name(cfg),
+        group=group,
+        seed=int(cfg["experiment"]["seed"]),
+        metrics=metrics,
+        fps=fps,
+        wall_s=wall,
+        curve=curve,
+        curve_source=source,
+        references=references,
+    )
+
+
+def find_runs(paths: list[Path]) -> list[Run]:
+    """Every finished run in ``paths`` (run directories, or multirun directories whose jobs
+    are run directories), in order."""
+    runs = []
+    for path in paths:
+        path = Path(path)
+        candidates = (
+            [path]
+            if (path / "eval_metrics.json").is_file()
+            else sorted(p.parent.parent for p in path.glob("*/.hydra/config.yaml"))
+        )
+        runs += [r for r in map(load_run, candidates) if r is not None]
+    return runs
+
+
+def iqm_with_ci(
+    scores: np.ndarray, reps: int = BOOTSTRAP_REPS, seed: int = BOOTSTRAP_SEED
+) -> tuple[float, float, float]:
+    """``(IQM, CI low, CI high)`` of a ``[runs, tasks]`` score matrix: rliable's
+    interquartile mean and 95% stratified-bootstrap percentile interval (``reps`` resamples
+    from ``seed``: the same call gives the same interval)."""
+    try:
+        from rliable import library as rly
+        from rliable import metrics
+    except ImportError as err:
+        raise ImportError(
+            "uav-marl-report needs rliable: pip install 'uav-marl[report]'"
+        ) from err
+
+    scores = np.asarray(scores, dtype=np.float64)
+    # rliable's StratifiedBootstrap draws its resampling indices from NumPy's global generator
+    # (np.random.choice), whatever random_state says: seed that one too, and put it back.
+    saved = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        with warnings.catch_warnings():  # arch's notice that random_state will be renamed
+            warnings.simplefilter("ignore", FutureWarning)
+            point, interval = rly.get_interval_estimates(
+                {"x": scores},
+                lambda x: np.array([metrics.aggregate_iqm(x)]),
+                reps=reps,
+                random_state=np.random.RandomState(seed),
+            )
+    finally:
+        np.random.set_state(saved)
+    return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
+
+
+def _fmt(value: float, digits: int = 2) -> str:
+    return "n/a" if value is None or math.isnan(value) else f"{value:,.{digits}f}"
+
+
+ROW_FIELDS = (
+    "task",
+    "algorithm",
+    "overrides",
+    "runs",
+    "return_iqm",
+    "return_ci_low",
+    "return_ci_high",
+    "return_ci_width",
+    "score_iqm",
+    "score_ci_low",
+    "score_ci_high",
+    "coverage",
+    "connected",
+    "flying",
+    "fps",
+    "wall_min",
+)
+
+
+def table_rows(runs: list[Run], reps: int = BOOTSTRAP_REPS) -> list[dict]:
+    """One row per (task, algorithm, overrides) and one per scripted reference and task."""
+    groups: dict[tuple[str, str, str], list[Run]] = {}
+    for run in runs:
+        groups.setdefault((run.task, run.algorithm, run.group), []).append(run)
+    rows = []
+    for (task, algorithm, group), members in groups.items():
+        returns = np.array([[r.metrics["team_return_mean"]] for r in members])
+        ret = iqm_with_ci(returns, reps=reps)
+        scores = np.array([[r.metrics.get("score", math.nan)] for r in members])
+        score = (math.nan,) * 3 if np.isnan(scores).any() else iqm_with_ci(scores, reps=reps)
+        rows.append(
+            {
+                "task": task,
+                "algorithm": algorithm,
+                "overrides": group,
+                "runs": len(members),
+                "return_iqm": ret[0],
+                "return_ci_low": ret[1],
+                "return_ci_high": ret[2],
+                "return_ci_width": ret[2] - ret[1],
+                "score_iqm": score[0],
+                "score_ci_low": score[1],
+                "score_ci_high": score[2],
+                "coverage": float(np.mean([r.metrics["coverage_final"] for r in members])),
+                "connected": float(np.mean([r.metrics["connected_rate"] for r in members])),
+                "flying": float(np.mean([r.metrics["n_flying_mean"] for r in members])),
+                "fps": float(np.nanmean([r.fps for r in members])),
+                "wall_min": float(np.nanmean([r.wall_s for r in members])) / 60,
+            }
+        )
+    for task in dict.fromkeys(r.task for r in runs):
+        first = next(r for r in runs if r.task == task)
+        for name, ref in first.references.items():
+            if not ref:
+                continue
+            rows.append(
+                {
+                    "task": task,
+                    "algorithm": f"{name} (scripted)",
+                    "overrides": "",
+                    "runs": "-",
+                    "return_iqm": ref["team_return_mean"],
+                    "return_ci_low": math.nan,
+                    "return_ci_high": math.nan,
+                    "return_ci_width": math.nan,
+                    "score_iqm": 0.0 if name == "stay" else 1.0,
+                    "score_ci_low": math.nan,
+                    "score_ci_high": math.nan,
+                    "coverage": ref["coverage_final"],
+                    "connected": ref["connected_rate"],
+                    "flying": ref["n_flying_mean"],
+                    "fps": math.nan,
+                    "wall_min": math.nan,
+                }
+            )
+    return rows
+
+
+def markdown(rows: list[dict], runs: list[Run], reps: int) -> str:
+    episodes = sorted({r.metrics.get("episodes") for r in runs})
+    lines = [
+        "# Results",
+        "",
+        f"{len(runs)} runs. Final greedy evaluation: {episodes} episodes per run on fixed seeds "
+        f"({sorted({r.metrics.get('seed') for r in runs})}). IQM over runs of each run's mean "
+        f"team return, with 95% stratified-bootstrap CIs ({reps} resamples, seed "
+        f"{BOOTSTRAP_SEED}); score 0 = hovering at the BS, 1 = the scripted relay. Few runs "
+        "give wide intervals: the width column says how wide.",
+        "",
+        "| task | algorithm | overrides | runs | team return IQM [95% CI] | CI width "
+        "| score IQM [95% CI] | coverage | connected | UAVs away | frames/s | wall (min) |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for row in rows:
+        ret = _fmt(row["return_iqm"], 0)
+        if not math.isnan(row["return_ci_low"]):
+            ret += f" [{_fmt(row['return_ci_low'], 0)}, {_fmt(row['return_ci_high'], 0)}]"
+        score = _fmt(row["score_iqm"])
+        if not math.isnan(row["score_ci_low"]):
+            score += f" [{_fmt(row['score_ci_low'])}, {_fmt(row['score_ci_high'])}]"
+        lines.append(
+            f"| {row['task']} | {row['algorithm']} | {row['overrides'] or '-'} | {row['runs']} "
+            f"| {ret} | {_fmt(row['return_ci_width'], 0)} | {score} | {_fmt(row['coverage'])} "
+            f"| {_fmt(row['connected'])} | {_fmt(row['flying'])} | {_fmt(row['fps'], 0)} "
+            f"| {_fmt(row['wall_min'], 1)} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def plot_curves(runs: list[Run], out: Path, reps: int = BOOTSTRAP_REPS) -> Path:
+    """IQM learning curves (team return against frames) with 95% CI bands, one line per
+    algorithm and task; runs of a line are cut to their common length."""
+    import matplotlib.pyplot as plt
+
+    from uav_marl.plotting import _save
+
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    lines: dict[tuple[str, str], list[Run]] = {}
+    for run in runs:
+        if run.curve is not None and len(run.curve[0]):
+            lines.setdefault((run.task, run.algorithm), []).append(run)
+    sources = set()
+    for (task, algorithm), members in lines.items():
+        length = min(len(r.curve[0]) for r in members)
+        idx = np.unique(np.linspace(0, length - 1, min(length, CURVE_POINTS)).astype(int))
+        frames = members[0].curve[0][idx]
+        values = np.stack([r.curve[1][idx] for r in members])  # [runs, points]
+        iqm, low, high = zip(
+            *(iqm_with_ci(values[:, [k]], reps=reps) for k in range(len(idx))), strict=True
+        )
+        label = algorithm if len(lines) == len({a for _, a in lines}) else f"{algorithm}, {task}"
+        ax.plot(frames, iqm, label=f"{label} ({len(members)} runs)")
+        ax.fill_between(frames, low, high, alpha=0.25)
+        sources |= {r.curve_source for r in members}
+    ax.set_xlabel("frames")
+    kind = "greedy evaluation" if sources == {"eval"} else "training rollouts"
+    ax.set_ylabel(f"team return ({kind})")
+    ax.set_title("IQM with 95% stratified-bootstrap CI")
+    if lines:
+        ax.legend()
+    return _save(fig, out)
+
+
+def write_report(
+    paths: list[Path], out_dir: Path | None = None, reps: int = BOOTSTRAP_REPS
+) -> tuple[str, Path]:
+    """Write ``report.md``, ``report.csv`` and ``report.png`` for the runs under ``paths``;
+    returns the Markdown and the output folder."""
+    runs = find_runs(paths)
+    if not runs:
+        raise ValueError(
+            f"no finished runs under {[str(p) for p in paths]} (a run directory has "
+            "eval_metrics.json and .hydra/config.yaml; a multirun directory has them per job)"
+        )
+    out_dir = Path(out_dir or paths[0])
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rows = table_rows(runs, reps=reps)
+    text = markdown(rows, runs, reps)
+    (out_dir / "report.md").write_text(text)
+    with open(out_dir / "report.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=ROW_FIELDS)
+        writer.writeheader()
+        writer.writerows(rows)
+    plot_curves(runs, out_dir / "report.png", reps=reps)
+    return text, out_dir
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("dirs", nargs="+", type=Path, help="run or multirun directories")
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default: DIR 1)")
+    parser.add_argument("--reps", type=int, default=BOOTSTRAP_REPS, help="bootstrap resamples")
+    args = parser.parse_args(argv)
+    if args.reps < 100:
+        parser.error(f"--reps must be >= 100 for a 95% interval, got {args.reps}")
+    try:
+        text, out_dir = write_report(args.dirs, args.out, reps=args.reps)
+    except ValueError as err:
+        raise SystemExit(str(err)) from None
+    print(text)
+    print(f"wrote {out_dir / 'report.md'}, report.csv, report.png")
+
+
+if __name__ == "__main__":
+    main()
+
+
+__all__ = ["Run", "find_runs", "iqm_with_ci", "table_rows", "write_report"]
