@@ -84,11 +84,10 @@ def test_symmetries_of_the_action_set_leave_every_term_unchanged(scene, name):
         torch.testing.assert_close(after[k], before[k], rtol=1e-6, atol=1e-5, msg=k)
 
 
-def reaches_bs(uav: torch.Tensor) -> list[bool]:
-    """Breadth-first search from the BS over links shorter than L_wave (a reference written
-    independently of the package's matrix-power reachability)."""
-    nodes = [(0.0, 0.0)] + [tuple(p) for p in uav.tolist()]
-    seen, queue = {0}, deque([0])
+def reachable_from(start: int, nodes: list[tuple[float, float]]) -> set[int]:
+    """Breadth-first search over links shorter than L_wave (a reference written independently
+    of the package's matrix-power reachability)."""
+    seen, queue = {start}, deque([start])
     while queue:
         i = queue.popleft()
         for j, q in enumerate(nodes):
@@ -96,24 +95,23 @@ def reaches_bs(uav: torch.Tensor) -> list[bool]:
             if j not in seen and dist < L_WAVE:
                 seen.add(j)
                 queue.append(j)
-    return [j in seen for j in range(1, len(nodes))]
+    return seen
+
+
+def nodes_of(uav: torch.Tensor) -> list[tuple[float, float]]:
+    """[BS, u_1, ..., u_n] as plain tuples."""
+    return [(0.0, 0.0)] + [tuple(p) for p in uav.tolist()]
+
+
+def reaches_bs(uav: torch.Tensor) -> list[bool]:
+    seen = reachable_from(0, nodes_of(uav))
+    return [j in seen for j in range(1, len(uav) + 1)]
 
 
 def zero_entries_of_the_closure(uav: torch.Tensor) -> int:
-    """Zero entries of A^n by BFS from every node (the reference for N_zero)."""
-    nodes = torch.cat([torch.zeros(1, 2), uav]).tolist()
-    count = 0
-    for start in range(len(nodes)):
-        seen, queue = {start}, deque([start])
-        while queue:
-            i = queue.popleft()
-            for j, q in enumerate(nodes):
-                d = ((nodes[i][0] - q[0]) ** 2 + (nodes[i][1] - q[1]) ** 2) ** 0.5
-                if j not in seen and d < L_WAVE:
-                    seen.add(j)
-                    queue.append(j)
-        count += len(nodes) - len(seen)
-    return count
+    """Zero entries of A^n: node pairs with no path, by BFS from every node."""
+    nodes = nodes_of(uav)
+    return sum(len(nodes) - len(reachable_from(i, nodes)) for i in range(len(nodes)))
 
 
 @PROPERTY
