@@ -6,8 +6,9 @@
 # landmark counts as visited within 1.0 of a UAV (with 0.5 the learned policy stops short of
 # it within this budget), and every UAV gets the team's mean reward (with its own reward a
 # relay pays w_b alone while every UAV gains R_l). 64 envs x 100 steps per iteration, 5 PPO
-# epochs (more iterations of fresh data beat 10 epochs in the same time), 180 iterations =
-# 1,152,000 steps.
+# epochs (more iterations of fresh data beat 10 epochs in the same time) of 4 minibatches
+# (4x the gradient steps of one at about the same cost: all 3 seeds beat the scripted relay,
+# docs/science.md), 180 iterations = 1,152,000 steps.
 defaults:
   - override /env: mpe
 
@@ -28,3 +29,4 @@ env:
   shared_reward: true
 algo:
   epochs: 5
+  minibatches: 4

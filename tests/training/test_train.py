@@ -226,6 +226,14 @@ def test_presets_compose():
         paper.env.max_steps,
     ) == (6, 2, 5.0, 0.5, 13.0, 100)
     assert compose_config("env=mpe").env.accel == 5.0
+    # paper_mpe changes training settings only: Table II's swarm and weights, MPE actuation.
+    shipped = compose_config("experiment=paper_mpe").env
+    mpe = compose_config("experiment=paper", "env=mpe").env
+    for key in ("n_uavs", "n_landmarks", "l_wave", "limit", "accel", "velocity_decay", "dt"):
+        assert getattr(shipped, key) == getattr(mpe, key), key
+    for key in ("max_steps", "w_landmark", "w_separation", "w_connectivity", "w_base"):
+        assert getattr(shipped, key) == getattr(mpe, key), key
+    assert shipped.shared_reward and shipped.normalize_observations
     sweep = compose_config("env.n_uavs=8", "env.l_wave=4", "env.w_connectivity=20")
     assert (sweep.env.n_uavs, sweep.env.l_wave, sweep.env.w_connectivity) == (8, 4.0, 20.0)
 
