@@ -1,0 +1,56 @@
+"""The shipped paper-swarm policy (``pretrained/paper_mpe``): it is the paper's task, it loads,
+and its greedy evaluation reproduces the figures shipped beside it."""
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+
+from uav_marl.checkpoint import FORMAT_VERSION, load_checkpoint
+from uav_marl.evaluate import load_policy, run_episodes
+from uav_marl.plotting import read_scalar
+
+PRETRAINED = Path(__file__).resolve().parents[2] / "pretrained" / "paper_mpe"
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    checkpoint = load_checkpoint(PRETRAINED)
+    actor, cfg = load_policy(checkpoint, torch.device("cpu"))
+    metrics = json.loads((PRETRAINED / "eval_metrics.json").read_text())
+    return checkpoint, actor, cfg, metrics
+
+
+def test_it_is_the_paper_swarm_with_table_two_weights(shipped):
+    checkpoint, _, cfg, _ = shipped
+    assert checkpoint["format_version"] == FORMAT_VERSION
+    env = cfg.env
+    assert (env.n_uavs, env.n_landmarks, env.l_wave, env.limit) == (6, 2, 5.0, 13.0)
+    assert (env.accel, env.velocity_decay, env.dt, env.max_steps) == (5.0, 0.75, 0.1, 100)
+    assert (env.w_landmark, env.w_separation, env.w_connectivity, env.w_base) == (
+        1.0,
+        1.0,
+        None,  # limit (n + 1) / 2
+        None,  # L_wave
+    )
+
+
+def test_greedy_evaluation_on_eight_episodes_reproduces_the_shipped_figures(shipped):
+    _, actor, cfg, shipped_metrics = shipped
+    metrics, _ = run_episodes(
+        actor, cfg, episodes=8, seed=shipped_metrics["seed"], device=torch.device("cpu")
+    )
+    for key in ("team_return", "coverage_final", "connected_rate"):
+        ours = metrics[f"per_episode/{key}"]
+        theirs = shipped_metrics[f"per_episode/{key}"][:8]
+        assert ours == pytest.approx(theirs, rel=1e-4, abs=1e-3), key
+    assert shipped_metrics["policy"] == "checkpoint"
+    assert shipped_metrics["episodes"] == len(shipped_metrics["per_episode/team_return"])
+
+
+def test_the_logs_cover_every_iteration_so_the_figures_can_be_redrawn(shipped):
+    checkpoint, *_ = shipped
+    steps, values = read_scalar(PRETRAINED, "train/episode_reward_mean")
+    assert steps.tolist() == list(range(1, checkpoint["iteration"] + 1))
+    assert bool(torch.isfinite(torch.as_tensor(values)).all())
