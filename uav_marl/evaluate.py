@@ -140,6 +140,15 @@ SUMMARY = (
 )
 
 
+def reference_metrics(
+    cfg: Config, *, episodes: int, seed: int, device: torch.device
+) -> dict[str, dict]:
+    """:func:`episode_metrics` of the scripted references (``stay``: the score's 0, ``relay``:
+    its 1) on the episodes of ``seed``."""
+    kwargs = dict(episodes=episodes, seed=seed, device=device)
+    return {name: run_episodes(SCRIPTED_POLICIES[name], cfg, **kwargs)[0] for name in REFERENCES}
+
+
 def scored_metrics(
     policy, cfg: Config, *, episodes: int, seed: int, device: torch.device, sampled: bool
 ) -> tuple[dict, dict]:
@@ -151,7 +160,7 @@ def scored_metrics(
     """
     kwargs = dict(cfg=cfg, episodes=episodes, seed=seed, device=device)
     metrics, episode = run_episodes(policy, **kwargs)
-    refs = {name: run_episodes(SCRIPTED_POLICIES[name], **kwargs)[0] for name in REFERENCES}
+    refs = reference_metrics(**kwargs)
     for name, ref in refs.items():
         metrics.update({f"{name}/{k}": ref[k] for k in SUMMARY})
     stay, relay = refs["stay"]["team_return_mean"], refs["relay"]["team_return_mean"]

@@ -30,7 +30,7 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from uav_marl.plotting import read_scalar
-from uav_marl.sweep_summary import group_name
+from uav_marl.sweep_summary import group_name, job_dirs
 
 BOOTSTRAP_SEED = 0
 BOOTSTRAP_REPS = 2000
@@ -149,11 +149,7 @@ def find_runs(paths: list[Path]) -> list[Run]:
     runs = []
     for path in paths:
         path = Path(path)
-        candidates = (
-            [path]
-            if (path / "eval_metrics.json").is_file()
-            else sorted(p.parent.parent for p in path.glob("*/.hydra/config.yaml"))
-        )
+        candidates = [path] if (path / "eval_metrics.json").is_file() else job_dirs(path)
         runs += [r for r in map(load_run, candidates) if r is not None]
     return runs
 
@@ -168,9 +164,7 @@ def iqm_with_ci(
         from rliable import library as rly
         from rliable import metrics
     except ImportError as err:
-        raise ImportError(
-            "uav-marl-report needs rliable: pip install 'uav-marl[report]'"
-        ) from err
+        raise ImportError("uav-marl-report needs rliable: pip install 'uav-marl[report]'") from err
 
     scores = np.asarray(scores, dtype=np.float64)
     # rliable's StratifiedBootstrap draws its resampling indices from NumPy's global generator

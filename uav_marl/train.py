@@ -41,10 +41,9 @@ from uav_marl.checkpoint import (
 )
 from uav_marl.config import CONF_DIR, AlgoConfig, Config, register_configs
 from uav_marl.evaluate import (
-    REFERENCES,
-    SCRIPTED_POLICIES,
     episode_metrics,
     normalised_score,
+    reference_metrics,
     run_episodes,
     write_evaluation,
 )
@@ -191,14 +190,11 @@ def restore_rng_state(env, state: dict) -> None:
 def reference_returns(cfg: Config, device) -> dict[str, float]:
     """Team returns of the scripted references on the evaluation seeds (the score's 0 and 1),
     computed once for :func:`periodic_evaluation`."""
-    kwargs = dict(episodes=cfg.experiment.eval_episodes, seed=cfg.experiment.eval_seed)
     with torch.random.fork_rng(devices=[]):
-        return {
-            name: run_episodes(SCRIPTED_POLICIES[name], cfg, device=device, **kwargs)[0][
-                "team_return_mean"
-            ]
-            for name in REFERENCES
-        }
+        refs = reference_metrics(
+            cfg, episodes=cfg.experiment.eval_episodes, seed=cfg.experiment.eval_seed, device=device
+        )
+    return {name: ref["team_return_mean"] for name, ref in refs.items()}
 
 
 def periodic_evaluation(actor, cfg: Config, device, references: dict[str, float]) -> dict:

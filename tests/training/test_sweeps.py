@@ -12,14 +12,23 @@ from tests.training.test_train import run
 from uav_marl.config import Config
 from uav_marl.envs import RelayPolicy, StayPolicy
 from uav_marl.evaluate import scored_metrics, table_two_metrics
-from uav_marl.sweep_summary import group_name, summarise
+from uav_marl.sweep_summary import group_name, job_dirs, summarise
 from uav_marl.train import threads_per_job
 
 SMOKE = ("experiment=smoke", "experiment.progress=false", "experiment.gif=false")
 
 
-def job_dirs(sweep_dir):
-    return sorted(p.parent.parent for p in sweep_dir.glob("*/.hydra/overrides.yaml"))
+def two_seed_multirun(sweep_dir, *launcher):
+    """A smoke multirun over seeds 0 and 1 on ``launcher``; returns its two finished jobs."""
+    run(
+        "uav_marl.train",
+        "-m",
+        *SMOKE,
+        *launcher,
+        "experiment.seed=0,1",
+        f"hydra.sweep.dir={sweep_dir}",
+    )
+    return assert_two_finished_jobs(sweep_dir)
 
 
 def assert_two_finished_jobs(sweep_dir):
@@ -37,51 +46,26 @@ def assert_two_finished_jobs(sweep_dir):
 
 @pytest.mark.slow
 def test_joblib_multirun_runs_two_jobs_with_one_thread_each(tmp_path):
-    sweep = tmp_path / "joblib"
-    run(
-        "uav_marl.train",
-        "-m",
-        *SMOKE,
-        "hydra/launcher=joblib",
-        "hydra.launcher.n_jobs=2",
-        "experiment.seed=0,1",
-        f"hydra.sweep.dir={sweep}",
+    jobs = two_seed_multirun(
+        tmp_path / "joblib", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"
     )
-    for job in assert_two_finished_jobs(sweep):
+    for job in jobs:
         assert "1 torch thread(s) per job" in (job / "train.log").read_text()
 
 
 @pytest.mark.slow
 def test_submitit_local_multirun_runs_two_jobs(tmp_path):
-    sweep = tmp_path / "submitit"
-    run(
-        "uav_marl.train",
-        "-m",
-        *SMOKE,
-        "hydra/launcher=submitit_local",
-        "hydra.launcher.timeout_min=10",
-        "experiment.seed=0,1",
-        f"hydra.sweep.dir={sweep}",
+    two_seed_multirun(
+        tmp_path / "submitit", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=10"
     )
-    assert_two_finished_jobs(sweep)
 
 
-@pytest.mark.slow
 @pytest.mark.slow
 def test_ray_multirun_on_a_local_ray_instance(tmp_path):
     """hydra/launcher=ray starts a local Ray instance (no address) and runs both jobs on it;
     needs the [ray] extra (not in [dev]: Ray is heavy), skipped without it."""
     pytest.importorskip("hydra_plugins.hydra_ray_launcher")
-    sweep = tmp_path / "ray"
-    run(
-        "uav_marl.train",
-        "-m",
-        *SMOKE,
-        "hydra/launcher=ray",
-        "experiment.seed=0,1",
-        f"hydra.sweep.dir={sweep}",
-    )
-    for job in assert_two_finished_jobs(sweep):
+    for job in two_seed_multirun(tmp_path / "ray", "hydra/launcher=ray"):
         assert "1 torch thread(s) per job" in (job / "train.log").read_text()
 
 
