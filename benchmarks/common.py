@@ -116,26 +116,25 @@ def make_setup(
     seed: int = 0,
     compile: bool = False,
 ):
-    """``(env, actor, loss)`` as ``uav-marl-train`` builds them, with the default model
-    (``compile``: the config's ``compile=true``, env step and MAT forward compiled)."""
-    from uav_marl.builders import make_env, make_loss, make_policy
-    from uav_marl.config import AlgoConfig, EnvConfig, ModelConfig
+    """``(env, actor, loss)`` as ``uav-marl-train`` builds them for ``algo`` (default: MAT)
+    with its default model (``compile``: the config's ``compile=true``, env step and MAT
+    forward compiled)."""
+    from uav_marl.algorithms import MATConfig
+    from uav_marl.builders import make_env, make_loss
+    from uav_marl.config import EnvConfig
 
     device = torch.device(device)
+    algo = algo or MATConfig()
+    model = algo.model_type()
     env = make_env(
         EnvConfig(n_uavs=n_uavs, max_steps=max_steps),
-        ModelConfig(),
+        model,
         num_envs=num_envs,
         device=device,
         seed=seed,
         compile=compile,
     )
-    actor, critic = make_policy(
-        ModelConfig(),
-        obs_dim=env.base_env.obs_dim,
-        n_agents=n_uavs,
-        value_norm=True,
-        device=device,
-        compile=compile,
+    loss = make_loss(
+        algo, model, obs_dim=env.base_env.obs_dim, n_agents=n_uavs, device=device, compile=compile
     )
-    return env, actor, make_loss(algo or AlgoConfig(), actor, critic)
+    return env, loss.actor_network, loss

@@ -27,7 +27,7 @@ from benchmarks.common import (
     rate,
     row,
 )
-from uav_marl.config import AlgoConfig
+from uav_marl.algorithms import MATConfig
 from uav_marl.envs import UavSwarmEnv
 from uav_marl.modules import MATActor, MultiAgentTransformer
 from uav_marl.objectives import default_workers
@@ -85,12 +85,12 @@ def ppo_epoch(num_envs: int, n_uavs: int, steps: int, repeats: int) -> dict[str,
     env, actor, loss = make_setup(num_envs, n_uavs)
     with torch.no_grad():
         data = env.rollout(steps, actor, break_when_any_done=False)
-    optimizer = torch.optim.Adam(actor.transformer.parameters(), lr=AlgoConfig.lr)
+    optimizer = torch.optim.Adam(loss.parameters(), lr=MATConfig.lr)
     buffer = make_buffer(num_envs * steps, 1, CPU)
     fns = {}
     for name, workers in (("one thread", 1), ("workers", 0)):
-        algo = AlgoConfig(epochs=1, minibatches=1, gradient_workers=workers)
-        gradient = make_gradient(loss, optimizer, algo, CPU)
+        algo = MATConfig(epochs=1, minibatches=1, gradient_workers=workers)
+        gradient = make_gradient(loss, algo, CPU)
         fns[name] = lambda g=gradient, a=algo: ppo_update(
             data.clone(), loss, g, optimizer, buffer, a
         )

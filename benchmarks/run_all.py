@@ -19,7 +19,7 @@ import torch
 
 from benchmarks import env_throughput, policy_throughput, train_throughput
 from benchmarks.common import peak_rss_mb, print_header
-from uav_marl.config import AlgoConfig
+from uav_marl.algorithms import MATConfig
 
 
 def main(argv=None) -> None:
@@ -34,7 +34,7 @@ def main(argv=None) -> None:
 
     cpu = torch.device("cpu")
     # The paper-size iteration first, so that the peak memory read right after it is its own.
-    print("\n".join(train_throughput.report(256, 100, 6, 3, AlgoConfig(), cpu)))
+    print("\n".join(train_throughput.report(256, 100, 6, 3, MATConfig(), cpu)))
     print(f"| peak memory (RSS) after the paper-size iteration | {peak_rss_mb():,.0f} | | MB |")
 
     def repeats(n: int) -> int:  # big swarms: fewer repeats, same table
@@ -42,9 +42,9 @@ def main(argv=None) -> None:
 
     # The same 25,600 frames from 4x the envs (25-step rollouts), then the bigger swarms at
     # the paper's iteration size (an n = 48 iteration takes about 2 minutes: 2 timed).
-    print("\n".join(train_throughput.report(1024, 25, 6, 3, AlgoConfig(), cpu)[:3]))
+    print("\n".join(train_throughput.report(1024, 25, 6, 3, MATConfig(), cpu)[:3]))
     for n in uavs[1:]:
-        rows = train_throughput.report(256, 100, n, 3 if n <= 12 else 2, AlgoConfig(), cpu)
+        rows = train_throughput.report(256, 100, n, 3 if n <= 12 else 2, MATConfig(), cpu)
         print("\n".join(rows[:3]))
 
     for n in uavs:

@@ -20,8 +20,8 @@ import torch
 from torchrl.collectors import Collector
 
 from benchmarks.common import make_setup, peak_rss_mb, print_header, row
+from uav_marl.algorithms import AlgorithmConfig, MATConfig
 from uav_marl.builders import resolve_device
-from uav_marl.config import AlgoConfig
 from uav_marl.train import gradient_settings, make_buffer, make_gradient, ppo_update
 
 
@@ -30,7 +30,7 @@ def bench(
     steps: int,
     n_uavs: int,
     iterations: int,
-    algo: AlgoConfig,
+    algo: AlgorithmConfig,
     device: torch.device,
     compile: bool = False,
     max_steps: int = 100,
@@ -42,10 +42,10 @@ def bench(
     env, actor, loss = make_setup(
         num_envs, n_uavs, max_steps=max_steps, algo=algo, device=device, compile=compile
     )
-    optimizer = torch.optim.Adam(actor.transformer.parameters(), lr=algo.lr, eps=algo.adam_eps)
+    optimizer = torch.optim.Adam(loss.parameters(), lr=algo.lr, eps=algo.adam_eps)
     frames = num_envs * steps
     buffer = make_buffer(frames, algo.minibatches, device)
-    gradient = make_gradient(loss, optimizer, algo, device)
+    gradient = make_gradient(loss, algo, device)
     collector = Collector(
         env,
         actor,
@@ -78,7 +78,7 @@ def report(
     steps: int,
     n_uavs: int,
     iterations: int,
-    algo: AlgoConfig,
+    algo: AlgorithmConfig,
     device: torch.device,
     compile: bool = False,
     max_steps: int = 100,
@@ -118,14 +118,14 @@ def main(argv=None) -> None:
     parser.add_argument(
         "--chunk-frames", type=int, default=None, help="default: 1600 on a CPU, one pass on a GPU"
     )
-    parser.add_argument("--gradient-workers", type=int, default=AlgoConfig.gradient_workers)
+    parser.add_argument("--gradient-workers", type=int, default=MATConfig.gradient_workers)
     parser.add_argument("--device", default="auto")
     parser.add_argument(
         "--compile", action="store_true", help="as compile=true: env step and MAT forward compiled"
     )
     args = parser.parse_args(argv)
     device = resolve_device(args.device)
-    algo = AlgoConfig(chunk_frames=args.chunk_frames, gradient_workers=args.gradient_workers)
+    algo = MATConfig(chunk_frames=args.chunk_frames, gradient_workers=args.gradient_workers)
     print_header()
     for n in args.uavs:
         for b in args.envs:

@@ -1,20 +1,20 @@
 # Training config: `uav-marl-train` (or `python -m uav_marl.train`).
-# Groups mirror the package: env -> UavSwarmEnv, model -> MultiAgentTransformer,
-# algo -> MATPPOLoss + optimiser, collector -> rollout size, logger, experiment.
+# Groups mirror the package: env -> UavSwarmEnv, algo -> the algorithm's loss, policy and
+# optimiser (uav_marl.algorithms: mat, mappo, ippo), model -> the networks it builds (picked
+# by the algo's YAML), collector -> rollout size, logger, experiment.
 defaults:
   - base_config
   - env: paper
-  - model: mat
-  - algo: ppo
+  - algo: mat
   - collector: default
   - logger: csv
   - experiment: quick
   - search: null  # search=reward_weights: the Optuna reward-weight search
   - _self_
 
-# torch.compile the env step and MAT's teacher-forced pass. Off: on a 2-core CPU it slows
-# training (inductor's CPU kernels hold the GIL, so the gradient workers take turns on them)
-# after ~20 s of compiling (benchmarks/train_throughput.py --compile); meant for GPUs.
+# torch.compile the env step and MAT's teacher-forced pass. Meant for GPUs: on a CPU,
+# inductor's kernels hold the GIL, so the gradient workers take turns on them
+# (benchmarks/README.md).
 compile: false
 
 hydra:

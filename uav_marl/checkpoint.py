@@ -1,4 +1,9 @@
-"""Atomic training checkpoints: model, optimiser, value normaliser, iteration and RNG state.
+"""Resume and checkpoint I/O: the state of a training run, written atomically, read back.
+
+:class:`TrainingState` is what a continuation reads (the loss module's state: policy,
+critic and value normaliser; the optimiser; the iteration; the random generators), with
+``state_dict()`` / ``load_state_dict()``; :func:`save_checkpoint` writes it atomically and
+:func:`load_checkpoint` reads any format main has written.
 
 Every checkpoint carries ``format_version``; :func:`load_checkpoint` upgrades every format main
 has written to the current one, so a checkpoint of any earlier version loads, evaluates and
@@ -13,6 +18,10 @@ Format history:
   ``algo.value_norm_beta``, which did not exist: the value normaliser then decayed with
   ``PopArtValueNorm``'s default 0.99999.
 - **2**: ``format_version: 2``; ``config`` spells out ``algo.value_norm_beta``.
+- **3**: one loop for every algorithm: ``loss`` (the loss module's ``state_dict``: policy,
+  critic, value normaliser) replaces ``transformer`` and ``value_norm``; ``config`` has
+  ``algo.name`` ``mat`` (was ``ppo``) and the model's ``name``; ``rng`` may hold
+  ``agent_order`` (the random decoding order's generator).
 """
 
 from __future__ import annotations
@@ -23,15 +32,24 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from omegaconf import OmegaConf
+
+from uav_marl.config import Config, structured_config
+from uav_marl.modules import RandomAgentOrder
 
 CHECKPOINT_NAME = "checkpoint.pt"
-FORMAT_VERSION = 2
-# Keys every format has; a file without them is not a uav-marl checkpoint.
-REQUIRED_KEYS = ("iteration", "transformer", "value_norm", "optimizer", "rng", "config", "obs_dim")
+FORMAT_VERSION = 3
+# Keys of each format; a file without them is not a uav-marl checkpoint.
+REQUIRED_KEYS = {
+    1: ("iteration", "transformer", "value_norm", "optimizer", "rng", "config", "obs_dim"),
+    2: ("iteration", "transformer", "value_norm", "optimizer", "rng", "config", "obs_dim"),
+    3: ("iteration", "loss", "optimizer", "rng", "config", "obs_dim"),
+}
 
 
 def save_checkpoint(path: str | Path, state: dict[str, Any]) -> Path:
-    """Write ``state`` (stamped with ``format_version``) to ``path`` atomically (temporary file in
+    """Write ``state`` (a :meth:`TrainingState.state_dict`, stamped with ``format_version``)
+    to ``path`` atomically (temporary file in
     the same folder, then rename), so an interrupted save never leaves a truncated checkpoint
     behind."""
     state = {"format_version": FORMAT_VERSION, **state}
@@ -68,26 +86,54 @@ def upgrade_checkpoint(checkpoint: dict[str, Any], source: str = "checkpoint") -
     """``checkpoint`` of any format (see the module's history) in the current format; raises a
     ``ValueError`` naming ``source`` for a file that is not a checkpoint or is newer than this
     code."""
-    missing = [k for k in REQUIRED_KEYS if not isinstance(checkpoint, dict) or k not in checkpoint]
-    if missing:
-        raise ValueError(f"{source} is not a uav-marl checkpoint: no {', '.join(missing)}")
+    if not isinstance(checkpoint, dict):
+        raise ValueError(f"{source} is not a uav-marl checkpoint: it holds a {type(checkpoint)}")
     version = checkpoint.get("format_version", 1)
     if not isinstance(version, int) or not 1 <= version <= FORMAT_VERSION:
         raise ValueError(
             f"{source} has format_version {version!r}; this uav-marl reads 1..{FORMAT_VERSION} "
             "(a newer version wrote it: upgrade uav-marl)"
         )
+    missing = [k for k in REQUIRED_KEYS[version] if k not in checkpoint]
+    if missing:
+        raise ValueError(f"{source} is not a uav-marl checkpoint: no {', '.join(missing)}")
     checkpoint = dict(checkpoint)
+    config = {
+        key: dict(value) if isinstance(value, dict) else value
+        for key, value in checkpoint["config"].items()
+    }
     if version == 1:
         checkpoint.pop("run_dir", None)
-        config = {
-            key: dict(value) if isinstance(value, dict) else value
-            for key, value in checkpoint["config"].items()
-        }
         config["algo"].setdefault("value_norm_beta", 0.99999)
-        checkpoint["config"] = config
+    if version <= 2:  # MAT alone, its transformer and value normaliser saved apart
+        config["algo"]["name"] = "mat"
+        config["model"] = {**config.get("model", {}), "name": "mat"}
+        transformer = checkpoint.pop("transformer")
+        value_norm = checkpoint.pop("value_norm") or {}
+        checkpoint["loss"] = {
+            **{f"actor_network.transformer.{k}": v for k, v in transformer.items()},
+            **{f"critic_network.transformer.{k}": v for k, v in transformer.items()},
+            **{f"critic_network.value_norm.{k}": v for k, v in value_norm.items()},
+        }
+    checkpoint["config"] = config
     checkpoint["format_version"] = FORMAT_VERSION
     return checkpoint
+
+
+def load_loss_state(loss: torch.nn.Module, state: dict[str, torch.Tensor], source: str) -> None:
+    """Load a checkpoint's ``loss`` state into ``loss``. The loss's own hyperparameter buffers
+    (``entropy_coeff``, ``clip_epsilon``, ...: set from the config) may be absent, as in an
+    upgraded format-1/2 checkpoint; every network and value-normaliser entry must be there."""
+    try:
+        result = loss.load_state_dict(state, strict=False)
+    except RuntimeError as err:  # a tensor of another shape: another swarm or model size
+        raise ValueError(f"{source} does not fit this algorithm's networks: {err}") from err
+    networks = [k for k in result.missing_keys if "network" in k or "value_norm" in k]
+    if networks or result.unexpected_keys:
+        raise ValueError(
+            f"{source} does not fit this algorithm's networks: missing {networks[:5]}, "
+            f"unexpected {result.unexpected_keys[:5]}"
+        )
 
 
 def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") -> dict[str, Any]:
@@ -101,3 +147,93 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") 
             f"cannot read checkpoint {str(file)!r}: {type(err).__name__}: {err}"
         ) from err
     return upgrade_checkpoint(checkpoint, source=f"checkpoint {str(file)!r}")
+
+
+def check_resumable(cfg: Config, checkpoint: dict[str, Any]) -> None:
+    """A checkpoint's networks only fit the same algorithm, swarm, observation and model sizes
+    (its algorithm's ``network_keys``): a ``ValueError`` lists every key that differs."""
+    saved = OmegaConf.to_container(structured_config(checkpoint["config"]))
+    if saved["algo"]["name"] != cfg.algo.name:
+        raise ValueError(
+            f"cannot resume a run of algo={saved['algo']['name']} with algo={cfg.algo.name}"
+        )
+    now = OmegaConf.to_container(OmegaConf.structured(cfg))
+    keys = [f"env.{k}" for k in ("n_uavs", "n_landmarks", "agent_id", "normalize_observations")]
+    keys += [k if k.startswith("model.") else f"algo.{k}" for k in cfg.algo.network_keys]
+
+    def lookup(tree: dict, key: str):
+        for part in key.split("."):
+            tree = tree.get(part) if isinstance(tree, dict) else None
+        return tree
+
+    changed = [
+        f"{key}: {lookup(saved, key)!r} in the checkpoint, {lookup(now, key)!r} now"
+        for key in keys
+        if lookup(saved, key) != lookup(now, key)
+    ]
+    if changed:
+        raise ValueError("cannot resume with a different network: " + "; ".join(changed))
+
+
+def run_dir_of(checkpoint_file: Path) -> Path:
+    """The run directory a checkpoint file belongs to (``<run>/checkpoints/checkpoint.pt``)."""
+    folder = checkpoint_file.parent
+    return folder.parent if folder.name == "checkpoints" else folder
+
+
+class TrainingState:
+    """Everything a continuation of a run reads, as one object.
+
+    ``state_dict()`` holds the loss module's state (policy, critic, value normaliser: every
+    algorithm alike), the optimiser's, the iteration, the config, the observation width and
+    the random generators (torch's, the env's, the random decoding order's when the env has
+    one); ``load_state_dict()`` puts them back.
+
+    Args:
+        loss: the algorithm's loss module.
+        optimizer: over ``loss.parameters()``.
+        env: the training env (``TransformedEnv`` over ``UavSwarmEnv``).
+        cfg: the run's config (saved, and checked against on resume).
+        iteration: iterations done.
+    """
+
+    def __init__(self, loss, optimizer, env, cfg: Config, iteration: int = 0):
+        self.loss, self.optimizer, self.env, self.cfg = loss, optimizer, env, cfg
+        self.iteration = iteration
+
+    def _agent_order(self) -> RandomAgentOrder | None:
+        transforms = getattr(self.env, "transform", [])
+        return next((t for t in transforms if isinstance(t, RandomAgentOrder)), None)
+
+    def state_dict(self) -> dict[str, Any]:
+        rng = {"torch": torch.get_rng_state(), "env": self.env.base_env.rng.get_state()}
+        order = self._agent_order()
+        if order is not None and order.get_rng_state() is not None:
+            rng["agent_order"] = order.get_rng_state()
+        if torch.cuda.is_available():
+            rng["cuda"] = torch.cuda.get_rng_state_all()
+        return {
+            "format_version": FORMAT_VERSION,
+            "iteration": self.iteration,
+            "loss": self.loss.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "rng": rng,
+            "config": OmegaConf.to_container(OmegaConf.structured(self.cfg)),
+            "obs_dim": self.env.base_env.obs_dim,
+        }
+
+    def load_state_dict(self, state: dict[str, Any], source: str = "checkpoint") -> None:
+        load_loss_state(self.loss, state["loss"], source)
+        self.optimizer.load_state_dict(state["optimizer"])
+        rng = state["rng"]
+        torch.set_rng_state(rng["torch"])
+        self.env.base_env.rng.set_state(rng["env"])
+        order = self._agent_order()
+        if order is not None and "agent_order" in rng:
+            order.set_rng_state(rng["agent_order"], self.env.device)
+        if "cuda" in rng and torch.cuda.is_available():
+            torch.cuda.set_rng_state_all(rng["cuda"])
+        self.iteration = state["iteration"]
+
+    def save(self, path: str | Path) -> Path:
+        return save_checkpoint(path, self.state_dict())

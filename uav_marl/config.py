@@ -3,7 +3,10 @@
 ``conf/`` holds the YAML presets; these dataclasses are registered in Hydra's ConfigStore
 (``base_config``) so that a typo (``env.l_wav=4``) or a wrong type (``env.l_wave=abc``)
 fails at composition with Hydra's message naming the key. Values are range-checked again by
-the constructors they feed (``UavSwarmEnv``, ``MultiAgentTransformer``, ``MATPPOLoss``).
+the constructors they feed (``UavSwarmEnv``, the algorithm's networks and loss).
+
+The ``algo`` group's schemas are the algorithms' own config dataclasses
+(``uav_marl.algorithms``), the ``model`` group's the networks' (``uav_marl.algorithms.models``).
 """
 
 from __future__ import annotations
@@ -13,6 +16,16 @@ from pathlib import Path
 from typing import Any, Optional
 
 from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING, DictConfig, OmegaConf
+
+from uav_marl.algorithms import (
+    ALGORITHMS,
+    MODELS,
+    AlgorithmConfig,
+    MATConfig,
+    algorithm_config,
+    model_config,
+)
 
 
 @dataclass
@@ -38,45 +51,6 @@ class EnvConfig:
     agent_id: bool = True
     normalize_observations: bool = False
     check_actions: bool = True
-
-
-@dataclass
-class ModelConfig:
-    """``MultiAgentTransformer`` sizes and the decoding order."""
-
-    name: str = "mat"
-    n_embd: int = 64
-    n_head: int = 1
-    n_block: int = 1
-    random_order: bool = False  # a fresh random decoding order per episode
-
-
-@dataclass
-class AlgoConfig:
-    """``MATPPOLoss`` arguments plus the optimiser and update schedule."""
-
-    name: str = "ppo"
-    clip_epsilon: float = 0.05
-    entropy_coeff: float = 0.01
-    critic_coeff: float = 1.0
-    huber_delta: float = 10.0
-    clip_value_loss: bool = True
-    gamma: float = 0.99
-    lmbda: float = 0.95
-    value_norm: bool = True
-    # Decay of the value normaliser's running mean / mean-square per update (one per
-    # iteration): a time constant of 1 / (1 - beta) = 10 iterations tracks a return that
-    # changes as the policy learns (the authors' 0.99999 averages over the whole run).
-    value_norm_beta: float = 0.9
-    normalize_advantage: bool = True
-    lr: float = 7e-4
-    adam_eps: float = 1e-5
-    max_grad_norm: float = 10.0
-    epochs: int = 10
-    minibatches: int = 1
-    # Gradient accumulation chunk (0: whole minibatch at once; None: 1600 on CPU, 0 on GPU).
-    chunk_frames: Optional[int] = None
-    gradient_workers: int = 0  # threads differentiating chunks (0: one per CPU thread; 1 on GPU)
 
 
 @dataclass
@@ -124,13 +98,21 @@ class ExperimentConfig:
 @dataclass
 class Config:
     env: EnvConfig = field(default_factory=EnvConfig)
-    model: ModelConfig = field(default_factory=ModelConfig)
-    algo: AlgoConfig = field(default_factory=AlgoConfig)
+    # The algorithm (its schema: uav_marl.algorithms.ALGORITHMS[algo.name]) and the network
+    # it builds (uav_marl.algorithms.MODELS[model.name]); MAT's when built in Python.
+    algo: AlgorithmConfig = MISSING
+    model: Any = MISSING
     collector: CollectorConfig = field(default_factory=CollectorConfig)
     logger: LoggerConfig = field(default_factory=LoggerConfig)
     experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
     resume: Optional[str] = None  # a checkpoint file or a run directory
     compile: bool = False  # torch.compile the env step and MAT's teacher-forced pass
+
+    def __post_init__(self):
+        if self.algo is MISSING:
+            self.algo = MATConfig()
+        if self.model is MISSING:
+            self.model = algorithm_config(self.algo.name).model_type()
 
 
 @dataclass
@@ -165,6 +147,28 @@ CONF_DIR = find_conf_dir()
 
 
 def register_configs() -> None:
+    """``base_config`` and ``base_eval_config``; every algorithm's schema as
+    ``algo/<name>_schema`` and every model's as ``model/<name>_schema`` (the YAMLs of those
+    groups start from them, so a key of another algorithm is refused with Hydra's message)."""
     cs = ConfigStore.instance()
     cs.store(name="base_config", node=Config)
     cs.store(name="base_eval_config", node=EvalConfig)
+    for name, schema in ALGORITHMS.items():
+        cs.store(group="algo", name=f"{name}_schema", node=schema)
+    for name, schema in MODELS.items():
+        cs.store(group="model", name=f"{name}_schema", node=schema)
+
+
+def structured_config(container: dict) -> DictConfig:
+    """``container`` (e.g. a checkpoint's ``config``) merged over the schemas of its algorithm
+    and model: keys added since it was written take their defaults, and a key no schema has is
+    refused."""
+    algo = algorithm_config((container.get("algo") or {}).get("name", "mat"))
+    model_name = (container.get("model") or {}).get("name")
+    model = algo.model_type if model_name is None else model_config(model_name)
+    return OmegaConf.merge(OmegaConf.structured(Config(algo=algo(), model=model())), container)
+
+
+def config_from_container(container: dict) -> Config:
+    """:func:`structured_config` as a :class:`Config` object."""
+    return OmegaConf.to_object(structured_config(container))

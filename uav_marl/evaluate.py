@@ -21,13 +21,14 @@ import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from uav_marl.builders import EPISODE_REWARD_KEY, make_env, make_policy, resolve_device
-from uav_marl.checkpoint import load_checkpoint
-from uav_marl.config import CONF_DIR, Config, EvalConfig, register_configs
+from uav_marl.builders import EPISODE_REWARD_KEY, make_env, make_loss, resolve_device
+from uav_marl.checkpoint import load_checkpoint, load_loss_state, upgrade_checkpoint
+from uav_marl.checks import check_range
+from uav_marl.config import CONF_DIR, Config, EvalConfig, config_from_container, register_configs
 from uav_marl.envs import REWARD_TERMS, RandomPolicy, RelayPolicy, StayPolicy
-from uav_marl.modules import MATActor
 
 SCRIPTED_POLICIES = {"stay": StayPolicy, "random": RandomPolicy, "relay": RelayPolicy}
 REFERENCES = ("stay", "relay")  # the score's 0 and 1
@@ -47,7 +48,7 @@ def run_episodes(
     evaluated with the same seed meets the same landmarks).
 
     Args:
-        policy: a TensorDict module (e.g. a :class:`MATActor`), or a callable that builds one
+        policy: a TensorDict module (e.g. a trained policy), or a callable that builds one
             from the env (a scripted policy class such as ``RelayPolicy``).
         greedy: argmax decoding (TorchRL's ``DETERMINISTIC`` exploration) or, if False,
             actions sampled from the policy (seeded by ``seed`` too).
@@ -202,24 +203,24 @@ def episode_metrics(data: TensorDictBase) -> dict[str, float | list[float]]:
     return metrics
 
 
-def load_policy(checkpoint: dict, device: torch.device) -> tuple[MATActor, Config]:
-    """Rebuild the actor (with its value normaliser) and the training config of a checkpoint."""
-    cfg: Config = OmegaConf.to_object(
-        OmegaConf.merge(OmegaConf.structured(Config), checkpoint["config"])
-    )
-    actor, critic = make_policy(
+def load_policy(checkpoint: dict, device: torch.device) -> tuple[TensorDictModuleBase, Config]:
+    """The policy of a checkpoint (any algorithm; ``loss.actor_network``, in eval mode: it acts
+    on the env's TensorDicts, greedily under TorchRL's deterministic exploration type) and the
+    run's training config. ``checkpoint`` is what :func:`~uav_marl.checkpoint.load_checkpoint`
+    returns (a checkpoint of an earlier format is upgraded here too)."""
+    checkpoint = upgrade_checkpoint(checkpoint)
+    cfg = config_from_container(checkpoint["config"])
+    loss = make_loss(
+        cfg.algo,
         cfg.model,
         obs_dim=checkpoint["obs_dim"],
         n_agents=cfg.env.n_uavs,
-        value_norm=checkpoint["value_norm"] is not None,
-        value_norm_beta=cfg.algo.value_norm_beta,
         device=device,
     )
-    actor.transformer.load_state_dict(checkpoint["transformer"])
-    if critic.value_norm is not None:
-        critic.value_norm.load_state_dict(checkpoint["value_norm"])
-    actor.eval()
-    return actor, cfg
+    load_loss_state(loss, checkpoint["loss"], "checkpoint")
+    policy = loss.actor_network
+    policy.eval()
+    return policy, cfg
 
 
 def write_evaluation(
@@ -270,8 +271,7 @@ def main(dict_cfg: DictConfig) -> dict:
     from hydra.core.hydra_config import HydraConfig
 
     eval_cfg: EvalConfig = OmegaConf.to_object(dict_cfg)
-    if eval_cfg.episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {eval_cfg.episodes}")
+    check_range("episodes", eval_cfg.episodes, 1, integer=True)
     device = resolve_device(eval_cfg.device, name="device")
     if eval_cfg.policy is not None:
         if eval_cfg.policy not in SCRIPTED_POLICIES:

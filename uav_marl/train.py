@@ -1,14 +1,18 @@
-"""Train MAT with PPO on the UAV swarm: ``uav-marl-train`` / ``python -m uav_marl.train``.
+"""Train an algorithm on the UAV swarm: ``uav-marl-train`` / ``python -m uav_marl.train``.
 
-Hydra app over ``conf/`` (groups ``env``, ``model``, ``algo``, ``collector``, ``logger``,
-``experiment``), e.g. ``uav-marl-train experiment=paper env.n_uavs=8 env.w_connectivity=20``
-or a sweep ``uav-marl-train -m env.l_wave=4,5,6``. Reads top to bottom: build env, policy,
-loss, collector; per iteration collect, GAE, PPO epochs over minibatches, log, checkpoint;
-at the end evaluate and draw the figures. Everything lands in the Hydra run directory:
+Hydra app over ``conf/`` (groups ``env``, ``algo``, ``model``, ``collector``, ``logger``,
+``experiment``), e.g. ``uav-marl-train experiment=paper env.n_uavs=8 env.w_connectivity=20``,
+``uav-marl-train algo=mappo`` (``mat``, the default, ``mappo``, ``ippo``:
+``uav_marl.algorithms``) or a sweep ``uav-marl-train -m env.l_wave=4,5,6``. :func:`train`
+reads top to bottom and is the same for every algorithm: build env, loss (policy and critic
+inside), optimiser, collector; per iteration collect, :func:`ppo_update` (advantage, epochs x
+minibatches of loss -> gradient -> clip -> step), log, checkpoint; at the end evaluate and draw
+the figures. Everything lands in the Hydra run directory:
 
 - ``logs/``: TorchRL logger output (CSV by default: ``logs/scalars/<name>.csv``);
-- ``checkpoints/checkpoint.pt``: written atomically every ``checkpoint_every`` iterations,
-  at the end and on Ctrl-C; ``resume=<run_dir or file>`` continues it (same run directory);
+- ``checkpoints/checkpoint.pt``: a :class:`~uav_marl.checkpoint.TrainingState`, written
+  atomically every ``checkpoint_every`` iterations, at the end and on Ctrl-C;
+  ``resume=<run_dir or file>`` continues it (same run directory);
 - ``fig4_episode_reward.png``, ``fig5_individual_rewards.png``, ``fig6_snapshots.png``,
   ``episode.gif``, ``eval_metrics.json``.
 """
@@ -32,14 +36,18 @@ from torchrl.data import LazyTensorStorage, SamplerWithoutReplacement, TensorDic
 from torchrl.record.loggers import get_logger
 from tqdm.auto import tqdm
 
-from uav_marl.builders import make_env, make_loss, make_policy, resolve_device
+from uav_marl.algorithms import AlgorithmConfig
+from uav_marl.builders import make_env, make_loss, resolve_device
 from uav_marl.checkpoint import (
     CHECKPOINT_NAME,
+    TrainingState,
+    check_resumable,
     load_checkpoint,
     resolve_checkpoint,
-    save_checkpoint,
+    run_dir_of,
 )
-from uav_marl.config import CONF_DIR, AlgoConfig, Config, register_configs
+from uav_marl.checks import check_range
+from uav_marl.config import CONF_DIR, Config, register_configs
 from uav_marl.evaluate import (
     episode_metrics,
     normalised_score,
@@ -66,45 +74,38 @@ log = logging.getLogger("uav_marl.train")
 
 def validate(cfg: Config) -> None:
     """Range checks for the keys no constructor sees (the others are checked where used)."""
-
-    def at_least(name: str, value, minimum: int) -> None:
-        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-
-    at_least("collector.num_envs", cfg.collector.num_envs, 1)
-    at_least("collector.steps_per_env", cfg.collector.steps_per_env, 1)
-    at_least("experiment.iterations", cfg.experiment.iterations, 1)
-    at_least("experiment.checkpoint_every", cfg.experiment.checkpoint_every, 1)
-    at_least("experiment.eval_episodes", cfg.experiment.eval_episodes, 0)
-    at_least("experiment.eval_every", cfg.experiment.eval_every, 0)
+    for name, value, minimum in (
+        ("collector.num_envs", cfg.collector.num_envs, 1),
+        ("collector.steps_per_env", cfg.collector.steps_per_env, 1),
+        ("experiment.iterations", cfg.experiment.iterations, 1),
+        ("experiment.checkpoint_every", cfg.experiment.checkpoint_every, 1),
+        ("experiment.eval_episodes", cfg.experiment.eval_episodes, 0),
+        ("experiment.eval_every", cfg.experiment.eval_every, 0),
+        ("experiment.torch_threads", cfg.experiment.torch_threads, 0),
+        ("algo.epochs", cfg.algo.epochs, 1),
+        ("algo.minibatches", cfg.algo.minibatches, 1),
+        ("algo.gradient_workers", cfg.algo.gradient_workers, 0),
+    ):
+        check_range(name, value, minimum, integer=True)
     if cfg.experiment.eval_every and not cfg.experiment.eval_episodes:
         raise ValueError(
             "experiment.eval_every needs experiment.eval_episodes >= 1 (the episodes of each "
             f"evaluation), got eval_episodes=0 with eval_every={cfg.experiment.eval_every}"
         )
-    at_least("experiment.torch_threads", cfg.experiment.torch_threads, 0)
-    at_least("algo.epochs", cfg.algo.epochs, 1)
-    at_least("algo.minibatches", cfg.algo.minibatches, 1)
     chunk = cfg.algo.chunk_frames
     if chunk is not None and (isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 0):
         raise ValueError(
             f"algo.chunk_frames must be null (the device's default) or an integer >= 0, "
             f"got {chunk!r}"
         )
-    at_least("algo.gradient_workers", cfg.algo.gradient_workers, 0)
     frames = cfg.collector.num_envs * cfg.collector.steps_per_env
     if frames % cfg.algo.minibatches:
         raise ValueError(
             f"algo.minibatches ({cfg.algo.minibatches}) must divide the frames per iteration "
             f"(collector.num_envs * collector.steps_per_env = {frames})"
         )
-    for name, value in (
-        ("algo.lr", cfg.algo.lr),
-        ("algo.adam_eps", cfg.algo.adam_eps),
-        ("algo.max_grad_norm", cfg.algo.max_grad_norm),
-    ):
-        if not value > 0:
-            raise ValueError(f"{name} must be > 0, got {value!r}")
+    for name in ("lr", "adam_eps", "max_grad_norm"):
+        check_range(f"algo.{name}", getattr(cfg.algo, name), 0, low_open=True)
     if cfg.experiment.objective not in OBJECTIVES:
         raise ValueError(
             f"experiment.objective must be one of {OBJECTIVES}, got {cfg.experiment.objective!r}"
@@ -154,39 +155,6 @@ def flat_hparams(cfg: Config) -> dict[str, int | float | str | bool]:
     return flat
 
 
-def check_resumable(cfg: Config, checkpoint: dict) -> None:
-    """The network of a checkpoint only fits the same swarm, observation and model sizes."""
-    # Keys added after the checkpoint was written take their defaults (its behaviour).
-    saved = OmegaConf.to_container(
-        OmegaConf.merge(OmegaConf.structured(Config), checkpoint["config"])
-    )
-    keys = [("env", k) for k in ("n_uavs", "n_landmarks", "agent_id", "normalize_observations")]
-    keys += [("model", k) for k in ("n_embd", "n_head", "n_block", "random_order")]
-    keys += [("algo", "value_norm")]
-    now = {(group, key): getattr(getattr(cfg, group), key) for group, key in keys}
-    changed = [
-        f"{group}.{key}: {saved[group][key]!r} in the checkpoint, {now[group, key]!r} now"
-        for group, key in keys
-        if saved[group][key] != now[group, key]
-    ]
-    if changed:
-        raise ValueError("cannot resume with a different network: " + "; ".join(changed))
-
-
-def rng_state(env) -> dict:
-    state = {"torch": torch.get_rng_state(), "env": env.base_env.rng.get_state()}
-    if torch.cuda.is_available():
-        state["cuda"] = torch.cuda.get_rng_state_all()
-    return state
-
-
-def restore_rng_state(env, state: dict) -> None:
-    torch.set_rng_state(state["torch"])
-    env.base_env.rng.set_state(state["env"])
-    if "cuda" in state and torch.cuda.is_available():
-        torch.cuda.set_rng_state_all(state["cuda"])
-
-
 def reference_returns(cfg: Config, device) -> dict[str, float]:
     """Team returns of the scripted references on the evaluation seeds (the score's 0 and 1),
     computed once for :func:`periodic_evaluation`."""
@@ -221,19 +189,22 @@ LOSS_TERMS = ("loss_objective", "loss_critic", "loss_entropy")
 LOSS_STATS = ("entropy", "clip_fraction", "kl_approx", "value_clip_fraction", "explained_variance")
 
 
-def gradient_settings(algo: AlgoConfig, device) -> tuple[int, int]:
+def gradient_settings(algo: AlgorithmConfig, device) -> tuple[int, int]:
     """``(chunk_frames, workers)`` on ``device``: ``algo.chunk_frames`` (None:
     :func:`default_chunk_frames`) and ``algo.gradient_workers`` (0: :func:`default_workers`)."""
     chunk_frames = default_chunk_frames(device) if algo.chunk_frames is None else algo.chunk_frames
     return chunk_frames, algo.gradient_workers or default_workers(device)
 
 
-def make_gradient(loss, optimizer, algo: AlgoConfig, device) -> ChunkedGradient:
-    """The minibatch gradient of the PPO loss with :func:`gradient_settings`."""
+def make_gradient(loss, algo: AlgorithmConfig, device) -> ChunkedGradient:
+    """The minibatch gradient of ``loss`` over ``loss.parameters()``. With ``chunk_frames=0``
+    and one worker it is ``sum(loss terms).backward()`` in one pass; otherwise the same
+    gradient, chunk by chunk on worker threads (:class:`~uav_marl.objectives.ChunkedGradient`,
+    :func:`gradient_settings`)."""
     chunk_frames, workers = gradient_settings(algo, device)
     return ChunkedGradient(
         loss,
-        [p for group in optimizer.param_groups for p in group["params"]],
+        list(loss.parameters()),
         loss_keys=LOSS_TERMS,
         stat_keys=LOSS_STATS,
         chunk_frames=chunk_frames,
@@ -241,36 +212,17 @@ def make_gradient(loss, optimizer, algo: AlgoConfig, device) -> ChunkedGradient:
     )
 
 
-def ppo_update(
-    data, loss, gradient: ChunkedGradient, optimizer, buffer, algo: AlgoConfig
-) -> dict[str, float]:
-    """One iteration's update: GAE, value-norm update, ``epochs`` x ``minibatches`` PPO steps.
-
-    Each step's gradient is the whole minibatch's, computed by ``gradient`` chunk by chunk
-    (see :class:`~uav_marl.objectives.ChunkedGradient`), then clipped to ``max_grad_norm``.
-
-    Args:
-        data: the rollout ``[num_envs, steps_per_env]``.
-        gradient: from :func:`make_gradient`.
-        buffer: an on-policy buffer sampling ``frames / minibatches`` without replacement.
-
-    Returns:
-        The loss terms and the gradient norm, averaged over the steps.
-    """
-    loss.compute_advantage(data, normalize=algo.normalize_advantage)
-    loss.update_value_norm(data)
-    buffer.empty()
-    buffer.extend(data.select(*loss.training_keys).reshape(-1))
-    stats: dict[str, list[torch.Tensor]] = {}
-    for _ in range(algo.epochs):
-        for _ in range(algo.minibatches):
-            step_stats = gradient(buffer.sample())
-            grad_norm = torch.nn.utils.clip_grad_norm_(gradient.params, algo.max_grad_norm)
-            optimizer.step()
-            step_stats["grad_norm"] = grad_norm.detach()
-            for key, value in step_stats.items():
-                stats.setdefault(key, []).append(value)
-    return {k: float(torch.stack(v).mean()) for k, v in stats.items()}
+def warn_if_compiled_on_cpu(compile: bool, gradient: ChunkedGradient, device) -> None:
+    """``compile=true`` on a CPU with several gradient workers: inductor's CPU kernels hold the
+    GIL, so the workers take turns on them and training is slower than eager
+    (``benchmarks/README.md``)."""
+    if compile and torch.device(device).type == "cpu" and gradient.workers > 1:
+        log.warning(
+            "compile=true on a CPU: inductor's CPU kernels hold the GIL, so the %d gradient "
+            "workers take turns on them and training runs slower than eager "
+            "(benchmarks/README.md). Keep compile=false on CPUs.",
+            gradient.workers,
+        )
 
 
 def make_buffer(frames_per_batch: int, minibatches: int, device) -> TensorDictReplayBuffer:
@@ -282,168 +234,121 @@ def make_buffer(frames_per_batch: int, minibatches: int, device) -> TensorDictRe
     )
 
 
-def train(cfg: Config, run_dir: Path) -> dict:
-    """Run (or resume) one training run; returns the final evaluation metrics."""
-    validate(cfg)
-    device = resolve_device(cfg.experiment.device)
-    if cfg.experiment.torch_threads:
-        torch.set_num_threads(cfg.experiment.torch_threads)
-    checkpoint = None
-    if cfg.resume:
-        path = resolve_checkpoint(cfg.resume)
-        checkpoint = load_checkpoint(path, map_location=device)
-        check_resumable(cfg, checkpoint)
-        run_dir = path.parent.parent if path.parent.name == "checkpoints" else path.parent
-        log.info("resuming %s at iteration %d", run_dir, checkpoint["iteration"])
-    run_dir.mkdir(parents=True, exist_ok=True)
-    print(f"run directory: {run_dir}")
-    torch.manual_seed(cfg.experiment.seed)
+def ppo_update(
+    data, loss, gradient: ChunkedGradient, optimizer, buffer, algo: AlgorithmConfig
+) -> dict[str, float]:
+    """One iteration's update, the same for every algorithm: advantage (GAE) and the value
+    normaliser's update on the rollout ``[num_envs, steps_per_env]``, then ``epochs`` x
+    ``minibatches`` steps of loss -> gradient (:func:`make_gradient`) -> clip to
+    ``max_grad_norm`` -> optimiser step. Returns the loss terms and the gradient norm,
+    averaged over the steps."""
+    loss.compute_advantage(data, normalize=algo.normalize_advantage)
+    loss.update_value_norm(data)
+    buffer.empty()
+    buffer.extend(data.select(*loss.training_keys).reshape(-1))
+    stats: dict[str, list[torch.Tensor]] = {}
+    for _ in range(algo.epochs):
+        for _ in range(algo.minibatches):
+            step = gradient(buffer.sample())
+            step["grad_norm"] = torch.nn.utils.clip_grad_norm_(gradient.params, algo.max_grad_norm)
+            optimizer.step()
+            for key, value in step.items():
+                stats.setdefault(key, []).append(value.detach())
+    return {k: float(torch.stack(v).mean()) for k, v in stats.items()}
 
-    # --- env, policy, loss, optimiser
-    env = make_env(
-        cfg.env,
-        cfg.model,
-        num_envs=cfg.collector.num_envs,
-        device=device,
-        seed=cfg.experiment.seed,
-        compile=cfg.compile,
-    )
-    obs_dim, n_uavs = env.base_env.obs_dim, env.base_env.n_uavs
-    actor, critic = make_policy(
-        cfg.model,
-        obs_dim=obs_dim,
-        n_agents=n_uavs,
-        value_norm=cfg.algo.value_norm,
-        value_norm_beta=cfg.algo.value_norm_beta,
-        device=device,
-        compile=cfg.compile,
-    )
-    loss = make_loss(cfg.algo, actor, critic)
-    optimizer = torch.optim.Adam(
-        actor.transformer.parameters(), lr=cfg.algo.lr, eps=cfg.algo.adam_eps
-    )
-    start = 0
-    if checkpoint is not None:
-        actor.transformer.load_state_dict(checkpoint["transformer"])
-        if critic.value_norm is not None:
-            critic.value_norm.load_state_dict(checkpoint["value_norm"])
-        optimizer.load_state_dict(checkpoint["optimizer"])
-        restore_rng_state(env, checkpoint["rng"])
-        start = checkpoint["iteration"]
 
-    def save(iteration: int) -> Path:
-        return save_checkpoint(
-            run_dir / "checkpoints" / CHECKPOINT_NAME,
-            {
-                "iteration": iteration,
-                "transformer": actor.transformer.state_dict(),
-                "value_norm": None if critic.value_norm is None else critic.value_norm.state_dict(),
-                "optimizer": optimizer.state_dict(),
-                "rng": rng_state(env),
-                "config": OmegaConf.to_container(OmegaConf.structured(cfg)),
-                "obs_dim": obs_dim,
-            },
+def iteration_metrics(data, update: dict[str, float], frames: int, times: dict) -> dict:
+    """What one iteration logs: ``train/*`` of the rollout's episodes (and per UAV),
+    ``loss/*`` of the update, ``time/*`` (``times``: ``collect_s``, ``update_s``,
+    ``iteration``)."""
+    rollout = episode_metrics(data)
+    metrics = {f"train/{k}": v for k, v in rollout.items() if not isinstance(v, list)}
+    per_uav = rollout.get("episode_reward_per_uav", [])
+    metrics.update({f"train/uav_{i}/episode_reward": r for i, r in enumerate(per_uav)})
+    metrics.update({f"loss/{k}": v for k, v in update.items()})
+    metrics.update(
+        {
+            "time/fps": frames / (times["collect_s"] + times["update_s"]),
+            "time/collect_fps": frames / times["collect_s"],
+            "time/update_s": times["update_s"],
+            "time/frames": times["iteration"] * frames,
+        }
+    )
+    return metrics
+
+
+class RunLog:
+    """Where a run reports: the TorchRL loggers (:func:`make_loggers`), the progress bar, one
+    ``train.log`` line per iteration, and the greedy evaluations every
+    ``experiment.eval_every`` iterations (``eval/*``)."""
+
+    def __init__(self, cfg: Config, run_dir: Path, start: int, device):
+        self.cfg, self.device = cfg, device
+        self.loggers = make_loggers(cfg, run_dir)
+        self.references = reference_returns(cfg, device) if cfg.experiment.eval_every else {}
+        if start == 0:
+            for logger in self.loggers:
+                logger.log_hparams(flat_hparams(cfg))
+        self.progress = tqdm(
+            total=cfg.experiment.iterations,
+            initial=start,
+            unit="it",
+            disable=not cfg.experiment.progress,
+            dynamic_ncols=True,
         )
 
-    # --- collector and on-policy buffer
-    frames_per_batch = cfg.collector.num_envs * cfg.collector.steps_per_env
-    remaining = cfg.experiment.iterations - start
-    if remaining <= 0:
+    def write(self, metrics: dict, iteration: int) -> None:
+        for logger in self.loggers:
+            logger.log_metrics(metrics, step=iteration)
+
+    def iteration(self, metrics: dict, iteration: int, policy) -> None:
+        self.write(metrics, iteration)
+        reward = metrics.get("train/episode_reward_mean", float("nan"))
+        self.progress.set_postfix(fps=f"{metrics['time/fps']:.0f}", reward=f"{reward:.1f}")
+        self.progress.update()
+        log.info(
+            "iter %d reward %.2f connected %.2f coverage %.2f fps %.0f",
+            iteration,
+            reward,
+            metrics["train/connected_rate"],
+            metrics.get("train/coverage_final", float("nan")),
+            metrics["time/fps"],
+        )
+        every = self.cfg.experiment.eval_every
+        if every and iteration % every == 0:
+            self.write(
+                periodic_evaluation(policy, self.cfg, self.device, self.references), iteration
+            )
+
+    def close(self) -> None:
+        self.progress.close()
+
+
+def resume_point(cfg: Config, run_dir: Path, device) -> tuple[dict | None, Path]:
+    """``(checkpoint, run_dir)``: with ``resume``, the checkpoint (checked to fit ``cfg``) and
+    the run directory it belongs to; else ``(None, run_dir)``."""
+    if not cfg.resume:
+        return None, run_dir
+    path = resolve_checkpoint(cfg.resume)
+    checkpoint = load_checkpoint(path, map_location=device)
+    check_resumable(cfg, checkpoint)
+    if not cfg.experiment.iterations > checkpoint["iteration"]:
         raise ValueError(
             f"experiment.iterations ({cfg.experiment.iterations}) must exceed the checkpoint's "
-            f"iteration ({start}) to resume; pass a larger experiment.iterations"
+            f"iteration ({checkpoint['iteration']}) to resume; pass a larger experiment.iterations"
         )
-    collector = Collector(
-        env,
-        actor,
-        frames_per_batch=frames_per_batch,
-        total_frames=frames_per_batch * remaining,
-        device=device,
-        auto_register_policy_transforms=False,
-    )
-    buffer = make_buffer(frames_per_batch, cfg.algo.minibatches, device)
-    gradient = make_gradient(loss, optimizer, cfg.algo, device)
-    if cfg.compile and device.type == "cpu" and gradient.workers > 1:
-        log.warning(
-            "compile=true on a CPU: inductor's CPU kernels hold the GIL, so the %d gradient "
-            "workers take turns on them (2-core CPU: ~1,900 vs ~2,500 frames/s eager; README, "
-            "'Benchmarks'). Keep compile=false on CPUs.",
-            gradient.workers,
-        )
-    loggers = make_loggers(cfg, run_dir)
-    references = reference_returns(cfg, device) if cfg.experiment.eval_every else {}
-    if start == 0:
-        for logger in loggers:
-            logger.log_hparams(flat_hparams(cfg))
-    progress = tqdm(
-        total=cfg.experiment.iterations,
-        initial=start,
-        unit="it",
-        disable=not cfg.experiment.progress,
-        dynamic_ncols=True,
-    )
+    log.info("resuming %s at iteration %d", run_dir_of(path), checkpoint["iteration"])
+    return checkpoint, run_dir_of(path)
 
-    # --- the loop
-    iteration = start
-    try:
-        t_start = time.perf_counter()
-        for data in collector:
-            t_collected = time.perf_counter()
-            train_stats = ppo_update(data, loss, gradient, optimizer, buffer, cfg.algo)
-            collector.update_policy_weights_()
-            iteration += 1
-            t_done = time.perf_counter()
 
-            # --- log
-            rollout = episode_metrics(data)
-            metrics = {f"train/{k}": v for k, v in rollout.items() if not isinstance(v, list)}
-            per_uav = rollout.get("episode_reward_per_uav", [])
-            metrics.update({f"train/uav_{i}/episode_reward": r for i, r in enumerate(per_uav)})
-            metrics.update({f"loss/{k}": v for k, v in train_stats.items()})
-            metrics.update(
-                {
-                    "time/fps": frames_per_batch / (t_done - t_start),
-                    "time/collect_fps": frames_per_batch / (t_collected - t_start),
-                    "time/update_s": t_done - t_collected,
-                    "time/frames": iteration * frames_per_batch,
-                }
-            )
-            for logger in loggers:
-                logger.log_metrics(metrics, step=iteration)
-            reward = metrics.get("train/episode_reward_mean", float("nan"))
-            progress.set_postfix(fps=f"{metrics['time/fps']:.0f}", reward=f"{reward:.1f}")
-            progress.update()
-            log.info(
-                "iter %d reward %.2f connected %.2f coverage %.2f fps %.0f",
-                iteration,
-                reward,
-                metrics["train/connected_rate"],
-                metrics.get("train/coverage_final", float("nan")),
-                metrics["time/fps"],
-            )
-            if cfg.experiment.eval_every and iteration % cfg.experiment.eval_every == 0:
-                curve_point = periodic_evaluation(actor, cfg, device, references)
-                for logger in loggers:
-                    logger.log_metrics(curve_point, step=iteration)
-            if iteration % cfg.experiment.checkpoint_every == 0:
-                save(iteration)
-            t_start = time.perf_counter()
-    except KeyboardInterrupt:
-        path = save(iteration)
-        log.warning("interrupted: saved iteration %d to %s (resume=%s)", iteration, path, run_dir)
-        raise
-    finally:
-        progress.close()
-        gradient.close()
-        collector.shutdown()
-    save(iteration)
-
-    # --- evaluation and figures
+def finish(policy, cfg: Config, run_dir: Path, device, run_log: RunLog, iteration: int) -> dict:
+    """After the last iteration: the greedy evaluation on the fixed seeds
+    (``eval_metrics.json``, logged under ``eval/``) and the figures; returns the metrics."""
     results = {"iteration": iteration}
     if cfg.experiment.eval_episodes:
         results.update(
             write_evaluation(
-                actor,
+                policy,
                 cfg,
                 run_dir,
                 episodes=cfg.experiment.eval_episodes,
@@ -453,17 +358,83 @@ def train(cfg: Config, run_dir: Path) -> dict:
                 gif=cfg.experiment.gif,
             )
         )
-        for logger in loggers:
-            logger.log_metrics(
-                {f"eval/{k}": v for k, v in results.items() if isinstance(v, float)},
-                step=iteration,
-            )
+        run_log.write(
+            {f"eval/{k}": v for k, v in results.items() if isinstance(v, float)}, iteration
+        )
     if cfg.experiment.figures:
         from uav_marl import plotting
 
         plotting.plot_episode_reward(run_dir, run_dir / "fig4_episode_reward.png")
-        plotting.plot_individual_rewards(run_dir, n_uavs, run_dir / "fig5_individual_rewards.png")
+        plotting.plot_individual_rewards(
+            run_dir, cfg.env.n_uavs, run_dir / "fig5_individual_rewards.png"
+        )
         plotting.plot_training_metrics(run_dir, run_dir / "training_metrics.png")
+    return results
+
+
+def train(cfg: Config, run_dir: Path) -> dict:
+    """Run (or resume) one training run of ``cfg.algo``; returns the final evaluation."""
+    validate(cfg)
+    device = resolve_device(cfg.experiment.device)
+    if cfg.experiment.torch_threads:
+        torch.set_num_threads(cfg.experiment.torch_threads)
+    checkpoint, run_dir = resume_point(cfg, run_dir, device)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    print(f"run directory: {run_dir}")
+    torch.manual_seed(cfg.experiment.seed)
+
+    # --- build: env, loss (policy and critic inside), optimiser, collector, buffer
+    env = make_env(
+        cfg.env, cfg.model, num_envs=cfg.collector.num_envs, device=device,
+        seed=cfg.experiment.seed, compile=cfg.compile,
+    )  # fmt: skip
+    loss = make_loss(
+        cfg.algo, cfg.model, obs_dim=env.base_env.obs_dim, n_agents=env.base_env.n_uavs,
+        device=device, compile=cfg.compile,
+    )  # fmt: skip
+    optimizer = torch.optim.Adam(loss.parameters(), lr=cfg.algo.lr, eps=cfg.algo.adam_eps)
+    state = TrainingState(loss, optimizer, env, cfg)
+    if checkpoint is not None:
+        state.load_state_dict(checkpoint, source=f"checkpoint {cfg.resume!r}")
+    checkpoint_file = run_dir / "checkpoints" / CHECKPOINT_NAME
+    frames = cfg.collector.num_envs * cfg.collector.steps_per_env
+    collector = Collector(
+        env, loss.actor_network, frames_per_batch=frames,
+        total_frames=frames * (cfg.experiment.iterations - state.iteration),
+        device=device, auto_register_policy_transforms=False,
+    )  # fmt: skip
+    buffer = make_buffer(frames, cfg.algo.minibatches, device)
+    gradient = make_gradient(loss, cfg.algo, device)
+    warn_if_compiled_on_cpu(cfg.compile, gradient, device)
+    run_log = RunLog(cfg, run_dir, state.iteration, device)
+
+    # --- the loop: collect -> update (advantage, epochs x minibatches) -> log -> checkpoint
+    try:
+        started = time.perf_counter()
+        for data in collector:
+            collected = time.perf_counter()
+            update = ppo_update(data, loss, gradient, optimizer, buffer, cfg.algo)
+            collector.update_policy_weights_()
+            state.iteration += 1
+            times = {"collect_s": collected - started, "update_s": time.perf_counter() - collected}
+            metrics = iteration_metrics(
+                data, update, frames, {**times, "iteration": state.iteration}
+            )
+            run_log.iteration(metrics, state.iteration, loss.actor_network)
+            if state.iteration % cfg.experiment.checkpoint_every == 0:
+                state.save(checkpoint_file)
+            started = time.perf_counter()
+    except KeyboardInterrupt:
+        state.save(checkpoint_file)
+        log.warning("interrupted: saved iteration %d (resume=%s)", state.iteration, run_dir)
+        raise
+    finally:
+        run_log.close()
+        gradient.close()
+        collector.shutdown()
+    state.save(checkpoint_file)
+
+    results = finish(loss.actor_network, cfg, run_dir, device, run_log, state.iteration)
     log.info("done: %s", run_dir)
     print(f"done: {run_dir}")
     return results

@@ -1,6 +1,6 @@
 # @package _global_
-# The README's main command: a swarm that learns to fly out, in under 5 minutes on a 2-core
-# CPU. A small task where flying pays (docs/science.md): 3 UAVs, 1 landmark within 6 units,
+# The README's main command: a swarm that learns to fly out in minutes on a laptop CPU
+# (README, Quick start). A small task where flying pays (docs/science.md): 3 UAVs, 1 landmark within 6 units,
 # the MPE actuation (under which a UAV can reach it: README, kinematic reach), 100-step
 # episodes (with 50 the scripted relay scores below hovering: staying home is optimal), a
 # landmark counts as visited within 1.0 of a UAV (with 0.5 the learned policy stops short of

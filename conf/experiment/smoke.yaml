@@ -11,8 +11,6 @@ collector:
   steps_per_env: 20
 env:
   max_steps: 20
-model:
-  n_embd: 16
 algo:
   epochs: 2
   minibatches: 2

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from benchmarks import env_throughput, gym_vector_throughput, policy_throughput, train_throughput
-from uav_marl.config import AlgoConfig
+from uav_marl.algorithms import MATConfig
 
 ROW = re.compile(r"^\| .+? \| [\d,.]+ \| (±[\d,.]+ )?\| .*\|$")
 
@@ -36,7 +36,7 @@ def test_policy_benchmark_rows():
 
 
 def test_train_benchmark_rows():
-    algo = AlgoConfig(epochs=1, chunk_frames=8)
+    algo = MATConfig(epochs=1, chunk_frames=8)
     values = numbers(train_throughput.report(4, 5, 2, 1, algo, torch.device("cpu")))
     fps, collect_fps, update_s, hours = values
     assert fps > 0 and collect_fps > fps and update_s > 0 and hours >= 0
@@ -45,7 +45,7 @@ def test_train_benchmark_rows():
 def test_scaling_figure_reads_the_rows_the_benchmarks_print(tmp_path):
     from benchmarks import plot_table
 
-    algo = AlgoConfig(epochs=1, chunk_frames=8)
+    algo = MATConfig(epochs=1, chunk_frames=8)
     rows = [
         *train_throughput.report(4, 5, 2, 1, algo, torch.device("cpu")),
         *train_throughput.report(4, 5, 3, 1, algo, torch.device("cpu")),

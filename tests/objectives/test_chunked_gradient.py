@@ -5,7 +5,7 @@ import threading
 import pytest
 import torch
 
-from uav_marl.config import AlgoConfig
+from uav_marl.algorithms import MATConfig
 from uav_marl.objectives import ChunkedGradient, default_chunk_frames, default_workers
 from uav_marl.train import LOSS_STATS, LOSS_TERMS, gradient_settings
 
@@ -73,9 +73,9 @@ def test_defaults_per_device_and_explicit_settings_win():
     assert default_workers("cuda") == 1
     assert default_chunk_frames("cpu") == 1600
     assert default_chunk_frames("cuda") == 0  # one pass: chunks only add kernel launches
-    assert gradient_settings(AlgoConfig(), "cpu") == (1600, torch.get_num_threads())
-    assert gradient_settings(AlgoConfig(), "cuda") == (0, 1)
-    explicit = AlgoConfig(chunk_frames=0, gradient_workers=3)
+    assert gradient_settings(MATConfig(), "cpu") == (1600, torch.get_num_threads())
+    assert gradient_settings(MATConfig(), "cuda") == (0, 1)
+    explicit = MATConfig(chunk_frames=0, gradient_workers=3)
     assert gradient_settings(explicit, "cpu") == gradient_settings(explicit, "cuda") == (0, 3)
 
 

@@ -31,9 +31,14 @@ def test_old_checkpoint_loads_in_the_current_format_and_acts(file):
     assert checkpoint["format_version"] == FORMAT_VERSION and "run_dir" not in checkpoint
     assert checkpoint["iteration"] == raw["iteration"]
     # Format 1 had no value_norm_beta: its normaliser decayed with PopArtValueNorm's 0.99999.
-    assert checkpoint["config"]["algo"]["value_norm_beta"] == 0.99999
+    beta = (
+        0.99999 if raw.get("format_version", 1) == 1 else raw["config"]["algo"]["value_norm_beta"]
+    )
+    assert checkpoint["config"]["algo"]["value_norm_beta"] == beta
+    # Formats 1 and 2 were MAT's alone ("ppo"), its transformer saved apart from the loss.
+    assert checkpoint["config"]["algo"]["name"] == "mat" and "transformer" not in checkpoint
     actor, cfg = load_policy(checkpoint, torch.device("cpu"))
-    assert cfg.algo.value_norm_beta == 0.99999 and not cfg.env.shared_reward
+    assert cfg.algo.value_norm_beta == beta and not cfg.env.shared_reward
     for key, value in raw["transformer"].items():
         assert torch.equal(actor.transformer.state_dict()[key], value)
     metrics, _ = run_episodes(actor, cfg, episodes=2, seed=3, device=torch.device("cpu"))
@@ -45,9 +50,11 @@ def test_old_checkpoint_resumes(file, tmp_path):
     run_dir = tmp_path / "run"
     (run_dir / "checkpoints").mkdir(parents=True)
     shutil.copy(file, run_dir / "checkpoints" / "checkpoint.pt")
-    start = torch.load(file, weights_only=False)["iteration"]
+    raw = torch.load(file, weights_only=False)
+    start = raw["iteration"]
     cfg = compose_config(
         "experiment=smoke",
+        f"model.n_embd={raw['config']['model']['n_embd']}",  # smoke's size when it was written
         f"resume={run_dir}",
         f"experiment.iterations={start + 1}",
         "experiment.progress=false",
@@ -72,7 +79,7 @@ def test_save_stamps_the_current_format(tmp_path):
     [
         ({"iteration": 1}, "is not a uav-marl checkpoint: no transformer"),
         ([1, 2, 3], "is not a uav-marl checkpoint"),
-        ("newer", "has format_version 99; this uav-marl reads 1..2"),
+        ("newer", "has format_version 99; this uav-marl reads 1..3"),
     ],
 )
 def test_files_that_are_not_checkpoints_of_a_known_format_are_named(content, message, tmp_path):

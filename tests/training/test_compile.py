@@ -6,8 +6,9 @@ Marked slow: compiling takes ~10-60 s on a cold 2-core machine (``-m 'not slow'`
 import pytest
 import torch
 
-from uav_marl.builders import make_env, make_loss, make_policy
-from uav_marl.config import AlgoConfig, EnvConfig, ModelConfig
+from uav_marl.algorithms import MATConfig, MATModelConfig
+from uav_marl.builders import make_env, make_loss
+from uav_marl.config import EnvConfig
 from uav_marl.envs import UavSwarmEnv
 from uav_marl.modules import MultiAgentTransformer
 from uav_marl.train import make_buffer, make_gradient, ppo_update
@@ -91,23 +92,20 @@ def test_compiled_transformer_forward_and_gradients_match_eager():
 
 
 def test_compile_flag_builds_a_pipeline_that_trains_like_the_eager_one():
-    """``make_env``/``make_policy`` with ``compile=True``: one PPO update on the same rollout
+    """``make_env``/``make_loss`` with ``compile=True``: one PPO update on the same rollout
     (chunked, on worker threads) moves the weights as the eager pipeline does."""
     env_cfg = EnvConfig(n_uavs=3, n_landmarks=1, accel=5.0, max_steps=10)
-    algo = AlgoConfig(epochs=2, chunk_frames=40, gradient_workers=2)
+    algo = MATConfig(epochs=2, chunk_frames=40, gradient_workers=2)
     weights = []
     data = None
     for compile in (False, True):
         torch.manual_seed(0)
-        env = make_env(env_cfg, ModelConfig(), num_envs=8, device="cpu", seed=0, compile=compile)
-        actor, critic = make_policy(
-            ModelConfig(n_embd=16),
-            obs_dim=env.base_env.obs_dim,
-            n_agents=3,
-            value_norm=True,
-            device="cpu",
-            compile=compile,
+        model = MATModelConfig(n_embd=16)
+        env = make_env(env_cfg, model, num_envs=8, device="cpu", seed=0, compile=compile)
+        loss = make_loss(
+            algo, model, obs_dim=env.base_env.obs_dim, n_agents=3, device="cpu", compile=compile
         )
+        actor = loss.actor_network
         if data is None:
             with torch.no_grad():
                 data = env.rollout(10, actor, break_when_any_done=False)
@@ -117,9 +115,8 @@ def test_compile_flag_builds_a_pipeline_that_trains_like_the_eager_one():
             assert torch.allclose(
                 again["next", "agents", "reward"], data["next", "agents", "reward"], atol=1e-5
             )
-        loss = make_loss(algo, actor, critic)
-        optimizer = torch.optim.Adam(actor.transformer.parameters(), lr=algo.lr)
-        gradient = make_gradient(loss, optimizer, algo, torch.device("cpu"))
+        optimizer = torch.optim.Adam(loss.parameters(), lr=algo.lr)
+        gradient = make_gradient(loss, algo, torch.device("cpu"))
         ppo_update(data.clone(), loss, gradient, optimizer, make_buffer(80, 1, "cpu"), algo)
         weights.append([p.detach().clone() for p in actor.transformer.parameters()])
     moved = [(a - b).abs().max() for a, b in zip(weights[0], weights[1], strict=True)]

@@ -36,11 +36,13 @@ def test_iqm_and_ci_match_rliable_on_a_hand_made_score_matrix():
 
 @pytest.mark.slow
 def test_report_of_a_multirun_has_one_row_per_algorithm_with_ci_and_curves(tmp_path):
+    """A 2 x 2 multirun (MAT and MAPPO, two seeds each) gives one row per algorithm."""
     sweep = tmp_path / "sweep"
     run(
         "uav_marl.train",
         "-m",
         "experiment=smoke",
+        "algo=mat,mappo",
         "experiment.progress=false",
         "experiment.gif=false",
         "experiment.eval_every=1",
@@ -48,17 +50,19 @@ def test_report_of_a_multirun_has_one_row_per_algorithm_with_ci_and_curves(tmp_p
         f"hydra.sweep.dir={sweep}",
     )
     proc = run("uav_marl.report", str(sweep), "--reps", "500")
-    assert "| mat |" in proc.stdout and "stay (scripted)" in proc.stdout
+    assert "| mat |" in proc.stdout and "| mappo |" in proc.stdout
+    assert "stay (scripted)" in proc.stdout
     with open(sweep / "report.csv") as f:
         rows = list(csv.DictReader(f))
-    (mat,) = [r for r in rows if r["algorithm"] == "mat"]
-    assert mat["runs"] == "2"
-    low, iqm, high = (float(mat[k]) for k in ("return_ci_low", "return_iqm", "return_ci_high"))
-    assert low <= iqm <= high and float(mat["return_ci_width"]) == pytest.approx(high - low)
-    assert {r["algorithm"] for r in rows} == {"mat", "stay (scripted)", "relay (scripted)"}
+    for name in ("mat", "mappo"):
+        (row,) = [r for r in rows if r["algorithm"] == name]
+        assert row["runs"] == "2"
+        low, iqm, high = (float(row[k]) for k in ("return_ci_low", "return_iqm", "return_ci_high"))
+        assert low <= iqm <= high and float(row["return_ci_width"]) == pytest.approx(high - low)
+    assert {r["algorithm"] for r in rows} == {"mat", "mappo", "stay (scripted)", "relay (scripted)"}
     assert_image(sweep / "report.png", "PNG")
     # The learning curve came from the greedy evaluations of every iteration.
-    curve = sweep / "0_experiment.eval_every=1,experiment.seed=0,experiment=smoke" / "logs"
+    curve = sweep / "0_algo=mat,experiment.eval_every=1,experiment.seed=0,experiment=smoke" / "logs"
     steps = (curve / "scalars" / "eval" / "team_return_mean.csv").read_text().split()
     assert [s.split(",")[0] for s in steps] == ["1", "2", "3", "3"]  # + the final evaluation
 

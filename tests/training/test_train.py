@@ -12,7 +12,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 from PIL import Image
 
-from uav_marl.builders import make_policy
+from uav_marl.builders import make_loss
 from uav_marl.checkpoint import load_checkpoint
 from uav_marl.config import CONF_DIR, Config
 from uav_marl.evaluate import load_policy, run_episodes
@@ -72,7 +72,7 @@ def test_smoke_run_leaves_logs_checkpoint_and_figures(smoke_run):
         assert len(read_scalar(smoke_run, name)[0]) == 3, name
     checkpoint = load_checkpoint(smoke_run)
     assert checkpoint["iteration"] == 3
-    assert set(checkpoint) >= {"transformer", "optimizer", "value_norm", "rng", "config"}
+    assert set(checkpoint) >= {"loss", "optimizer", "rng", "config", "obs_dim"}
     for fig in (
         "fig4_episode_reward.png",
         "fig5_individual_rewards.png",
@@ -108,10 +108,7 @@ def test_resume_continues_the_iteration_count(smoke_run, tmp_path):
     assert after["iteration"] == 5
     steps, _ = read_scalar(smoke_run, "train/episode_reward_mean")
     assert steps.tolist() == [1, 2, 3, 4, 5]
-    assert any(
-        not torch.equal(before["transformer"][k], after["transformer"][k])
-        for k in after["transformer"]
-    )
+    assert any(not torch.equal(before["loss"][k], after["loss"][k]) for k in after["loss"])
     assert after["optimizer"]["state"][0]["step"] > before["optimizer"]["state"][0]["step"]
 
 
@@ -256,9 +253,9 @@ def test_training_beats_the_untrained_policy_on_the_same_seeds(tmp_path):
     )
     trained = train(cfg, tmp_path)
     torch.manual_seed(cfg.experiment.seed)  # the same initial weights as the run
-    untrained_actor, _ = make_policy(
-        cfg.model, obs_dim=4 + 3 + 4 + 2, n_agents=2, value_norm=True, device=torch.device("cpu")
-    )
+    untrained_actor = make_loss(
+        cfg.algo, cfg.model, obs_dim=4 + 3 + 4 + 2, n_agents=2, device=torch.device("cpu")
+    ).actor_network
     untrained, _ = run_episodes(
         untrained_actor, cfg, episodes=32, seed=cfg.experiment.eval_seed, device=torch.device("cpu")
     )

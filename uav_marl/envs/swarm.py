@@ -8,7 +8,6 @@ or UAVs. Conventions are those of ``DESIGN.md``.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 
 import torch
@@ -16,6 +15,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, OneHot, Unbounded
 from torchrl.envs import EnvBase
 
+from uav_marl.checks import check_range
 from uav_marl.envs.dynamics import (
     ACTION_DIRECTIONS,
     N_ACTIONS,
@@ -25,36 +25,6 @@ from uav_marl.envs.dynamics import (
 )
 from uav_marl.envs.rewards import REWARD_TERMS, reward_terms
 from uav_marl.envs.transition import transition
-
-
-def _finite_number(name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{name} must be a real number, got {value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return float(value)
-
-
-def _positive(name: str, value) -> float:
-    value = _finite_number(name, value)
-    if value <= 0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-    return value
-
-
-def _non_negative(name: str, value) -> float:
-    value = _finite_number(name, value)
-    if value < 0:
-        raise ValueError(f"{name} must be >= 0, got {value!r}")
-    return value
-
-
-def _count(name: str, value, minimum: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    if value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return value
 
 
 class UavSwarmEnv(EnvBase):
@@ -120,9 +90,8 @@ class UavSwarmEnv(EnvBase):
             step on GPU; compiled, no sync, and a bad action raises a ``RuntimeError`` (from
             the graph) instead of a ``ValueError``.
         compile: (TorchRL's ``EnvBase`` keyword, taken by its metaclass) ``True`` or a dict
-            of ``torch.compile`` arguments compiles ``step_and_maybe_reset``; about 2x the
-            env-steps/s at 4096 envs on a CPU, after a few seconds of compilation
-            (``benchmarks/env_throughput.py --compile``).
+            of ``torch.compile`` arguments compiles ``step_and_maybe_reset`` (timings:
+            ``benchmarks/README.md``, ``benchmarks/env_throughput.py --compile``).
         device: torch device of every tensor (default CPU).
         seed: seed of the env's own generator (None draws one).
     """
@@ -153,27 +122,25 @@ class UavSwarmEnv(EnvBase):
         device: torch.device | str | None = None,
         seed: int | None = None,
     ):
-        self.num_envs = _count("num_envs", num_envs)
-        self.n_uavs = _count("n_uavs", n_uavs)
-        self.n_landmarks = _count("n_landmarks", n_landmarks)
-        self.l_wave = _positive("l_wave", l_wave)
-        self.limit = _positive("limit", limit)
-        self.accel = _positive("accel", accel)
-        self.velocity_decay = _finite_number("velocity_decay", velocity_decay)
-        if not 0.0 < self.velocity_decay <= 1.0:
-            raise ValueError(f"velocity_decay must be in (0, 1], got {velocity_decay!r}")
-        self.dt = _positive("dt", dt)
-        self.max_steps = _count("max_steps", max_steps)
-        self.bs_radius = _non_negative("bs_radius", bs_radius)
-        self.visit_radius = _non_negative("visit_radius", visit_radius)
+        self.num_envs = check_range("num_envs", num_envs, 1, integer=True)
+        self.n_uavs = check_range("n_uavs", n_uavs, 1, integer=True)
+        self.n_landmarks = check_range("n_landmarks", n_landmarks, 1, integer=True)
+        self.l_wave = check_range("l_wave", l_wave, 0, low_open=True)
+        self.limit = check_range("limit", limit, 0, low_open=True)
+        self.accel = check_range("accel", accel, 0, low_open=True)
+        self.velocity_decay = check_range("velocity_decay", velocity_decay, 0, 1, low_open=True)
+        self.dt = check_range("dt", dt, 0, low_open=True)
+        self.max_steps = check_range("max_steps", max_steps, 1, integer=True)
+        self.bs_radius = check_range("bs_radius", bs_radius, 0)
+        self.visit_radius = check_range("visit_radius", visit_radius, 0)
         n = self.n_uavs
         self.weights = {
-            "landmark": _finite_number("w_landmark", w_landmark),
-            "separation": _finite_number("w_separation", w_separation),
+            "landmark": check_range("w_landmark", w_landmark),
+            "separation": check_range("w_separation", w_separation),
             "connectivity": self.limit * (n + 1) / 2
             if w_connectivity is None
-            else _finite_number("w_connectivity", w_connectivity),
-            "base": self.l_wave if w_base is None else _finite_number("w_base", w_base),
+            else check_range("w_connectivity", w_connectivity),
+            "base": self.l_wave if w_base is None else check_range("w_base", w_base),
         }
         self.shared_reward = bool(shared_reward)
         self.agent_id = bool(agent_id)

@@ -1,7 +1,14 @@
-"""Policy and value networks: MAT and its TensorDict wrappers (no env code)."""
+"""Policy and value networks: MAT and its TensorDict wrappers, a value head (no env code)."""
 
 from uav_marl.modules.agent_order import RandomAgentOrder
 from uav_marl.modules.mat_actor import MATActor, MATCritic
 from uav_marl.modules.transformer import MultiAgentTransformer
+from uav_marl.modules.value_head import DenormalisedValue
 
-__all__ = ["MATActor", "MATCritic", "MultiAgentTransformer", "RandomAgentOrder"]
+__all__ = [
+    "DenormalisedValue",
+    "MATActor",
+    "MATCritic",
+    "MultiAgentTransformer",
+    "RandomAgentOrder",
+]

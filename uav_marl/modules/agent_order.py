@@ -15,6 +15,8 @@ from tensordict.utils import NestedKey
 from torchrl.data import Bounded, Composite
 from torchrl.envs.transforms import Transform
 
+from uav_marl.checks import check_range
+
 
 class RandomAgentOrder(Transform):
     """Write a fresh random agent permutation at each reset under ``order_key``.
@@ -33,9 +35,7 @@ class RandomAgentOrder(Transform):
         seed: int | None = None,
     ):
         super().__init__(in_keys=[], out_keys=[order_key])
-        if isinstance(n_agents, bool) or not isinstance(n_agents, int) or n_agents < 1:
-            raise ValueError(f"n_agents must be an integer >= 1, got {n_agents!r}")
-        self.n_agents = n_agents
+        self.n_agents = check_range("n_agents", n_agents, 1, integer=True)
         self.order_key = order_key
         self._seed = seed
         self._rng: torch.Generator | None = None
@@ -46,6 +46,15 @@ class RandomAgentOrder(Transform):
             seed = self._seed if self._seed is not None else int(torch.randint(0, 2**62, ()))
             self._rng.manual_seed(seed)
         return self._rng
+
+    def get_rng_state(self) -> torch.Tensor | None:
+        """The state of the transform's own generator (None before its first draw): what a
+        checkpoint saves so that a resumed run draws the orders the run would have drawn."""
+        return None if self._rng is None else self._rng.get_state()
+
+    def set_rng_state(self, state: torch.Tensor, device: torch.device | str = "cpu") -> None:
+        """Restore a state from :meth:`get_rng_state` (the generator lives on ``device``)."""
+        self._generator(torch.device(device)).set_state(state)
 
     def _draw(self, batch: torch.Size, device: torch.device) -> torch.Tensor:
         noise = torch.rand(*batch, self.n_agents, generator=self._generator(device), device=device)

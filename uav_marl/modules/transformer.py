@@ -31,6 +31,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from uav_marl.checks import check_range
+
 _GELU_GAIN = math.sqrt(2.0)
 _OUT_GAIN = 0.01
 
@@ -173,8 +175,7 @@ class MultiAgentTransformer(nn.Module):
             ("n_head", n_head),
             ("n_block", n_block),
         ):
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+            check_range(name, value, 1, integer=True)
         self.obs_dim, self.n_actions, self.n_agents = obs_dim, n_actions, n_agents
         self.n_embd, self.n_head = n_embd, n_head
         # Encoder.

@@ -1,4 +1,5 @@
-"""Training objectives built on the modules: the MAT PPO loss and its chunked gradient."""
+"""Training objectives built on the modules: MAT's PPO loss, TorchRL's MAPPO / IPPO losses on
+the same update schedule, and the chunked gradient."""
 
 from uav_marl.objectives.chunked_gradient import (
     ChunkedGradient,
@@ -6,5 +7,13 @@ from uav_marl.objectives.chunked_gradient import (
     default_workers,
 )
 from uav_marl.objectives.mat_ppo import MATPPOLoss
+from uav_marl.objectives.multiagent_ppo import PerIterationIPPOLoss, PerIterationMAPPOLoss
 
-__all__ = ["ChunkedGradient", "MATPPOLoss", "default_chunk_frames", "default_workers"]
+__all__ = [
+    "ChunkedGradient",
+    "MATPPOLoss",
+    "PerIterationIPPOLoss",
+    "PerIterationMAPPOLoss",
+    "default_chunk_frames",
+    "default_workers",
+]

@@ -8,8 +8,8 @@ same step with a bounded peak memory and activations that stay in the CPU caches
 On a CPU the chunks can also be differentiated *concurrently*: ``workers`` threads each
 take whole chunks and run them with one intra-op torch thread. Small ``[rows, 64] x [64,
 64]`` GEMMs, LayerNorms and GELUs split poorly over cores inside one op, but independent
-chunks keep every core busy (on a 2-core CPU an epoch of 25,600 frames runs 1.1-1.5x faster
-than with torch's two intra-op threads per op; ``benchmarks/policy_throughput.py``). Torch
+chunks keep every core busy (``benchmarks/policy_throughput.py`` measures the two against
+each other; figures in ``benchmarks/README.md``). Torch
 releases the GIL inside its ops and its CPU autograd engine runs on the calling thread,
 so plain Python threads suffice.
 
@@ -37,14 +37,16 @@ from torchrl.envs.utils import set_exploration_type
 from torchrl.modules import set_recurrent_mode
 from torchrl.objectives import LossModule
 
+from uav_marl.checks import check_range
+
 CPU_CHUNK_FRAMES = 1600
 
 
 def default_chunk_frames(device: torch.device | str) -> int:
     """Frames per chunk for :class:`ChunkedGradient` on ``device``: ``CPU_CHUNK_FRAMES`` on a
-    CPU (on a 2-core CPU 1600 beat 3200 by ~8% at a quarter less peak memory, and 800 and 400
-    were 3-5% and 10-18% slower), 0 (the whole batch in one pass) on an accelerator, where
-    chunks would only multiply the kernel launches of a small model."""
+    CPU (the fastest of the sizes measured, ``benchmarks/README.md``), 0 (the whole batch in
+    one pass) on an accelerator, where chunks would only multiply the kernel launches of a
+    small model."""
     return CPU_CHUNK_FRAMES if torch.device(device).type == "cpu" else 0
 
 
@@ -82,9 +84,8 @@ class ChunkedGradient:
         chunk_frames: int = 0,
         workers: int = 1,
     ):
-        for name, value, minimum in (("chunk_frames", chunk_frames, 0), ("workers", workers, 1)):
-            if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-                raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+        check_range("chunk_frames", chunk_frames, 0, integer=True)
+        check_range("workers", workers, 1, integer=True)
         if not loss_keys:
             raise ValueError("loss_keys must name at least one loss term")
         self.loss = loss
@@ -107,7 +108,7 @@ class ChunkedGradient:
         out = self.loss(chunk)
         total = sum(out.get(key) for key in self.loss_keys) * share
         grads = torch.autograd.grad(total, self.params, allow_unused=True, materialize_grads=True)
-        stats = {k: out.get(k).detach().float() * share for k in self.stat_keys if k in out}
+        stats = {k: out.get(k).detach().float().mean() * share for k in self.stat_keys if k in out}
         return grads, stats
 
     def _global_modes(self) -> contextlib.ExitStack:

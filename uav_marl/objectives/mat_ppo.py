@@ -33,6 +33,7 @@ from torchrl.modules import PopArtValueNorm
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value.functional import vec_generalized_advantage_estimate
 
+from uav_marl.checks import check_range
 from uav_marl.modules.mat_actor import MATActor, MATCritic
 
 _ENCODER_VALUE = "_mat_encoder_value"
@@ -80,18 +81,11 @@ class MATPPOLoss(ClipPPOLoss):
         terminated_key: NestedKey = "terminated",
         old_value_key: NestedKey = OLD_VALUE_KEY,
     ):
-        for name, value, low, high in (
-            ("clip_epsilon", clip_epsilon, 0.0, 1.0),
-            ("gamma", gamma, 0.0, 1.0),
-            ("lmbda", lmbda, 0.0, 1.0),
-        ):
-            if not low < value <= high:
-                raise ValueError(f"{name} must be in ({low}, {high}], got {value!r}")
-        for name, value in (("entropy_coeff", entropy_coeff), ("critic_coeff", critic_coeff)):
-            if not value >= 0:
-                raise ValueError(f"{name} must be >= 0, got {value!r}")
-        if not huber_delta > 0:
-            raise ValueError(f"huber_delta must be > 0, got {huber_delta!r}")
+        for name, value in (("clip_epsilon", clip_epsilon), ("gamma", gamma), ("lmbda", lmbda)):
+            check_range(name, value, 0, 1, low_open=True)
+        check_range("entropy_coeff", entropy_coeff, 0)
+        check_range("critic_coeff", critic_coeff, 0)
+        check_range("huber_delta", huber_delta, 0, low_open=True)
         super().__init__(
             actor,
             critic,

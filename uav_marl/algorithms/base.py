@@ -1,0 +1,88 @@
+"""What every algorithm's config has, and what the training loop asks of what it builds.
+
+An algorithm is a config dataclass (a subclass of :class:`AlgorithmConfig`, registered in
+``uav_marl.algorithms.ALGORITHMS`` and in Hydra's ConfigStore as ``<name>_schema``) whose
+:meth:`~AlgorithmConfig.make_loss` builds a TorchRL ``LossModule``. The loss holds the
+policy (``loss.actor_network``, the collector's policy: it acts on the env's TensorDicts,
+greedily under TorchRL's deterministic exploration type) and the critic, and has the three
+members the loop calls on every algorithm:
+
+- ``compute_advantage(data, normalize)``: GAE on the rollout ``[num_envs, steps]``, writing
+  ``advantage`` and ``value_target`` ``[..., n, 1]``;
+- ``update_value_norm(data)``: feed the iteration's returns to the value normaliser, once;
+- ``training_keys``: the rollout entries the loss reads (what the minibatch buffer keeps).
+
+The loop optimises ``loss.parameters()`` and checkpoints ``loss.state_dict()``, so every
+algorithm is trained, saved and resumed the same way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar, Optional
+
+import torch
+from torchrl.objectives import LossModule
+
+
+@dataclass
+class AlgorithmConfig:
+    """Keys every algorithm has. The update schedule (gamma, lambda, epochs, minibatches,
+    value normalisation and its decay, advantage standardisation, optimiser, gradient clip)
+    takes MAT's values for every algorithm, so a comparison changes only the algorithm;
+    ``clip_epsilon``, ``lr`` and ``entropy_coeff`` are each algorithm's own (its YAML says
+    where they come from)."""
+
+    name: str = "mat"
+    clip_epsilon: float = 0.05
+    entropy_coeff: float = 0.01
+    critic_coeff: float = 1.0
+    gamma: float = 0.99
+    lmbda: float = 0.95
+    value_norm: bool = True
+    # Decay of the value normaliser's running mean / mean-square per update (one per
+    # iteration): a time constant of 1 / (1 - beta) = 10 iterations tracks a return that
+    # changes as the policy learns (MAT's authors' 0.99999 averages over the whole run).
+    value_norm_beta: float = 0.9
+    normalize_advantage: bool = True
+    lr: float = 7e-4
+    adam_eps: float = 1e-5
+    max_grad_norm: float = 10.0
+    epochs: int = 10
+    minibatches: int = 1
+    # Speed only, same update: each minibatch's gradient summed over chunks of at most
+    # chunk_frames frames (0: one pass; None: the device's default, see
+    # uav_marl.objectives.default_chunk_frames), on gradient_workers threads (0: one per
+    # torch CPU thread; 1 on a GPU).
+    chunk_frames: Optional[int] = None
+    gradient_workers: int = 0
+
+    # The model config class this algorithm builds (its YAML picks it by default).
+    model_type: ClassVar[type] = object
+    # Keys of this config and of its model whose change makes a checkpoint's network unfit.
+    network_keys: ClassVar[tuple[str, ...]] = ("value_norm",)
+
+    def make_loss(
+        self,
+        model,
+        *,
+        obs_dim: int,
+        n_agents: int,
+        n_actions: int,
+        device: torch.device,
+        compile: bool = False,
+    ) -> LossModule:
+        """The loss module (holding the policy and the critic) for observations
+        ``[*B, n_agents, obs_dim]`` and ``n_actions`` discrete actions per agent.
+
+        ``model`` is an instance of :attr:`model_type`; ``compile`` asks the algorithm to
+        ``torch.compile`` what it can (``compile=true`` of ``uav-marl-train``)."""
+        raise NotImplementedError
+
+    def check_model(self, model) -> None:
+        if not isinstance(model, self.model_type):
+            wanted = getattr(self.model_type, "name", self.model_type.__name__)
+            raise ValueError(
+                f"algo={self.name} builds model={wanted}, got model="
+                f"{getattr(model, 'name', type(model).__name__)}: drop the model= override"
+            )

@@ -1,0 +1,82 @@
+"""MAT: the Multi-Agent Transformer (Wen et al., 2022) trained with PPO, the paper's method.
+
+One transformer encodes every UAV's observation (its values are the critic) and decodes the
+actions agent after agent; :class:`~uav_marl.objectives.MATPPOLoss` is TorchRL's clipped PPO
+with per-agent ratios, a clipped Huber value loss and value normalisation. Defaults: the
+authors' MPE settings (``notes/mat-reference.md``; ``conf/algo/mat.yaml``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import torch
+from torchrl.modules import PopArtValueNorm
+
+from uav_marl.algorithms.base import AlgorithmConfig
+from uav_marl.algorithms.models import MATModelConfig
+from uav_marl.checks import check_range
+from uav_marl.modules import MATActor, MATCritic, MultiAgentTransformer
+from uav_marl.objectives import MATPPOLoss
+
+ORDER_KEY = "agent_order"  # the env's per-episode decoding order (model.random_order)
+
+
+@dataclass
+class MATConfig(AlgorithmConfig):
+    """``MATPPOLoss`` arguments plus the shared update schedule (``algo=mat``)."""
+
+    name: str = "mat"
+    clip_epsilon: float = 0.05
+    entropy_coeff: float = 0.01
+    lr: float = 7e-4
+    huber_delta: float = 10.0
+    clip_value_loss: bool = True
+
+    model_type: ClassVar[type] = MATModelConfig
+    network_keys: ClassVar[tuple[str, ...]] = (
+        "value_norm",
+        "model.n_embd",
+        "model.n_head",
+        "model.n_block",
+        "model.random_order",
+    )
+
+    def make_loss(self, model, *, obs_dim, n_agents, n_actions, device, compile=False):
+        """MAT actor and critic sharing one transformer (and the value normaliser) in a
+        :class:`MATPPOLoss`. ``compile`` compiles the transformer's ``forward``, the
+        teacher-forced pass of every PPO step (sampling and the critic stay eager)."""
+        self.check_model(model)
+        transformer = MultiAgentTransformer(
+            obs_dim,
+            n_actions,
+            n_agents,
+            n_embd=model.n_embd,
+            n_head=model.n_head,
+            n_block=model.n_block,
+        ).to(device)
+        if compile:
+            transformer.compile()  # parameters and state_dict keys stay those of the module
+        norm = make_value_norm(self, device)
+        actor = MATActor(transformer, order_key=ORDER_KEY if model.random_order else None)
+        return MATPPOLoss(
+            actor,
+            MATCritic(transformer, value_norm=norm),
+            clip_epsilon=self.clip_epsilon,
+            entropy_coeff=self.entropy_coeff,
+            critic_coeff=self.critic_coeff,
+            huber_delta=self.huber_delta,
+            clip_value_loss=self.clip_value_loss,
+            gamma=self.gamma,
+            lmbda=self.lmbda,
+        )
+
+
+def make_value_norm(algo: AlgorithmConfig, device: torch.device) -> PopArtValueNorm | None:
+    """TorchRL's ``PopArtValueNorm`` with ``algo.value_norm_beta`` (None without
+    ``algo.value_norm``)."""
+    check_range("algo.value_norm_beta", algo.value_norm_beta, 0, 1, low_open=True, high_open=True)
+    if not algo.value_norm:
+        return None
+    return PopArtValueNorm(shape=1, beta=algo.value_norm_beta, device=device)

@@ -1,0 +1,37 @@
+"""Schemas of the networks the algorithms build (the ``model`` config group).
+
+An algorithm's YAML names the model it builds by default (``conf/algo/mat.yaml``:
+``/model: mat``), so ``algo=mappo`` alone picks the MLP; ``model.<key>=...`` changes its
+sizes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass
+class MATModelConfig:
+    """``MultiAgentTransformer`` sizes and the decoding order (``model=mat``)."""
+
+    name: str = "mat"
+    n_embd: int = 64
+    n_head: int = 1
+    n_block: int = 1
+    random_order: bool = False  # a fresh random decoding order per episode
+
+
+@dataclass
+class MLPModelConfig:
+    """``torchrl.modules.MultiAgentMLP`` sizes for the actor and the critic (``model=mlp``);
+    parameters are shared across UAVs (they are alike; each sees its index in its
+    observation with ``env.agent_id``)."""
+
+    name: str = "mlp"
+    num_cells: int = 64
+    depth: int = 2
+    activation: str = "relu"  # relu | tanh
+
+
+MODELS = {"mat": MATModelConfig, "mlp": MLPModelConfig}
+ACTIVATIONS = ("relu", "tanh")
