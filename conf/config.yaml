@@ -35,6 +35,7 @@ hydra:
           - experiment.device
           - algo.gradient_workers
           - experiment.objective  # its values hold a '/'
+          - resume  # resume=auto finds a run by the other overrides
   callbacks:  # <sweep dir>/sweep_summary.md when a multirun ends (uav_marl/sweep_summary.py)
     sweep_summary:
       _target_: uav_marl.sweep_summary.SweepSummary

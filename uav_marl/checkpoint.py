@@ -21,7 +21,9 @@ Format history:
 - **3**: one loop for every algorithm: ``loss`` (the loss module's ``state_dict``: policy,
   critic, value normaliser) replaces ``transformer`` and ``value_norm``; ``config`` has
   ``algo.name`` ``mat`` (was ``ppo``) and the model's ``name``; ``rng`` may hold
-  ``agent_order`` (the random decoding order's generator).
+  ``agent_order`` (the random decoding order's generator); ``carried`` (the env's swarms and
+  the collector's next TensorDict: exact resume) is there for checkpoints written by
+  training, absent in upgraded ones (a resume then starts fresh episodes).
 """
 
 from __future__ import annotations
@@ -149,13 +151,15 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") 
     return upgrade_checkpoint(checkpoint, source=f"checkpoint {str(file)!r}")
 
 
-def check_resumable(cfg: Config, checkpoint: dict[str, Any]) -> None:
+def check_resumable(cfg: Config, checkpoint: dict[str, Any], source: str = "checkpoint") -> None:
     """A checkpoint's networks only fit the same algorithm, swarm, observation and model sizes
-    (its algorithm's ``network_keys``): a ``ValueError`` lists every key that differs."""
+    (its algorithm's ``network_keys``): a ``ValueError`` naming ``source`` lists every key that
+    differs."""
     saved = OmegaConf.to_container(structured_config(checkpoint["config"]))
     if saved["algo"]["name"] != cfg.algo.name:
         raise ValueError(
-            f"cannot resume a run of algo={saved['algo']['name']} with algo={cfg.algo.name}"
+            f"cannot resume {source}, a run of algo={saved['algo']['name']}, with "
+            f"algo={cfg.algo.name}"
         )
     now = OmegaConf.to_container(OmegaConf.structured(cfg))
     keys = [f"env.{k}" for k in ("n_uavs", "n_landmarks", "agent_id", "normalize_observations")]
@@ -172,7 +176,7 @@ def check_resumable(cfg: Config, checkpoint: dict[str, Any]) -> None:
         if lookup(saved, key) != lookup(now, key)
     ]
     if changed:
-        raise ValueError("cannot resume with a different network: " + "; ".join(changed))
+        raise ValueError(f"cannot resume {source} with a different network: " + "; ".join(changed))
 
 
 def run_dir_of(checkpoint_file: Path) -> Path:
@@ -185,20 +189,26 @@ class TrainingState:
     """Everything a continuation of a run reads, as one object.
 
     ``state_dict()`` holds the loss module's state (policy, critic, value normaliser: every
-    algorithm alike), the optimiser's, the iteration, the config, the observation width and
-    the random generators (torch's, the env's, the random decoding order's when the env has
-    one); ``load_state_dict()`` puts them back.
+    algorithm alike), the optimiser's, the iteration, the config, the observation width, the
+    random generators (torch's, the env's, the random decoding order's when the env has one)
+    and, with a ``collector``, the carried state: the env's swarms between two steps and the
+    TensorDict the collector steps next (even when episodes end on an iteration boundary, the
+    next episode's landmarks are already drawn there). ``load_state_dict()`` puts them back, so
+    a run resumed from iteration k draws from iteration k + 1 on what the uninterrupted run
+    draws (bit for bit on a CPU).
 
     Args:
         loss: the algorithm's loss module.
         optimizer: over ``loss.parameters()``.
         env: the training env (``TransformedEnv`` over ``UavSwarmEnv``).
         cfg: the run's config (saved, and checked against on resume).
+        collector: the training collector (its next TensorDict is saved), or None.
         iteration: iterations done.
     """
 
-    def __init__(self, loss, optimizer, env, cfg: Config, iteration: int = 0):
+    def __init__(self, loss, optimizer, env, cfg: Config, collector=None, iteration: int = 0):
         self.loss, self.optimizer, self.env, self.cfg = loss, optimizer, env, cfg
+        self.collector = collector
         self.iteration = iteration
 
     def _agent_order(self) -> RandomAgentOrder | None:
@@ -212,7 +222,7 @@ class TrainingState:
             rng["agent_order"] = order.get_rng_state()
         if torch.cuda.is_available():
             rng["cuda"] = torch.cuda.get_rng_state_all()
-        return {
+        state = {
             "format_version": FORMAT_VERSION,
             "iteration": self.iteration,
             "loss": self.loss.state_dict(),
@@ -221,19 +231,67 @@ class TrainingState:
             "config": OmegaConf.to_container(OmegaConf.structured(self.cfg)),
             "obs_dim": self.env.base_env.obs_dim,
         }
+        # TorchRL's Collector keeps the TensorDict it steps next in _carrier (no public
+        # accessor in 0.14.1; gone once the collector is shut down).
+        carrier = getattr(self.collector, "_carrier", None)
+        if carrier is not None:
+            state["carried"] = {"env": self.env.base_env.carried_state(), "next": carrier.clone()}
+        return state
 
     def load_state_dict(self, state: dict[str, Any], source: str = "checkpoint") -> None:
+        """Restore a :meth:`state_dict`; call it after the collector is built (building it
+        resets the env, which draws from the generators restored here)."""
         load_loss_state(self.loss, state["loss"], source)
+        # The moments come from the checkpoint, the hyperparameters (lr, eps) from this run's
+        # config: a run resumed with another algo.lr uses it.
+        settings = [
+            {k: v for k, v in g.items() if k != "params"} for g in self.optimizer.param_groups
+        ]
         self.optimizer.load_state_dict(state["optimizer"])
+        for group, own in zip(self.optimizer.param_groups, settings, strict=True):
+            group.update(own)
+        carried = state.get("carried")
+        if carried is not None and getattr(self.collector, "_carrier", None) is not None:
+            self.env.base_env.load_carried_state(carried["env"])
+            self.collector._carrier.update(carried["next"])
         rng = state["rng"]
-        torch.set_rng_state(rng["torch"])
         self.env.base_env.rng.set_state(rng["env"])
         order = self._agent_order()
         if order is not None and "agent_order" in rng:
             order.set_rng_state(rng["agent_order"], self.env.device)
         if "cuda" in rng and torch.cuda.is_available():
             torch.cuda.set_rng_state_all(rng["cuda"])
+        torch.set_rng_state(rng["torch"])
         self.iteration = state["iteration"]
 
     def save(self, path: str | Path) -> Path:
         return save_checkpoint(path, self.state_dict())
+
+
+def find_unfinished_run(root: Path, experiment_name: str, override_dirname: str) -> Path | None:
+    """``resume=auto``: the checkpoint of the newest unfinished run under ``root`` (its
+    iteration below its configured ``experiment.iterations``) with the same experiment name
+    and the same overrides (Hydra's ``override_dirname``, which leaves out ``resume`` and the
+    speed and output keys; multirun jobs match by it too); None if there is none."""
+    import yaml
+
+    found = []
+    for hydra_yaml in Path(root).glob("**/.hydra/hydra.yaml"):
+        run_dir = hydra_yaml.parent.parent
+        file = run_dir / "checkpoints" / CHECKPOINT_NAME
+        config_yaml = hydra_yaml.parent / "config.yaml"
+        if not file.is_file() or not config_yaml.is_file():
+            continue
+        try:
+            job = yaml.safe_load(hydra_yaml.read_text())["hydra"]["job"]
+            config = yaml.safe_load(config_yaml.read_text())
+            iteration = torch.load(file, map_location="cpu", weights_only=False)["iteration"]
+        except Exception:  # a half-written or foreign run: not one to continue
+            continue
+        same = (
+            config["experiment"]["name"] == experiment_name
+            and job.get("override_dirname", "") == override_dirname
+        )
+        if same and iteration < config["experiment"]["iterations"]:
+            found.append((file.stat().st_mtime, file))
+    return max(found)[1] if found else None

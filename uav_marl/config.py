@@ -105,7 +105,9 @@ class Config:
     collector: CollectorConfig = field(default_factory=CollectorConfig)
     logger: LoggerConfig = field(default_factory=LoggerConfig)
     experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
-    resume: Optional[str] = None  # a checkpoint file or a run directory
+    # A checkpoint file, a run directory, or "auto": the newest unfinished run with the same
+    # experiment name and overrides (uav_marl.train.auto_resume).
+    resume: Optional[str] = None
     compile: bool = False  # torch.compile the env step and MAT's teacher-forced pass
 
     def __post_init__(self):

@@ -19,9 +19,15 @@ the figures. Everything lands in the Hydra run directory:
 
 from __future__ import annotations
 
+import atexit
+import hashlib
 import importlib.util
 import logging
 import os
+import shutil
+import signal
+import sys
+import threading
 import time
 import warnings
 from pathlib import Path
@@ -33,7 +39,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, SamplerWithoutReplacement, TensorDictReplayBuffer
-from torchrl.record.loggers import get_logger
+from torchrl.record.loggers import TensorboardLogger, get_logger
 from tqdm.auto import tqdm
 
 from uav_marl.algorithms import AlgorithmConfig
@@ -42,6 +48,7 @@ from uav_marl.checkpoint import (
     CHECKPOINT_NAME,
     TrainingState,
     check_resumable,
+    find_unfinished_run,
     load_checkpoint,
     resolve_checkpoint,
     run_dir_of,
@@ -116,9 +123,18 @@ def validate(cfg: Config) -> None:
         )
 
 
-def make_loggers(cfg: Config, run_dir: Path) -> list:
+def make_loggers(cfg: Config, run_dir: Path, resumed_at: int | None = None) -> list:
     """TorchRL loggers writing under ``run_dir/logs``: always CSV (the figures read it), plus
-    TensorBoard or Weights & Biases when ``logger.backend`` asks for one."""
+    TensorBoard or Weights & Biases when ``logger.backend`` asks for one.
+
+    ``resumed_at``: the checkpoint's iteration when the run resumes. Whatever a killed process
+    logged after it is dropped, so every iteration appears once: CSV rows with a later step
+    are deleted (:func:`drop_rows_after`), TensorBoard purges its later events
+    (``purge_step``), and W&B continues the same run (its id derives from the run directory).
+    """
+    if resumed_at is not None:
+        for csv_file in (run_dir / "logs").rglob("*.csv"):
+            drop_rows_after(csv_file, resumed_at)
     loggers = [get_logger("csv", logger_name=str(run_dir), experiment_name="logs")]
     backend = cfg.logger.backend
     if backend == "csv":
@@ -128,14 +144,48 @@ def make_loggers(cfg: Config, run_dir: Path) -> list:
             f"logger.backend={backend} needs the {backend} package: "
             f"pip install 'uav-marl[{backend}]'"
         )
-    kwargs = {}
-    if backend == "wandb":
-        offline = cfg.logger.wandb_mode != "online"
-        kwargs = {"wandb_kwargs": {"project": cfg.logger.project, "offline": offline}}
+    if backend == "tensorboard":
+        purge = None if resumed_at is None else resumed_at + 1
+        loggers.append(PurgingTensorboardLogger("tensorboard", str(run_dir / "logs"), purge))
+        return loggers
+    run_id = "uav-marl-" + hashlib.sha1(str(run_dir.resolve()).encode()).hexdigest()[:16]
+    offline = cfg.logger.wandb_mode != "online"
+    kwargs = {"project": cfg.logger.project, "offline": offline, "id": run_id}
     loggers.append(
-        get_logger(backend, logger_name=str(run_dir / "logs"), experiment_name=backend, **kwargs)
+        get_logger(
+            "wandb", logger_name=str(run_dir / "logs"), experiment_name="wandb", wandb_kwargs=kwargs
+        )
     )
     return loggers
+
+
+def drop_rows_after(csv_file: Path, iteration: int) -> None:
+    """Keep the ``step,value`` rows of a TorchRL CSV log up to ``iteration`` (and no line cut
+    short by a kill), rewritten atomically."""
+    kept = []
+    for line in csv_file.read_text().splitlines():
+        step, _, value = line.partition(",")
+        if step.isdigit() and value and int(step) <= iteration:
+            kept.append(line + "\n")
+    tmp = csv_file.with_suffix(".csv.tmp")
+    tmp.write_text("".join(kept))
+    os.replace(tmp, csv_file)
+
+
+class PurgingTensorboardLogger(TensorboardLogger):
+    """TorchRL's ``TensorboardLogger`` with the ``purge_step`` of ``SummaryWriter``: on resume,
+    events at and after it (written by the process that was killed) are hidden, and the step
+    axis continues."""
+
+    def __init__(self, exp_name: str, log_dir: str, purge_step: int | None = None):
+        self.purge_step = purge_step
+        super().__init__(exp_name=exp_name, log_dir=log_dir)
+
+    def _create_experiment(self):
+        from torch.utils.tensorboard import SummaryWriter
+
+        log_dir = os.path.join(self.log_dir, self.exp_name)
+        return SummaryWriter(log_dir=log_dir, purge_step=self.purge_step)
 
 
 def flat_hparams(cfg: Config) -> dict[str, int | float | str | bool]:
@@ -247,20 +297,92 @@ def ppo_update(
     buffer.empty()
     buffer.extend(data.select(*loss.training_keys).reshape(-1))
     stats: dict[str, list[torch.Tensor]] = {}
-    for _ in range(algo.epochs):
-        for _ in range(algo.minibatches):
-            step = gradient(buffer.sample())
+    for epoch in range(algo.epochs):
+        for minibatch in range(algo.minibatches):
+            where = f"epoch {epoch + 1}, minibatch {minibatch + 1}"
+            try:
+                step = gradient(buffer.sample())
+            except (RuntimeError, ValueError) as err:  # e.g. a distribution of NaN logits
+                if mentions_non_finite(err):
+                    message = f"{where}: the loss failed on non-finite values ({err})"
+                    raise NonFiniteUpdate(message) from err
+                raise
             step["grad_norm"] = torch.nn.utils.clip_grad_norm_(gradient.params, algo.max_grad_norm)
+            check_finite({k: step[k] for k in (*LOSS_TERMS, "grad_norm")}, where)
+            before = [p.detach().clone() for p in gradient.params]
             optimizer.step()
+            if not all(bool(torch.isfinite(p).all()) for p in gradient.params):
+                with torch.no_grad():  # undo the step: no non-finite parameter is kept
+                    for param, old in zip(gradient.params, before, strict=True):
+                        param.copy_(old)
+                raise NonFiniteUpdate(f"{where}: the optimiser step made a parameter non-finite")
             for key, value in step.items():
                 stats.setdefault(key, []).append(value.detach())
     return {k: float(torch.stack(v).mean()) for k, v in stats.items()}
 
 
+class NonFiniteUpdate(RuntimeError):
+    """A NaN or Inf in the loss, the gradient or the parameters: training stops before the
+    update is applied (``uav-marl-train`` exits with a non-zero status)."""
+
+
+def mentions_non_finite(err: Exception) -> bool:
+    """Whether a torch error says it met NaN or Inf (a categorical of NaN logits: "invalid
+    values", "probability tensor contains either `inf`, `nan` ...")."""
+    text = str(err).lower()
+    return "nan" in text or "inf" in text or "invalid values" in text
+
+
+def check_finite(values: dict[str, torch.Tensor], where: str) -> None:
+    """Raise :class:`NonFiniteUpdate` naming the first non-finite entry of ``values``."""
+    for name, value in values.items():
+        if not bool(torch.isfinite(value).all()):
+            raise NonFiniteUpdate(f"{where}: {name} is {float(value)}")
+
+
+class StopAtIterationEnd:
+    """SIGINT (Ctrl-C) or SIGTERM (a scheduler's stop) during training: the iteration in progress
+    finishes, the loop saves it and exits with status 128 + the signal's number, so a
+    checkpoint never holds a half-updated network. A second signal stops at once, without
+    saving (the last periodic checkpoint stays). Installed in the main thread only."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self):
+        self.signal: int | None = None
+        self._previous: dict[int, object] = {}
+
+    def _handle(self, signum, frame) -> None:
+        if self.signal is not None:
+            raise KeyboardInterrupt
+        self.signal = signum
+        log.warning(
+            "%s: finishing this iteration, then saving (again to stop at once, unsaved)",
+            signal.Signals(signum).name,
+        )
+
+    def __enter__(self) -> StopAtIterationEnd:
+        if threading.current_thread() is threading.main_thread():
+            for signum in self.SIGNALS:
+                self._previous[signum] = signal.signal(signum, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)
+
+    def exit_if_requested(self, iteration: int, run_dir: Path) -> None:
+        if self.signal is not None:
+            name = signal.Signals(self.signal).name
+            log.warning("%s: saved iteration %d (resume=%s)", name, iteration, run_dir)
+            print(f"{name}: saved iteration {iteration}; resume={run_dir}", file=sys.stderr)
+            raise SystemExit(128 + self.signal)
+
+
 def iteration_metrics(data, update: dict[str, float], frames: int, times: dict) -> dict:
     """What one iteration logs: ``train/*`` of the rollout's episodes (and per UAV),
     ``loss/*`` of the update, ``time/*`` (``times``: ``collect_s``, ``update_s``,
-    ``iteration``)."""
+    ``iteration``; and the resident memory)."""
     rollout = episode_metrics(data)
     metrics = {f"train/{k}": v for k, v in rollout.items() if not isinstance(v, list)}
     per_uav = rollout.get("episode_reward_per_uav", [])
@@ -272,9 +394,21 @@ def iteration_metrics(data, update: dict[str, float], frames: int, times: dict) 
             "time/collect_fps": frames / times["collect_s"],
             "time/update_s": times["update_s"],
             "time/frames": times["iteration"] * frames,
+            "time/rss_mb": resident_memory_mb(),
         }
     )
     return metrics
+
+
+def resident_memory_mb() -> float:
+    """This process's resident memory now, in MB (``/proc/self/statm``; NaN where there is no
+    ``/proc``): logged every iteration as ``time/rss_mb``, so a leak shows as a slope."""
+    try:
+        with open("/proc/self/statm") as f:
+            pages = int(f.read().split()[1])
+    except (OSError, ValueError, IndexError):
+        return float("nan")
+    return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 
 class RunLog:
@@ -284,7 +418,7 @@ class RunLog:
 
     def __init__(self, cfg: Config, run_dir: Path, start: int, device):
         self.cfg, self.device = cfg, device
-        self.loggers = make_loggers(cfg, run_dir)
+        self.loggers = make_loggers(cfg, run_dir, resumed_at=start if cfg.resume else None)
         self.references = reference_returns(cfg, device) if cfg.experiment.eval_every else {}
         if start == 0:
             for logger in self.loggers:
@@ -331,7 +465,7 @@ def resume_point(cfg: Config, run_dir: Path, device) -> tuple[dict | None, Path]
         return None, run_dir
     path = resolve_checkpoint(cfg.resume)
     checkpoint = load_checkpoint(path, map_location=device)
-    check_resumable(cfg, checkpoint)
+    check_resumable(cfg, checkpoint, source=f"checkpoint {str(path)!r}")
     if not cfg.experiment.iterations > checkpoint["iteration"]:
         raise ValueError(
             f"experiment.iterations ({cfg.experiment.iterations}) must exceed the checkpoint's "
@@ -393,16 +527,17 @@ def train(cfg: Config, run_dir: Path) -> dict:
         device=device, compile=cfg.compile,
     )  # fmt: skip
     optimizer = torch.optim.Adam(loss.parameters(), lr=cfg.algo.lr, eps=cfg.algo.adam_eps)
-    state = TrainingState(loss, optimizer, env, cfg)
-    if checkpoint is not None:
-        state.load_state_dict(checkpoint, source=f"checkpoint {cfg.resume!r}")
-    checkpoint_file = run_dir / "checkpoints" / CHECKPOINT_NAME
+    start = 0 if checkpoint is None else checkpoint["iteration"]
     frames = cfg.collector.num_envs * cfg.collector.steps_per_env
     collector = Collector(
         env, loss.actor_network, frames_per_batch=frames,
-        total_frames=frames * (cfg.experiment.iterations - state.iteration),
+        total_frames=frames * (cfg.experiment.iterations - start),
         device=device, auto_register_policy_transforms=False,
     )  # fmt: skip
+    state = TrainingState(loss, optimizer, env, cfg, collector)
+    if checkpoint is not None:  # after the collector's first reset: it draws from the RNGs
+        state.load_state_dict(checkpoint, source=f"checkpoint {cfg.resume!r}")
+    checkpoint_file = run_dir / "checkpoints" / CHECKPOINT_NAME
     buffer = make_buffer(frames, cfg.algo.minibatches, device)
     gradient = make_gradient(loss, cfg.algo, device)
     warn_if_compiled_on_cpu(cfg.compile, gradient, device)
@@ -410,29 +545,42 @@ def train(cfg: Config, run_dir: Path) -> dict:
 
     # --- the loop: collect -> update (advantage, epochs x minibatches) -> log -> checkpoint
     try:
-        started = time.perf_counter()
-        for data in collector:
-            collected = time.perf_counter()
-            update = ppo_update(data, loss, gradient, optimizer, buffer, cfg.algo)
-            collector.update_policy_weights_()
-            state.iteration += 1
-            times = {"collect_s": collected - started, "update_s": time.perf_counter() - collected}
-            metrics = iteration_metrics(
-                data, update, frames, {**times, "iteration": state.iteration}
-            )
-            run_log.iteration(metrics, state.iteration, loss.actor_network)
-            if state.iteration % cfg.experiment.checkpoint_every == 0:
-                state.save(checkpoint_file)
+        with StopAtIterationEnd() as stop:  # Ctrl-C / SIGTERM: finish the iteration, save, exit
             started = time.perf_counter()
-    except KeyboardInterrupt:
-        state.save(checkpoint_file)
-        log.warning("interrupted: saved iteration %d (resume=%s)", state.iteration, run_dir)
-        raise
+            for data in collector:
+                collected = time.perf_counter()
+                update = ppo_update(data, loss, gradient, optimizer, buffer, cfg.algo)
+                collector.update_policy_weights_()
+                state.iteration += 1
+                times = {
+                    "collect_s": collected - started,
+                    "update_s": time.perf_counter() - collected,
+                }
+                metrics = iteration_metrics(
+                    data, update, frames, {**times, "iteration": state.iteration}
+                )
+                run_log.iteration(metrics, state.iteration, loss.actor_network)
+                if state.iteration % cfg.experiment.checkpoint_every == 0 or stop.signal:
+                    state.save(checkpoint_file)
+                stop.exit_if_requested(state.iteration, run_dir)
+                started = time.perf_counter()
+            state.save(checkpoint_file)
+    except (NonFiniteUpdate, RuntimeError, ValueError) as err:
+        if not isinstance(err, NonFiniteUpdate) and not mentions_non_finite(err):
+            raise
+        last = (
+            f"the last good checkpoint is {checkpoint_file} (resume from it with a smaller "
+            "algo.lr or a larger algo.max_grad_norm)"
+            if checkpoint_file.is_file()
+            else "no checkpoint was written before it"
+        )
+        raise NonFiniteUpdate(
+            f"iteration {state.iteration + 1}: {err}. Nothing of it was applied or saved; {last}"
+        ) from None
     finally:
         run_log.close()
         gradient.close()
         collector.shutdown()
-    state.save(checkpoint_file)
 
     results = finish(loss.actor_network, cfg, run_dir, device, run_log, state.iteration)
     log.info("done: %s", run_dir)
@@ -472,6 +620,45 @@ def requeued_checkpoint(launcher, run_dir: Path) -> Path | None:
     return path if "submitit_launcher" in target and path.is_file() else None
 
 
+def auto_resume(cfg: Config, hydra_cfg, run_dir: Path) -> str | None:
+    """``resume=auto``: the checkpoint of the newest unfinished run with this experiment name
+    and these overrides (:func:`~uav_marl.checkpoint.find_unfinished_run`), searched in the
+    folder that holds the runs (``outputs/`` with the default ``hydra.run.dir``; for a multirun
+    job, the folder of the sweeps), or None to start a new run; says which. The run directory
+    Hydra made for this call is removed when a run is resumed (it holds nothing else yet)."""
+    multirun = hydra_cfg.mode == RunMode.MULTIRUN
+    root = run_dir.parents[2 if multirun else 1]
+    found = find_unfinished_run(root, cfg.experiment.name, hydra_cfg.job.override_dirname)
+    if found is None:
+        message = f"resume=auto: no unfinished {cfg.experiment.name} run with these overrides"
+        print(f"{message} under {root}: starting a new run in {run_dir}")
+        log.warning("%s under %s: starting a new run", message, root)
+        return None
+    resumed = run_dir_of(found)
+    print(f"resume=auto: continuing {resumed}")
+    log.warning("resume=auto: continuing %s", resumed)
+    if {p.name for p in run_dir.iterdir()} <= {".hydra", "train.log"}:
+        atexit.register(shutil.rmtree, run_dir, ignore_errors=True)  # once Hydra is done
+    return str(found)
+
+
+def log_into(resumed: Path, leaving: Path) -> None:
+    """Move the log file handlers that write into ``leaving`` (Hydra's new run directory) to
+    ``resumed/train.log`` (appended), so a resumed run's log is one file."""
+    if resumed.resolve() == leaving.resolve():
+        return
+    root = logging.getLogger()
+    for handler in list(root.handlers):
+        path = Path(getattr(handler, "baseFilename", "/"))
+        if isinstance(handler, logging.FileHandler) and path.parent == leaving.resolve():
+            moved = logging.FileHandler(resumed / "train.log", mode="a")
+            moved.setFormatter(handler.formatter)
+            moved.setLevel(handler.level)
+            root.removeHandler(handler)
+            handler.close()
+            root.addHandler(moved)
+
+
 register_configs()
 
 
@@ -492,6 +679,10 @@ def main(dict_cfg: DictConfig) -> float:
         if requeued is not None:
             log.warning("requeued job: continuing from %s", requeued)
             cfg.resume = str(requeued)
+    if cfg.resume == "auto":
+        cfg.resume = auto_resume(cfg, hydra_cfg, run_dir)
+    if cfg.resume is not None:  # train.log goes on in the resumed run's directory
+        log_into(run_dir_of(resolve_checkpoint(cfg.resume)), leaving=run_dir)
     results = train(cfg, run_dir)
     objective = float(results.get(cfg.experiment.objective, float("nan")))
     if objective != objective:

@@ -154,7 +154,9 @@ def test_a_run_resumes_only_with_its_own_algorithm(tmp_path):
     cfg = compose_config(
         "experiment=smoke", "algo=mappo", f"resume={run_dir}", "experiment.iterations=4"
     )
-    with pytest.raises(ValueError, match="cannot resume a run of algo=mat with algo=mappo"):
+    with pytest.raises(
+        ValueError, match=r"cannot resume checkpoint .*, a run of algo=mat, with algo=mappo"
+    ):
         train(cfg, run_dir)
 
 

@@ -317,6 +317,27 @@ class UavSwarmEnv(EnvBase):
         out.update({"done": done, "terminated": done.clone(), "truncated": done.clone()})
         return out
 
+    CARRIED = ("_pos", "_vel", "_landmarks", "_visited", "_step_count")
+
+    def carried_state(self) -> dict[str, torch.Tensor]:
+        """The swarms' state between two steps, cloned: ``pos``/``vel`` ``[B, n, 2]``,
+        ``landmarks`` ``[B, m, 2]``, ``visited`` ``[B, m]``, ``step_count`` ``[B]``. With the
+        generator's state (``rng.get_state()``) and the TensorDict a collector steps next, it
+        is what a checkpoint needs to continue the very episodes a run was in."""
+        return {name.lstrip("_"): getattr(self, name).clone() for name in self.CARRIED}
+
+    def load_carried_state(self, state: dict[str, torch.Tensor]) -> None:
+        """Restore a :meth:`carried_state` of an env of the same sizes."""
+        for name in self.CARRIED:
+            value = state[name.lstrip("_")]
+            current = getattr(self, name)
+            if value.shape != current.shape:
+                raise ValueError(
+                    f"carried state {name.lstrip('_')} has shape {tuple(value.shape)}, this env "
+                    f"{tuple(current.shape)} (num_envs, n_uavs and n_landmarks must match)"
+                )
+            setattr(self, name, value.to(current.device, current.dtype).clone())
+
     def _newly_visited(self) -> torch.Tensor:
         """``[B, m]`` bool: landmarks within ``visit_radius`` of some UAV right now."""
         return within_reach(self._landmarks, self._pos, self.visit_radius)

@@ -1,0 +1,190 @@
+"""Runs that survive kill -9, stop cleanly on NaN and on SIGTERM, repeat bit for bit, resume
+by themselves (resume=auto) and name what is wrong with a bad checkpoint."""
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+from tests.training.test_train import REPO, compose_config, run
+from uav_marl.checkpoint import load_checkpoint
+from uav_marl.train import drop_rows_after, train
+
+# A smoke run whose episodes (20 steps) end on every iteration boundary, with the random
+# decoding order: every generator and the carried env state matter for an exact resume.
+RUN = [
+    "experiment=smoke",
+    "model.random_order=true",
+    "experiment.iterations=6",
+    "experiment.checkpoint_every=2",
+    "experiment.eval_episodes=0",
+    "experiment.figures=false",
+    "experiment.progress=false",
+]
+
+
+def logged_rows(run_dir: Path) -> dict[str, str]:
+    """Every CSV log of a run but the timings (``time/*``): name -> its rows."""
+    scalars = run_dir / "logs" / "scalars"
+    return {
+        str(f.relative_to(scalars)): f.read_text()
+        for f in sorted(scalars.rglob("*.csv"))
+        if not str(f.relative_to(scalars)).startswith("time")
+    }
+
+
+def start(run_dir: Path, *overrides: str) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "uav_marl.train", *overrides, f"hydra.run.dir={run_dir}"]
+    return subprocess.Popen(
+        cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+
+
+def wait_for(path: Path, text: str, proc: subprocess.Popen, timeout: float = 300) -> None:
+    deadline = time.time() + timeout
+    while text not in (path.read_text() if path.exists() else ""):
+        assert proc.poll() is None, f"the run ended before {text!r}: {proc.communicate()}"
+        assert time.time() < deadline, f"no {text!r} in {path}"
+        time.sleep(0.05)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory) -> Path:
+    run_dir = tmp_path_factory.mktemp("reference") / "run"
+    run("uav_marl.train", *RUN, f"hydra.run.dir={run_dir}")
+    return run_dir
+
+
+def test_two_runs_of_the_same_config_and_seed_log_the_same_numbers(reference, tmp_path):
+    run("uav_marl.train", *RUN, f"hydra.run.dir={tmp_path / 'again'}")
+    rows = logged_rows(tmp_path / "again")
+    assert len(rows) > 20 and rows == logged_rows(reference)
+
+
+def test_a_run_killed_with_sigkill_resumes_to_the_numbers_of_the_uninterrupted_run(
+    reference, tmp_path
+):
+    run_dir = tmp_path / "killed"
+    proc = start(run_dir, *RUN)
+    # Iteration 3 is logged (after the checkpoint of iteration 2): kill it during iteration 4.
+    wait_for(run_dir / "train.log", "iter 3 ", proc)
+    proc.send_signal(signal.SIGKILL)
+    proc.communicate(timeout=60)
+    assert proc.returncode == -signal.SIGKILL
+    assert load_checkpoint(run_dir)["iteration"] == 2  # checkpoint_every=2: 1 iteration lost
+    run("uav_marl.train", *RUN, f"resume={run_dir}", f"hydra.run.dir={tmp_path / 'resumed'}")
+    assert load_checkpoint(run_dir)["iteration"] == 6
+    # Rows 3.. the killed process wrote are dropped and written again, identically.
+    assert logged_rows(run_dir) == logged_rows(reference)
+
+
+def test_sigterm_stops_at_the_end_of_the_iteration_and_resume_auto_continues_it(tmp_path):
+    root = tmp_path / "outputs"
+    overrides = ["experiment=smoke", "experiment.iterations=12", "experiment.checkpoint_every=100"]
+    overrides += ["experiment.eval_episodes=0", "experiment.figures=false"]
+    first = root / "day" / "first"
+    proc = start(first, *overrides, "experiment.progress=false")
+    wait_for(first / "train.log", "iter 2 ", proc)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    stopped = load_checkpoint(first)["iteration"]  # checkpoint_every=100: the handler's save
+    assert 2 <= stopped < 12 and f"saved iteration {stopped}" in err
+    steps = (first / "logs" / "scalars" / "loss" / "loss_critic.csv").read_text().split()
+    assert [s.split(",")[0] for s in steps] == [str(i) for i in range(1, stopped + 1)]
+    # resume=auto with the same overrides finds it, says so, and leaves no new run directory.
+    second = root / "day" / "second"
+    out = run(
+        "uav_marl.train", *overrides, "experiment.progress=false", "resume=auto",
+        f"hydra.run.dir={second}",
+    )  # fmt: skip
+    assert f"resume=auto: continuing {first}" in out.stdout
+    assert load_checkpoint(first)["iteration"] == 12 and not second.exists()
+    assert "iter 12 " in (first / "train.log").read_text()  # the log goes on in one file
+    # The first run is finished now: nothing to continue, so a new run, and it says so.
+    third = root / "day" / "third"
+    out = run(
+        "uav_marl.train", *overrides, "experiment.progress=false", "resume=auto",
+        f"hydra.run.dir={third}",
+    )  # fmt: skip
+    assert "starting a new run" in out.stdout and load_checkpoint(third)["iteration"] == 12
+
+
+def test_a_non_finite_update_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_path):
+    run_dir = tmp_path / "nan"
+    common = ["experiment=smoke", "experiment.progress=false", "experiment.eval_episodes=0"]
+    run("uav_marl.train", *common, "experiment.iterations=2", f"hydra.run.dir={run_dir}")
+    good = load_checkpoint(run_dir)
+    proc = run(
+        "uav_marl.train", *common, "algo.lr=1e30", f"resume={run_dir}",
+        "experiment.iterations=20", "experiment.checkpoint_every=1",
+        f"hydra.run.dir={tmp_path / 'resumed'}", check=False,
+    )  # fmt: skip
+    assert proc.returncode != 0
+    message = proc.stderr + proc.stdout
+    assert "NonFiniteUpdate" in message and "iteration 3: epoch " in message, message
+    assert "Nothing of it was applied or saved; the last good checkpoint is" in message
+    # An lr of 1e30 leaves finite (huge) weights after its first step; the next loss is NaN.
+    checkpoint = load_checkpoint(run_dir)
+    assert checkpoint["iteration"] == 2
+    assert all(torch.equal(good["loss"][k], v) for k, v in checkpoint["loss"].items())
+    assert all(
+        torch.isfinite(v).all() for v in checkpoint["loss"].values() if v.is_floating_point()
+    )
+
+
+def test_resume_names_a_run_directory_without_a_checkpoint(tmp_path):
+    (tmp_path / "empty").mkdir()
+    cfg = compose_config("experiment=smoke", f"resume={tmp_path / 'empty'}")
+    with pytest.raises(FileNotFoundError, match=r"no checkpoint at .*empty"):
+        train(cfg, tmp_path / "new")
+
+
+def test_resume_names_the_checkpoint_of_another_env_size(reference, tmp_path):
+    cfg = compose_config(*RUN, "env.n_uavs=4", f"resume={reference}", "experiment.iterations=8")
+    with pytest.raises(ValueError) as err:
+        train(cfg, tmp_path / "new")
+    message = str(err.value)
+    assert str(reference / "checkpoints" / "checkpoint.pt") in message
+    assert "env.n_uavs: 6 in the checkpoint, 4 now" in message
+
+
+def test_drop_rows_after_keeps_earlier_rows_and_drops_a_line_cut_short(tmp_path):
+    path = tmp_path / "x.csv"
+    path.write_text("1,0.5\n2,0.25\n3,0.125\n4,1")
+    drop_rows_after(path, 2)
+    assert path.read_text() == "1,0.5\n2,0.25\n"
+    path.write_text("1,0.5\n2,")  # killed mid-write
+    drop_rows_after(path, 5)
+    assert path.read_text() == "1,0.5\n"
+
+
+def test_a_resume_drops_what_was_logged_after_the_checkpoint_in_csv_and_tensorboard(tmp_path):
+    """Iteration 3 was logged but its checkpoint was not written (the run was killed): after
+    the resume every iteration appears once, in the CSV and in TensorBoard."""
+    pytest.importorskip("tensorboard")
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    from uav_marl.checkpoint import save_checkpoint
+
+    run_dir = tmp_path / "run"
+    common = ["experiment=smoke", "logger=tensorboard", "experiment.eval_episodes=0"]
+    common += ["experiment.figures=false", "experiment.progress=false"]
+    run("uav_marl.train", *common, "experiment.iterations=3", f"hydra.run.dir={run_dir}")
+    path = run_dir / "checkpoints" / "checkpoint.pt"
+    wound_back = {**torch.load(path, weights_only=False), "iteration": 2}
+    wound_back.pop("carried")  # the state after iteration 2 is not known any more
+    save_checkpoint(path, wound_back)
+    run(
+        "uav_marl.train", *common, "experiment.iterations=4", f"resume={run_dir}",
+        f"hydra.run.dir={tmp_path / 'resumed'}",
+    )  # fmt: skip
+    csv_steps = (run_dir / "logs" / "scalars" / "loss" / "loss_critic.csv").read_text().split()
+    assert [s.split(",")[0] for s in csv_steps] == ["1", "2", "3", "4"]
+    events = EventAccumulator(str(run_dir / "logs" / "tensorboard"))
+    events.Reload()
+    assert [e.step for e in events.Scalars("loss/loss_critic")] == [1, 2, 3, 4]
