@@ -188,3 +188,38 @@ def test_a_resume_drops_what_was_logged_after_the_checkpoint_in_csv_and_tensorbo
     events = EventAccumulator(str(run_dir / "logs" / "tensorboard"))
     events.Reload()
     assert [e.step for e in events.Scalars("loss/loss_critic")] == [1, 2, 3, 4]
+
+
+def test_resume_auto_continues_a_multirun_job_with_the_same_overrides(tmp_path):
+    """A multirun job stopped by SIGTERM is found by its override directory from a new sweep,
+    and a job with other overrides starts afresh."""
+    root = tmp_path / "outputs" / "multirun" / "day"
+    overrides = ["experiment=smoke", "experiment.iterations=12", "experiment.checkpoint_every=100"]
+    overrides += ["experiment.eval_episodes=0", "experiment.figures=false"]
+    overrides += ["experiment.progress=false"]
+    first = root / "first"
+    cmd = [sys.executable, "-m", "uav_marl.train", "-m", *overrides, "experiment.seed=0"]
+    proc = subprocess.Popen(
+        [*cmd, f"hydra.sweep.dir={first}"], cwd=REPO, stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    job = first / (
+        "0_experiment.checkpoint_every=100,experiment.eval_episodes=0,"
+        "experiment.iterations=12,experiment.seed=0,experiment=smoke"
+    )
+    wait_for(job / "train.log", "iter 2 ", proc)
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=120)
+    stopped = load_checkpoint(job)["iteration"]
+    assert 2 <= stopped < 12
+    second = root / "second"
+    out = run(
+        "uav_marl.train", "-m", *overrides, "experiment.seed=0,1", "resume=auto",
+        f"hydra.sweep.dir={second}",
+    )  # fmt: skip
+    assert f"resume=auto: continuing {job}" in out.stdout
+    assert load_checkpoint(job)["iteration"] == 12
+    # Seed 1 had no run to continue: it ran in its own job directory of the new sweep.
+    (seed_1,) = second.glob("1_*experiment.seed=1*")
+    assert load_checkpoint(seed_1)["iteration"] == 12
+    assert not list(second.glob("0_*"))  # the continued job left no empty directory
