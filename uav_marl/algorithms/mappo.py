@@ -1,8 +1,9 @@
 """MAPPO (Yu et al., 2022): PPO with a shared MLP policy per UAV and a centralised critic.
 
 Each UAV acts on its own observation with one ``MultiAgentMLP`` (parameters shared across
-UAVs) followed by a categorical over the 5 actions (TorchRL's ``ProbabilisticActor``); the
-critic is a ``MultiAgentMLP`` with ``centralized=True``: every UAV's value sees every UAV's
+UAVs; MAPPO's LayerNorms and orthogonal init, :mod:`uav_marl.modules.mlp`) followed by a
+categorical over the 5 actions (TorchRL's ``ProbabilisticActor``); the critic is a
+``MultiAgentMLP`` with ``centralized=True``: every UAV's value sees every UAV's
 observation. The loss is TorchRL's ``MAPPOLoss`` with the value normaliser updated once per
 iteration like MAT's (:mod:`uav_marl.objectives.multiagent_ppo`). Defaults: the MAPPO
 paper's MPE settings for what is each algorithm's own (``conf/algo/mappo.yaml``).
@@ -16,13 +17,12 @@ from typing import ClassVar
 from tensordict.nn import TensorDictModule
 from torch import nn
 from torch.distributions import Categorical
-from torchrl.modules import MultiAgentMLP, ProbabilisticActor
+from torchrl.modules import ProbabilisticActor
 
 from uav_marl.algorithms.base import AlgorithmConfig
 from uav_marl.algorithms.mat import make_value_norm
-from uav_marl.algorithms.models import ACTIVATIONS, MLPModelConfig
-from uav_marl.checks import check_range
-from uav_marl.modules import DenormalisedValue
+from uav_marl.algorithms.models import MLPModelConfig
+from uav_marl.modules import DenormalisedValue, multi_agent_mlp
 from uav_marl.objectives import PerIterationMAPPOLoss
 
 OBSERVATION_KEY = ("agents", "observation")
@@ -48,6 +48,7 @@ class MAPPOConfig(AlgorithmConfig):
         "model.num_cells",
         "model.depth",
         "model.activation",
+        "model.layer_norm",
     )
     centralised_critic: ClassVar[bool] = True
     loss_class: ClassVar[type] = PerIterationMAPPOLoss
@@ -56,29 +57,24 @@ class MAPPOConfig(AlgorithmConfig):
         """Actor and critic ``MultiAgentMLP`` in the loss (``compile`` changes nothing: these
         networks are small)."""
         self.check_model(model)
-        check_range("model.num_cells", model.num_cells, 1, integer=True)
-        check_range("model.depth", model.depth, 0, integer=True)
-        if model.activation not in ACTIVATIONS:
-            raise ValueError(
-                f"model.activation must be one of {ACTIVATIONS}, got {model.activation!r}"
-            )
-        activation = {"relu": nn.ReLU, "tanh": nn.Tanh}[model.activation]
 
-        def mlp(n_outputs: int, centralised: bool) -> MultiAgentMLP:
-            return MultiAgentMLP(
-                n_agent_inputs=obs_dim,
-                n_agent_outputs=n_outputs,
-                n_agents=n_agents,
-                centralized=centralised,
-                share_params=True,
-                device=device,
+        def mlp(n_outputs: int, centralised: bool, output_gain: float) -> nn.Module:
+            return multi_agent_mlp(
+                obs_dim,
+                n_outputs,
+                n_agents,
+                centralised=centralised,
                 depth=model.depth,
                 num_cells=model.num_cells,
-                activation_class=activation,
+                activation=model.activation,
+                layer_norm=model.layer_norm,
+                orthogonal_init=model.orthogonal_init,
+                output_gain=output_gain,
+                device=device,
             )
 
         logits = TensorDictModule(
-            mlp(n_actions, False), in_keys=[OBSERVATION_KEY], out_keys=[("agents", "logits")]
+            mlp(n_actions, False, 0.01), in_keys=[OBSERVATION_KEY], out_keys=[("agents", "logits")]
         )
         actor = ProbabilisticActor(
             logits,
@@ -90,7 +86,7 @@ class MAPPOConfig(AlgorithmConfig):
         )
         norm = make_value_norm(self, device)
         critic = TensorDictModule(
-            DenormalisedValue(mlp(1, self.centralised_critic), norm),
+            DenormalisedValue(mlp(1, self.centralised_critic, 1.0), norm),
             in_keys=[OBSERVATION_KEY],
             out_keys=[("agents", "state_value")],
         )

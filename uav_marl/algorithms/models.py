@@ -23,15 +23,16 @@ class MATModelConfig:
 
 @dataclass
 class MLPModelConfig:
-    """``torchrl.modules.MultiAgentMLP`` sizes for the actor and the critic (``model=mlp``);
-    parameters are shared across UAVs (they are alike; each sees its index in its
-    observation with ``env.agent_id``)."""
+    """``uav_marl.modules.multi_agent_mlp`` (TorchRL's ``MultiAgentMLP``) for the actor and the
+    critic (``model=mlp``); parameters are shared across UAVs (they are alike; each sees its
+    index in its observation with ``env.agent_id``)."""
 
     name: str = "mlp"
     num_cells: int = 64
     depth: int = 2
     activation: str = "relu"  # relu | tanh
+    layer_norm: bool = True  # on the input features and in every hidden layer (MAPPO's)
+    orthogonal_init: bool = True  # MAPPO's: gain 0.01 on the logits, 1 on the value
 
 
 MODELS = {"mat": MATModelConfig, "mlp": MLPModelConfig}
-ACTIVATIONS = ("relu", "tanh")

@@ -1,7 +1,9 @@
-"""Policy and value networks: MAT and its TensorDict wrappers, a value head (no env code)."""
+"""Policy and value networks: MAT and its TensorDict wrappers, MAPPO's MLP, a value head (no
+env code)."""
 
 from uav_marl.modules.agent_order import RandomAgentOrder
 from uav_marl.modules.mat_actor import MATActor, MATCritic
+from uav_marl.modules.mlp import multi_agent_mlp
 from uav_marl.modules.transformer import MultiAgentTransformer
 from uav_marl.modules.value_head import DenormalisedValue
 
@@ -11,4 +13,5 @@ __all__ = [
     "MATCritic",
     "MultiAgentTransformer",
     "RandomAgentOrder",
+    "multi_agent_mlp",
 ]
