@@ -24,6 +24,7 @@ import hashlib
 import importlib.util
 import logging
 import os
+import re
 import shutil
 import signal
 import sys
@@ -329,8 +330,7 @@ class NonFiniteUpdate(RuntimeError):
 def mentions_non_finite(err: Exception) -> bool:
     """Whether a torch error says it met NaN or Inf (a categorical of NaN logits: "invalid
     values", "probability tensor contains either `inf`, `nan` ...")."""
-    text = str(err).lower()
-    return "nan" in text or "inf" in text or "invalid values" in text
+    return re.search(r"\b(nan|inf)\b|invalid values", str(err).lower()) is not None
 
 
 def check_finite(values: dict[str, torch.Tensor], where: str) -> None:

@@ -223,3 +223,12 @@ def test_resume_auto_continues_a_multirun_job_with_the_same_overrides(tmp_path):
     (seed_1,) = second.glob("1_*experiment.seed=1*")
     assert load_checkpoint(seed_1)["iteration"] == 12
     assert not list(second.glob("0_*"))  # the continued job left no empty directory
+
+
+def test_only_errors_about_nan_or_inf_count_as_non_finite():
+    from uav_marl.train import mentions_non_finite
+
+    assert mentions_non_finite(RuntimeError("probability tensor contains either `inf`, `nan`"))
+    assert mentions_non_finite(ValueError("Expected parameter logits ... found invalid values"))
+    assert not mentions_non_finite(RuntimeError("Inference tensors cannot be saved for backward"))
+    assert not mentions_non_finite(RuntimeError("mat1 and mat2 shapes cannot be multiplied"))
