@@ -30,8 +30,9 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import torch
 from omegaconf import OmegaConf
@@ -49,18 +50,16 @@ REQUIRED_KEYS = {
 }
 
 
-def save_checkpoint(path: str | Path, state: dict[str, Any]) -> Path:
-    """Write ``state`` (a :meth:`TrainingState.state_dict`, stamped with ``format_version``)
-    to ``path`` atomically (temporary file in
-    the same folder, then rename), so an interrupted save never leaves a truncated checkpoint
-    behind."""
-    state = {"format_version": FORMAT_VERSION, **state}
+def write_atomically(path: str | Path, write: Callable[[BinaryIO], None]) -> Path:
+    """``write(f)`` into a temporary file in ``path``'s folder, flushed to disk, then renamed
+    over ``path``: an interrupted write never leaves a truncated file, and the previous one
+    survives a failed write."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
-            torch.save(state, f)
+            write(f)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
@@ -69,6 +68,14 @@ def save_checkpoint(path: str | Path, state: dict[str, Any]) -> Path:
             os.unlink(tmp)
         raise
     return path
+
+
+def save_checkpoint(path: str | Path, state: dict[str, Any]) -> Path:
+    """Write ``state`` (a :meth:`TrainingState.state_dict`, stamped with ``format_version``)
+    to ``path`` with :func:`write_atomically`, so an interrupted save never leaves a truncated
+    checkpoint behind."""
+    state = {"format_version": FORMAT_VERSION, **state}
+    return write_atomically(path, lambda f: torch.save(state, f))
 
 
 def resolve_checkpoint(path: str | Path) -> Path:
@@ -155,25 +162,18 @@ def check_resumable(cfg: Config, checkpoint: dict[str, Any], source: str = "chec
     """A checkpoint's networks only fit the same algorithm, swarm, observation and model sizes
     (its algorithm's ``network_keys``): a ``ValueError`` naming ``source`` lists every key that
     differs."""
-    saved = OmegaConf.to_container(structured_config(checkpoint["config"]))
-    if saved["algo"]["name"] != cfg.algo.name:
+    saved, now = structured_config(checkpoint["config"]), OmegaConf.structured(cfg)
+    if saved.algo.name != cfg.algo.name:
         raise ValueError(
-            f"cannot resume {source}, a run of algo={saved['algo']['name']}, with "
-            f"algo={cfg.algo.name}"
+            f"cannot resume {source}, a run of algo={saved.algo.name}, with algo={cfg.algo.name}"
         )
-    now = OmegaConf.to_container(OmegaConf.structured(cfg))
     keys = [f"env.{k}" for k in ("n_uavs", "n_landmarks", "agent_id", "normalize_observations")]
     keys += [k if k.startswith("model.") else f"algo.{k}" for k in cfg.algo.network_keys]
-
-    def lookup(tree: dict, key: str):
-        for part in key.split("."):
-            tree = tree.get(part) if isinstance(tree, dict) else None
-        return tree
-
     changed = [
-        f"{key}: {lookup(saved, key)!r} in the checkpoint, {lookup(now, key)!r} now"
+        f"{key}: {OmegaConf.select(saved, key)!r} in the checkpoint, "
+        f"{OmegaConf.select(now, key)!r} now"
         for key in keys
-        if lookup(saved, key) != lookup(now, key)
+        if OmegaConf.select(saved, key) != OmegaConf.select(now, key)
     ]
     if changed:
         raise ValueError(f"cannot resume {source} with a different network: " + "; ".join(changed))
@@ -222,8 +222,7 @@ class TrainingState:
             rng["agent_order"] = order.get_rng_state()
         if torch.cuda.is_available():
             rng["cuda"] = torch.cuda.get_rng_state_all()
-        state = {
-            "format_version": FORMAT_VERSION,
+        state = {  # save_checkpoint stamps the format_version
             "iteration": self.iteration,
             "loss": self.loss.state_dict(),
             "optimizer": self.optimizer.state_dict(),
@@ -285,7 +284,7 @@ def find_unfinished_run(root: Path, experiment_name: str, override_dirname: str)
         try:
             job = yaml.safe_load(hydra_yaml.read_text())["hydra"]["job"]
             config = yaml.safe_load(config_yaml.read_text())
-            iteration = torch.load(file, map_location="cpu", weights_only=False)["iteration"]
+            iteration = load_checkpoint(file)["iteration"]
         except Exception:  # a half-written or foreign run: not one to continue
             continue
         same = (

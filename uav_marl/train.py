@@ -53,6 +53,7 @@ from uav_marl.checkpoint import (
     load_checkpoint,
     resolve_checkpoint,
     run_dir_of,
+    write_atomically,
 )
 from uav_marl.checks import check_range
 from uav_marl.config import CONF_DIR, Config, register_configs
@@ -168,9 +169,7 @@ def drop_rows_after(csv_file: Path, iteration: int) -> None:
         step, _, value = line.partition(",")
         if step.isdigit() and value and int(step) <= iteration:
             kept.append(line + "\n")
-    tmp = csv_file.with_suffix(".csv.tmp")
-    tmp.write_text("".join(kept))
-    os.replace(tmp, csv_file)
+    write_atomically(csv_file, lambda f: f.write("".join(kept).encode()))
 
 
 class PurgingTensorboardLogger(TensorboardLogger):

@@ -2,15 +2,12 @@
 by themselves (resume=auto) and name what is wrong with a bad checkpoint."""
 
 import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
 import torch
 
-from tests.training.test_train import REPO, compose_config, run
+from tests.training.test_train import compose_config, run, start, wait_for
 from uav_marl.checkpoint import load_checkpoint
 from uav_marl.train import drop_rows_after, train
 
@@ -37,21 +34,6 @@ def logged_rows(run_dir: Path) -> dict[str, str]:
     }
 
 
-def start(run_dir: Path, *overrides: str) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "uav_marl.train", *overrides, f"hydra.run.dir={run_dir}"]
-    return subprocess.Popen(
-        cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-    )
-
-
-def wait_for(path: Path, text: str, proc: subprocess.Popen, timeout: float = 300) -> None:
-    deadline = time.time() + timeout
-    while text not in (path.read_text() if path.exists() else ""):
-        assert proc.poll() is None, f"the run ended before {text!r}: {proc.communicate()}"
-        assert time.time() < deadline, f"no {text!r} in {path}"
-        time.sleep(0.05)
-
-
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory) -> Path:
     run_dir = tmp_path_factory.mktemp("reference") / "run"
@@ -69,7 +51,7 @@ def test_a_run_killed_with_sigkill_resumes_to_the_numbers_of_the_uninterrupted_r
     reference, tmp_path
 ):
     run_dir = tmp_path / "killed"
-    proc = start(run_dir, *RUN)
+    proc = start(*RUN, f"hydra.run.dir={run_dir}")
     # Iteration 3 is logged (after the checkpoint of iteration 2): kill it during iteration 4.
     wait_for(run_dir / "train.log", "iter 3 ", proc)
     proc.send_signal(signal.SIGKILL)
@@ -87,7 +69,7 @@ def test_sigterm_stops_at_the_end_of_the_iteration_and_resume_auto_continues_it(
     overrides = ["experiment=smoke", "experiment.iterations=12", "experiment.checkpoint_every=100"]
     overrides += ["experiment.eval_episodes=0", "experiment.figures=false"]
     first = root / "day" / "first"
-    proc = start(first, *overrides, "experiment.progress=false")
+    proc = start(*overrides, "experiment.progress=false", f"hydra.run.dir={first}")
     wait_for(first / "train.log", "iter 2 ", proc)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
@@ -198,11 +180,7 @@ def test_resume_auto_continues_a_multirun_job_with_the_same_overrides(tmp_path):
     overrides += ["experiment.eval_episodes=0", "experiment.figures=false"]
     overrides += ["experiment.progress=false"]
     first = root / "first"
-    cmd = [sys.executable, "-m", "uav_marl.train", "-m", *overrides, "experiment.seed=0"]
-    proc = subprocess.Popen(
-        [*cmd, f"hydra.sweep.dir={first}"], cwd=REPO, stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
+    proc = start("-m", *overrides, "experiment.seed=0", f"hydra.sweep.dir={first}")
     job = first / (
         "0_experiment.checkpoint_every=100,experiment.eval_episodes=0,"
         "experiment.iterations=12,experiment.seed=0,experiment=smoke"

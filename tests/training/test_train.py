@@ -4,6 +4,7 @@ import json
 import math
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -33,6 +34,22 @@ def run(module: str, *overrides: str, check: bool = True) -> subprocess.Complete
     if check and proc.returncode != 0:
         raise AssertionError(f"{module} {overrides} failed:\n{proc.stdout}\n{proc.stderr}")
     return proc
+
+
+def start(*args: str) -> subprocess.Popen:
+    """``python -m uav_marl.train *args`` in the background (to be signalled or killed)."""
+    cmd = [sys.executable, "-m", "uav_marl.train", *args]
+    return subprocess.Popen(
+        cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+
+
+def wait_for(path: Path, text: str, proc: subprocess.Popen, timeout: float = 300) -> None:
+    deadline = time.time() + timeout
+    while text not in (path.read_text() if path.exists() else ""):
+        assert proc.poll() is None, f"the run ended before {text!r}: {proc.communicate()}"
+        assert time.time() < deadline, f"no {text!r} in {path}"
+        time.sleep(0.05)
 
 
 def assert_image(path: Path, fmt: str) -> None:
@@ -369,25 +386,16 @@ def test_missing_logger_package_is_reported(tmp_path, monkeypatch):
 def test_ctrl_c_saves_a_checkpoint_that_resumes(tmp_path):
     """An interrupted run loses nothing: SIGINT writes the last finished iteration."""
     import signal
-    import time
 
-    cmd = [
-        sys.executable,
-        "-m",
-        "uav_marl.train",
+    proc = start(
+        f"hydra.run.dir={tmp_path}",
         "experiment=smoke",
         "experiment.iterations=500",
         "experiment.checkpoint_every=1000",
         "experiment.eval_episodes=0",
         "experiment.progress=false",
-        f"hydra.run.dir={tmp_path}",
-    ]
-    proc = subprocess.Popen(
-        cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
-    log, deadline = tmp_path / "train.log", time.time() + 300
-    while time.time() < deadline and "iter 3 " not in (log.read_text() if log.exists() else ""):
-        time.sleep(0.2)
+    wait_for(tmp_path / "train.log", "iter 3 ", proc)
     proc.send_signal(signal.SIGINT)
     proc.communicate(timeout=120)
     assert proc.returncode != 0

@@ -22,7 +22,10 @@ from dataclasses import dataclass
 from typing import ClassVar, Optional
 
 import torch
+from torchrl.modules import PopArtValueNorm
 from torchrl.objectives import LossModule
+
+from uav_marl.checks import check_range
 
 
 @dataclass
@@ -86,3 +89,12 @@ class AlgorithmConfig:
                 f"algo={self.name} builds model={wanted}, got model="
                 f"{getattr(model, 'name', type(model).__name__)}: drop the model= override"
             )
+
+
+def make_value_norm(algo: AlgorithmConfig, device: torch.device) -> PopArtValueNorm | None:
+    """TorchRL's ``PopArtValueNorm`` with ``algo.value_norm_beta`` (None without
+    ``algo.value_norm``)."""
+    check_range("algo.value_norm_beta", algo.value_norm_beta, 0, 1, low_open=True, high_open=True)
+    if not algo.value_norm:
+        return None
+    return PopArtValueNorm(shape=1, beta=algo.value_norm_beta, device=device)

@@ -19,8 +19,7 @@ from torch import nn
 from torch.distributions import Categorical
 from torchrl.modules import ProbabilisticActor
 
-from uav_marl.algorithms.base import AlgorithmConfig
-from uav_marl.algorithms.mat import make_value_norm
+from uav_marl.algorithms.base import AlgorithmConfig, make_value_norm
 from uav_marl.algorithms.models import MLPModelConfig
 from uav_marl.modules import DenormalisedValue, multi_agent_mlp
 from uav_marl.objectives import PerIterationMAPPOLoss

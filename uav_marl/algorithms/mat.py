@@ -11,12 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-import torch
-from torchrl.modules import PopArtValueNorm
-
-from uav_marl.algorithms.base import AlgorithmConfig
+from uav_marl.algorithms.base import AlgorithmConfig, make_value_norm
 from uav_marl.algorithms.models import MATModelConfig
-from uav_marl.checks import check_range
 from uav_marl.modules import MATActor, MATCritic, MultiAgentTransformer
 from uav_marl.objectives import MATPPOLoss
 
@@ -71,12 +67,3 @@ class MATConfig(AlgorithmConfig):
             gamma=self.gamma,
             lmbda=self.lmbda,
         )
-
-
-def make_value_norm(algo: AlgorithmConfig, device: torch.device) -> PopArtValueNorm | None:
-    """TorchRL's ``PopArtValueNorm`` with ``algo.value_norm_beta`` (None without
-    ``algo.value_norm``)."""
-    check_range("algo.value_norm_beta", algo.value_norm_beta, 0, 1, low_open=True, high_open=True)
-    if not algo.value_norm:
-        return None
-    return PopArtValueNorm(shape=1, beta=algo.value_norm_beta, device=device)

@@ -15,6 +15,8 @@ import math
 
 import torch
 
+from uav_marl.checks import check_range
+
 
 def node_positions(uav_pos: torch.Tensor, bs_pos: torch.Tensor | None = None) -> torch.Tensor:
     """Stack the BS in front of the UAVs.
@@ -114,8 +116,7 @@ def reachability(adj: torch.Tensor, hops: int | None = None) -> torch.Tensor:
     """
     n_nodes = adj.shape[-1]
     hops = n_nodes - 1 if hops is None else hops
-    if hops < 0:
-        raise ValueError(f"hops must be >= 0, got {hops}")
+    check_range("hops", hops, 0, integer=True)
     if hops >= n_nodes - 1:
         return transitive_closure(adj)
     eye = torch.eye(n_nodes, device=adj.device).expand(adj.shape)

@@ -18,6 +18,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
+from uav_marl.checks import check_range
 from uav_marl.envs.dynamics import N_ACTIONS
 
 POSITION_KEY = ("agents", "position")
@@ -120,8 +121,7 @@ class RelayPolicy(_ScriptedPolicy):
 
     def __init__(self, env, spacing: float = 0.9):
         super().__init__(env, [POSITION_KEY, VELOCITY_KEY, "landmark_position", "landmark_visited"])
-        if not 0.0 < spacing < 1.0:
-            raise ValueError(f"spacing must be in (0, 1) (a fraction of l_wave), got {spacing!r}")
+        check_range("spacing (a fraction of l_wave)", spacing, 0, 1, low_open=True, high_open=True)
         swarm = _swarm(env)
         self.link_length = spacing * swarm.l_wave
         self.accel, self.decay, self.dt = swarm.accel, swarm.velocity_decay, swarm.dt

@@ -35,6 +35,11 @@ from torchrl.objectives.value.functional import vec_generalized_advantage_estima
 
 from uav_marl.checks import check_range
 from uav_marl.modules.mat_actor import MATActor, MATCritic
+from uav_marl.objectives.ppo_schedule import (
+    PerIterationValueNormUpdate,
+    check_ppo_arguments,
+    standardise,
+)
 
 _ENCODER_VALUE = "_mat_encoder_value"
 OLD_VALUE_KEY = ("agents", "state_value_normalised")
@@ -44,7 +49,7 @@ def _as_tuple(key: NestedKey) -> tuple[str, ...]:
     return (key,) if isinstance(key, str) else tuple(key)
 
 
-class MATPPOLoss(ClipPPOLoss):
+class MATPPOLoss(PerIterationValueNormUpdate, ClipPPOLoss):
     """Clipped PPO for MAT with value normalisation and a clipped Huber value loss.
 
     Args:
@@ -81,10 +86,13 @@ class MATPPOLoss(ClipPPOLoss):
         terminated_key: NestedKey = "terminated",
         old_value_key: NestedKey = OLD_VALUE_KEY,
     ):
-        for name, value in (("clip_epsilon", clip_epsilon), ("gamma", gamma), ("lmbda", lmbda)):
-            check_range(name, value, 0, 1, low_open=True)
-        check_range("entropy_coeff", entropy_coeff, 0)
-        check_range("critic_coeff", critic_coeff, 0)
+        check_ppo_arguments(
+            clip_epsilon=clip_epsilon,
+            gamma=gamma,
+            lmbda=lmbda,
+            entropy_coeff=entropy_coeff,
+            critic_coeff=critic_coeff,
+        )
         check_range("huber_delta", huber_delta, 0, low_open=True)
         super().__init__(
             actor,
@@ -162,7 +170,7 @@ class MATPPOLoss(ClipPPOLoss):
         data.set(self.old_value_key, raw_value)
         data.set(keys.value_target, value_target)
         if normalize:
-            advantage = (advantage - advantage.mean()) / (advantage.std() + 1e-5)
+            advantage = standardise(advantage)
         data.set(keys.advantage, advantage)
         return data
 
@@ -218,12 +226,6 @@ class MATPPOLoss(ClipPPOLoss):
             self.old_value_key,
         ]
         return list(dict.fromkeys(wanted))
-
-    @torch.no_grad()
-    def update_value_norm(self, data: TensorDictBase) -> None:
-        """Feed this iteration's returns (``value_target``) to the value normaliser."""
-        if self.value_norm is not None:
-            self.value_norm.update(data.get(self.tensor_keys.value_target))
 
     def loss_critic(self, tensordict: TensorDictBase):
         """Clipped Huber value loss in normalised space, ``[*B, n, 1]`` before reduction.

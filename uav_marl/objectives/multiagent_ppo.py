@@ -32,10 +32,14 @@ from torchrl.modules import ValueNorm
 from torchrl.objectives.multiagent import IPPOLoss, MAPPOLoss
 from torchrl.objectives.utils import ValueEstimators
 
-from uav_marl.checks import check_range
+from uav_marl.objectives.ppo_schedule import (
+    PerIterationValueNormUpdate,
+    check_ppo_arguments,
+    standardise,
+)
 
 
-class _PerIterationValueNorm:
+class _PerIterationValueNorm(PerIterationValueNormUpdate):
     """Mixin over ``MAPPOLoss`` / ``IPPOLoss``; see the module docstring.
 
     Args:
@@ -67,10 +71,13 @@ class _PerIterationValueNorm:
         reward_key: NestedKey = ("agents", "reward"),
         value_key: NestedKey = ("agents", "state_value"),
     ):
-        for name, value in (("clip_epsilon", clip_epsilon), ("gamma", gamma), ("lmbda", lmbda)):
-            check_range(name, value, 0, 1, low_open=True)
-        check_range("entropy_coeff", entropy_coeff, 0)
-        check_range("critic_coeff", critic_coeff, 0)
+        check_ppo_arguments(
+            clip_epsilon=clip_epsilon,
+            gamma=gamma,
+            lmbda=lmbda,
+            entropy_coeff=entropy_coeff,
+            critic_coeff=critic_coeff,
+        )
         super().__init__(
             actor,
             critic,
@@ -96,16 +103,10 @@ class _PerIterationValueNorm:
         self.value_estimator(data)
         if normalize:
             advantage = data.get(keys.advantage)
-            data.set(keys.advantage, (advantage - advantage.mean()) / (advantage.std() + 1e-5))
+            data.set(keys.advantage, standardise(advantage))
         if self.value_norm is not None:  # the statistics of the collection: the raw output
             data.set(keys.value, self.value_norm.normalize(data.get(keys.value)))
         return data
-
-    @torch.no_grad()
-    def update_value_norm(self, data: TensorDictBase) -> None:
-        """Feed this iteration's returns (``value_target``) to the value normaliser."""
-        if self.value_norm is not None:
-            self.value_norm.update(data.get(self.tensor_keys.value_target))
 
     @property
     def training_keys(self) -> list[NestedKey]:
