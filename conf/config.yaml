@@ -1,13 +1,16 @@
 # Training config: `uav-marl-train` (or `python -m uav_marl.train`).
 # Groups mirror the package: env -> UavSwarmEnv, algo -> the algorithm's loss, policy and
 # optimiser (uav_marl.algorithms: mat, mappo, ippo), model -> the networks it builds (picked
-# by the algo's YAML), collector -> rollout size, logger, experiment.
+# by the algo's YAML), collector -> rollout size, logger, experiment, warm_start -> a scripted
+# teacher before PPO (uav_marl.warm_start), curriculum -> the landmark range over the run.
 defaults:
   - base_config
   - env: paper
   - algo: mat
   - collector: default
   - logger: csv
+  - warm_start: none  # warm_start=relay: clone the scripted relay first (a taught run)
+  - curriculum: none  # curriculum=linear|coverage: landmarks near the BS first
   - experiment: quick
   - search: null  # search=reward_weights: the Optuna reward-weight search
   - _self_

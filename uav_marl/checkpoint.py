@@ -23,7 +23,11 @@ Format history:
   ``algo.name`` ``mat`` (was ``ppo``) and the model's ``name``; ``rng`` may hold
   ``agent_order`` (the random decoding order's generator); ``carried`` (the env's swarms and
   the collector's next TensorDict: exact resume) is there for checkpoints written by
-  training, absent in upgraded ones (a resume then starts fresh episodes).
+  training, absent in upgraded ones (a resume then starts fresh episodes). Since the warm
+  start (same format, optional keys): ``warm_start`` (the summary of a warm start from a
+  scripted teacher, None for a run without one), ``warm_start_frames`` and ``elapsed_s``
+  (the training's seconds so far), ``stateful`` (the curriculum's stage); a file without
+  them reads as an untaught run at 0 s.
 """
 
 from __future__ import annotations
@@ -210,6 +214,14 @@ class TrainingState:
         self.loss, self.optimizer, self.env, self.cfg = loss, optimizer, env, cfg
         self.collector = collector
         self.iteration = iteration
+        # How the run was taught and what it cost: the warm start's summary (None: none),
+        # its env frames, and the training's seconds so far (warm start included).
+        self.warm_start: dict | None = None
+        self.warm_start_frames = 0
+        self.elapsed_s = 0.0
+        # Further parts of a run with a state of their own (``state_dict`` /
+        # ``load_state_dict``), saved under ``stateful`` by name: the curriculum.
+        self.stateful: dict[str, Any] = {}
 
     def _agent_order(self) -> RandomAgentOrder | None:
         transforms = getattr(self.env, "transform", [])
@@ -229,6 +241,10 @@ class TrainingState:
             "rng": rng,
             "config": OmegaConf.to_container(OmegaConf.structured(self.cfg)),
             "obs_dim": self.env.base_env.obs_dim,
+            "warm_start": self.warm_start,
+            "warm_start_frames": self.warm_start_frames,
+            "elapsed_s": self.elapsed_s,
+            "stateful": {name: part.state_dict() for name, part in self.stateful.items()},
         }
         # TorchRL's Collector keeps the TensorDict it steps next in _carrier (no public
         # accessor in 0.14.1; gone once the collector is shut down).
@@ -262,6 +278,12 @@ class TrainingState:
             torch.cuda.set_rng_state_all(rng["cuda"])
         torch.set_rng_state(rng["torch"])
         self.iteration = state["iteration"]
+        self.warm_start = state.get("warm_start")
+        self.warm_start_frames = state.get("warm_start_frames", 0)
+        self.elapsed_s = state.get("elapsed_s", 0.0)
+        for name, saved in state.get("stateful", {}).items():
+            if name in self.stateful:
+                self.stateful[name].load_state_dict(saved)
 
     def save(self, path: str | Path) -> Path:
         return save_checkpoint(path, self.state_dict())

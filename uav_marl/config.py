@@ -96,6 +96,44 @@ class ExperimentConfig:
 
 
 @dataclass
+class WarmStartConfig:
+    """A warm start from a scripted teacher before the first PPO iteration
+    (``uav_marl.warm_start``; ``warm_start=relay``). ``teacher: null`` (``warm_start=none``, the
+    default) runs none. A run that used a teacher says so in its checkpoint, its
+    ``eval_metrics.json`` and its report rows."""
+
+    teacher: Optional[str] = None  # a scripted policy of uav_marl.warm_start.TEACHERS
+    # Keyword arguments of the teacher, e.g. {spacing: 0.98} for RelayPolicy's chain spacing
+    # (the score's reference stays the default relay).
+    teacher_kwargs: dict[str, Any] = field(default_factory=dict)
+    teacher_frames: int = 102_400  # frames of the teacher's own rollouts (the first fit)
+    rounds: int = 8  # DAgger rounds: roll out the student, the teacher labels its states, fit
+    round_frames: int = 12_800  # frames of student rollouts per round
+    critic_rounds: int = 2  # rounds at the end that fit the critic to the final student too
+    steps: int = 300  # gradient steps of each fit (the first and every round)
+    minibatch: int = 2048  # frames per gradient step
+    lr: float = 7e-4
+    critic_coeff: float = 1.0  # weight of the critic's squared error (normalised values)
+    eval_episodes: int = 32  # greedy score of the student before PPO, on the eval seeds
+
+
+@dataclass
+class CurriculumConfig:
+    """Landmarks drawn within a range that grows to the task's ``env.limit``
+    (``uav_marl.curriculum``; ``curriculum=linear``); the observation scale stays
+    ``env.limit`` throughout. ``name: null`` (``curriculum=none``, the default): none."""
+
+    name: Optional[str] = None  # linear | coverage
+    start: float = 0.3  # the landmark range at the start, a fraction of env.limit
+    # linear: the range reaches env.limit after this many iterations
+    iterations: int = 500
+    # coverage: the range grows by `step` (a fraction of env.limit) after every iteration
+    # whose training episodes reach this mean coverage
+    threshold: float = 0.8
+    step: float = 0.1
+
+
+@dataclass
 class Config:
     env: EnvConfig = field(default_factory=EnvConfig)
     # The algorithm (its schema: uav_marl.algorithms.ALGORITHMS[algo.name]) and the network
@@ -105,6 +143,8 @@ class Config:
     collector: CollectorConfig = field(default_factory=CollectorConfig)
     logger: LoggerConfig = field(default_factory=LoggerConfig)
     experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
+    warm_start: WarmStartConfig = field(default_factory=WarmStartConfig)
+    curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
     # A checkpoint file, a run directory, or "auto": the newest unfinished run with the same
     # experiment name and overrides (uav_marl.train.auto_resume).
     resume: Optional[str] = None

@@ -223,6 +223,17 @@ def load_policy(checkpoint: dict, device: torch.device) -> tuple[TensorDictModul
     return policy, cfg
 
 
+def teaching_record(cfg: Config, warm_start: dict | None = None) -> dict:
+    """What ``eval_metrics.json`` says of how a trained policy was taught: ``teacher`` (the
+    scripted policy of ``warm_start.teacher``, or None: pure RL), ``teacher_coeff`` (its term
+    in the PPO loss) and, for a warm-started run, ``warm_start`` (its summary without the
+    per-round rows)."""
+    record = {"teacher": cfg.warm_start.teacher, "teacher_coeff": cfg.algo.teacher_coeff}
+    if warm_start is not None:
+        record["warm_start"] = {k: v for k, v in warm_start.items() if k != "rounds"}
+    return record
+
+
 def write_evaluation(
     policy,
     cfg: Config,
@@ -235,10 +246,11 @@ def write_evaluation(
     gif: bool,
     sampled: bool = True,
     label: str = "checkpoint",
+    record: dict | None = None,
 ) -> dict:
     """Run :func:`scored_metrics` (plus :func:`table_two_metrics`) and write
     ``eval_metrics.json`` and the Fig. 6 snapshots / GIF of the first greedy episode. ``label``
-    names the policy in the JSON."""
+    names the policy in the JSON; ``record`` adds entries to it (:func:`teaching_record`)."""
     from uav_marl import plotting
 
     metrics, episode = scored_metrics(
@@ -247,7 +259,7 @@ def write_evaluation(
     metrics.update(
         table_two_metrics(policy, cfg, metrics, episodes=episodes, seed=seed, device=device)
     )
-    metrics = {"policy": label, "episodes": episodes, "seed": seed, **metrics}
+    metrics = {"policy": label, "episodes": episodes, "seed": seed, **(record or {}), **metrics}
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "eval_metrics.json").write_text(json.dumps(metrics, indent=2))
     if figures:
@@ -288,6 +300,7 @@ def main(dict_cfg: DictConfig) -> dict:
         if eval_cfg.policy == "random":
             policy = partial(RandomPolicy, seed=eval_cfg.seed)
         label = eval_cfg.policy
+        record = None
     else:
         if eval_cfg.checkpoint is None:
             raise ValueError(
@@ -308,6 +321,7 @@ def main(dict_cfg: DictConfig) -> dict:
                 )
             setattr(cfg.env, key, value)
         label = "checkpoint"
+        record = teaching_record(cfg, checkpoint.get("warm_start"))
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     metrics = write_evaluation(
         policy,
@@ -320,6 +334,7 @@ def main(dict_cfg: DictConfig) -> dict:
         gif=eval_cfg.gif,
         sampled=eval_cfg.sampled and eval_cfg.policy in (None, "random"),  # stay/relay: fixed
         label=label,
+        record=record,
     )
     print(json.dumps({k: v for k, v in metrics.items() if not isinstance(v, list)}, indent=2))
     print(f"wrote {out_dir}")
@@ -334,6 +349,7 @@ __all__ = [
     "normalised_score",
     "run_episodes",
     "scored_metrics",
+    "teaching_record",
     "write_evaluation",
 ]
 

@@ -31,6 +31,7 @@ from omegaconf import OmegaConf
 
 from uav_marl.plotting import read_scalar
 from uav_marl.sweep_summary import group_name, job_dirs
+from uav_marl.time_to_score import LEVELS, time_to_score
 
 BOOTSTRAP_SEED = 0
 BOOTSTRAP_REPS = 2000
@@ -53,6 +54,8 @@ class Run:
     curve: tuple[np.ndarray, np.ndarray] | None = None  # (frames, team return)
     curve_source: str = ""
     references: dict = field(default_factory=dict)
+    teacher: str | None = None  # the scripted teacher of a taught run; None: pure RL
+    times: dict = field(default_factory=dict)  # uav_marl.time_to_score.time_to_score
 
 
 def algorithm_name(cfg: dict) -> str:
@@ -124,6 +127,10 @@ def load_run(run_dir: Path) -> Run | None:
     group = "" if not kept else group_name(kept).replace("(no overrides)", "")
     fps, wall = _speed(run_dir)
     curve, source = _curve(run_dir)
+    try:
+        times = time_to_score(run_dir)
+    except FileNotFoundError:
+        times = {}
     references = {
         name: {k.split("/", 1)[1]: v for k, v in metrics.items() if k.startswith(f"{name}/")}
         for name in REFERENCES
@@ -140,6 +147,8 @@ def load_run(run_dir: Path) -> Run | None:
         curve=curve,
         curve_source=source,
         references=references,
+        teacher=metrics.get("teacher", (cfg.get("warm_start") or {}).get("teacher")),
+        times=times,
     )
 
 
@@ -206,7 +215,23 @@ ROW_FIELDS = (
     "flying",
     "fps",
     "wall_min",
+    "teacher",
+    *(f"{kind}_to_score_{level}" for level in LEVELS for kind in ("seconds", "frames")),
+    *(f"reached_{level}" for level in LEVELS),
 )
+
+
+def taught_label(teachers: set) -> str:
+    """The report's ``teacher`` entry of a row: ``none (pure RL)`` or the teacher's name."""
+    named = sorted(t for t in teachers if t)
+    return ", ".join(named) + " (taught)" if named else "none (pure RL)"
+
+
+def median_time(members: list, key: str) -> tuple[float, int]:
+    """``(median over the runs that reached it, how many did)`` of a time-to-score entry."""
+    values = [r.times.get(key, math.nan) for r in members]
+    reached = [v for v in values if not math.isnan(v)]
+    return (float(np.median(reached)) if reached else math.nan), len(reached)
 
 
 def table_rows(runs: list[Run], reps: int = BOOTSTRAP_REPS) -> list[dict]:
@@ -216,6 +241,11 @@ def table_rows(runs: list[Run], reps: int = BOOTSTRAP_REPS) -> list[dict]:
         groups.setdefault((run.task, run.algorithm, run.group), []).append(run)
     rows = []
     for (task, algorithm, group), members in groups.items():
+        times = {}
+        for level in LEVELS:
+            for kind in ("seconds", "frames"):
+                key = f"{kind}_to_score_{level}"
+                times[key], times[f"reached_{level}"] = median_time(members, key)
         returns = np.array([[r.metrics["team_return_mean"]] for r in members])
         ret = iqm_with_ci(returns, reps=reps)
         scores = np.array([[r.metrics.get("score", math.nan)] for r in members])
@@ -238,6 +268,8 @@ def table_rows(runs: list[Run], reps: int = BOOTSTRAP_REPS) -> list[dict]:
                 "flying": float(np.mean([r.metrics["n_flying_mean"] for r in members])),
                 "fps": float(np.nanmean([r.fps for r in members])),
                 "wall_min": float(np.nanmean([r.wall_s for r in members])) / 60,
+                "teacher": taught_label({r.teacher for r in members}),
+                **times,
             }
         )
     for task in dict.fromkeys(r.task for r in runs):
@@ -263,6 +295,9 @@ def table_rows(runs: list[Run], reps: int = BOOTSTRAP_REPS) -> list[dict]:
                     "flying": ref["n_flying_mean"],
                     "fps": math.nan,
                     "wall_min": math.nan,
+                    "teacher": "-",
+                    **{k: math.nan for k in ROW_FIELDS if "_to_score_" in k},
+                    **{f"reached_{level}": "-" for level in LEVELS},
                 }
             )
     return rows
@@ -277,11 +312,19 @@ def markdown(rows: list[dict], runs: list[Run], reps: int) -> str:
         f"({sorted({r.metrics.get('seed') for r in runs})}). IQM over runs of each run's mean "
         f"team return, with 95% stratified-bootstrap CIs ({reps} resamples, seed "
         f"{BOOTSTRAP_SEED}); score 0 = hovering at the BS, 1 = the scripted relay. Few runs "
-        "give wide intervals: the width column says how wide.",
+        "give wide intervals: the width column says how wide. teacher: whether the runs "
+        "learned from a scripted teacher (a warm start and/or its term in PPO: taught, not "
+        "pure RL). Time to score s: the median training seconds (warm start included) until "
+        "the greedy score first reached the level, over the runs that reached it (how many "
+        "did, of the row's runs).",
         "",
-        "| task | algorithm | overrides | runs | team return IQM [95% CI] | CI width "
-        "| score IQM [95% CI] | coverage | connected | UAVs away | frames/s | wall (min) |",
-        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| task | algorithm | teacher | overrides | runs | team return IQM [95% CI] | CI width "
+        "| score IQM [95% CI] | coverage | connected | UAVs away | frames/s | wall (min) "
+        + "".join(f"| time to score {level} s " for level in LEVELS)
+        + "|",
+        "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:"
+        + "|---:" * len(LEVELS)
+        + "|",
     ]
     for row in rows:
         ret = _fmt(row["return_iqm"], 0)
@@ -290,11 +333,17 @@ def markdown(rows: list[dict], runs: list[Run], reps: int) -> str:
         score = _fmt(row["score_iqm"])
         if not math.isnan(row["score_ci_low"]):
             score += f" [{_fmt(row['score_ci_low'])}, {_fmt(row['score_ci_high'])}]"
+        times = ""
+        for level in LEVELS:
+            reached = row[f"reached_{level}"]
+            cell = _fmt(row[f"seconds_to_score_{level}"], 0)
+            times += f"| {cell} ({reached}/{row['runs']}) " if reached != "-" else "| - "
         lines.append(
-            f"| {row['task']} | {row['algorithm']} | {row['overrides'] or '-'} | {row['runs']} "
+            f"| {row['task']} | {row['algorithm']} | {row['teacher']} "
+            f"| {row['overrides'] or '-'} | {row['runs']} "
             f"| {ret} | {_fmt(row['return_ci_width'], 0)} | {score} | {_fmt(row['coverage'])} "
             f"| {_fmt(row['connected'])} | {_fmt(row['flying'])} | {_fmt(row['fps'], 0)} "
-            f"| {_fmt(row['wall_min'], 1)} |"
+            f"| {_fmt(row['wall_min'], 1)} {times}|"
         )
     return "\n".join(lines) + "\n"
 

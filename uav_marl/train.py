@@ -22,6 +22,7 @@ from __future__ import annotations
 import atexit
 import hashlib
 import importlib.util
+import json
 import logging
 import os
 import re
@@ -57,18 +58,36 @@ from uav_marl.checkpoint import (
 )
 from uav_marl.checks import check_range
 from uav_marl.config import CONF_DIR, Config, register_configs
+from uav_marl.curriculum import Curriculum
 from uav_marl.evaluate import (
     episode_metrics,
     normalised_score,
     reference_metrics,
     run_episodes,
+    teaching_record,
     write_evaluation,
 )
-from uav_marl.objectives import ChunkedGradient, default_chunk_frames, default_workers
+from uav_marl.objectives import (
+    ChunkedGradient,
+    TeacherRegularisedLoss,
+    default_chunk_frames,
+    default_workers,
+)
+from uav_marl.time_to_score import OBJECTIVES as TIME_OBJECTIVES
+from uav_marl.time_to_score import censored, time_to_score
+from uav_marl.warm_start import (
+    TeacherLabels,
+    check_warm_start,
+    summary_scalars,
+    teacher_coeff_at,
+    warm_start,
+)
 
 LOGGER_BACKENDS = ("csv", "tensorboard", "wandb")
 # What uav-marl-train returns to a sweeper (experiment.objective): figures of the final
-# greedy evaluation; table2/* are measured with the paper's reward weights whatever the run's.
+# greedy evaluation; table2/* are measured with the paper's reward weights whatever the run's;
+# <seconds|frames>_to_score_<0.5|1.0>: the run's time-to-score (lower is better,
+# uav_marl.time_to_score).
 OBJECTIVES = (
     "table2/score",
     "table2/coverage_final",
@@ -77,6 +96,7 @@ OBJECTIVES = (
     "coverage_final",
     "team_return_mean",
     "episode_reward_mean",
+    *TIME_OBJECTIVES,
 )
 log = logging.getLogger("uav_marl.train")
 
@@ -119,6 +139,8 @@ def validate(cfg: Config) -> None:
         raise ValueError(
             f"experiment.objective must be one of {OBJECTIVES}, got {cfg.experiment.objective!r}"
         )
+    check_warm_start(cfg)
+    Curriculum.check(cfg.curriculum)
     if cfg.logger.backend not in LOGGER_BACKENDS:
         raise ValueError(
             f"logger.backend must be one of {LOGGER_BACKENDS}, got {cfg.logger.backend!r}"
@@ -246,17 +268,20 @@ def gradient_settings(algo: AlgorithmConfig, device) -> tuple[int, int]:
     return chunk_frames, algo.gradient_workers or default_workers(device)
 
 
-def make_gradient(loss, algo: AlgorithmConfig, device) -> ChunkedGradient:
+def make_gradient(loss, algo: AlgorithmConfig, device, objective=None) -> ChunkedGradient:
     """The minibatch gradient of ``loss`` over ``loss.parameters()``. With ``chunk_frames=0``
     and one worker it is ``sum(loss terms).backward()`` in one pass; otherwise the same
     gradient, chunk by chunk on worker threads (:class:`~uav_marl.objectives.ChunkedGradient`,
-    :func:`gradient_settings`)."""
+    :func:`gradient_settings`). ``objective``: a callable around ``loss`` to differentiate
+    instead, e.g. a :class:`~uav_marl.objectives.TeacherRegularisedLoss` (its
+    ``loss_teacher`` joins the terms)."""
     chunk_frames, workers = gradient_settings(algo, device)
+    taught = isinstance(objective, TeacherRegularisedLoss)
     return ChunkedGradient(
-        loss,
+        loss if objective is None else objective,
         list(loss.parameters()),
-        loss_keys=LOSS_TERMS,
-        stat_keys=LOSS_STATS,
+        loss_keys=(*LOSS_TERMS, "loss_teacher") if taught else LOSS_TERMS,
+        stat_keys=(*LOSS_STATS, "teacher_agreement") if taught else LOSS_STATS,
         chunk_frames=chunk_frames,
         workers=workers,
     )
@@ -285,17 +310,24 @@ def make_buffer(frames_per_batch: int, minibatches: int, device) -> TensorDictRe
 
 
 def ppo_update(
-    data, loss, gradient: ChunkedGradient, optimizer, buffer, algo: AlgorithmConfig
+    data,
+    loss,
+    gradient: ChunkedGradient,
+    optimizer,
+    buffer,
+    algo: AlgorithmConfig,
+    extra_keys: tuple = (),
 ) -> dict[str, float]:
     """One iteration's update, the same for every algorithm: advantage (GAE) and the value
     normaliser's update on the rollout ``[num_envs, steps_per_env]``, then ``epochs`` x
     ``minibatches`` steps of loss -> gradient (:func:`make_gradient`) -> clip to
     ``max_grad_norm`` -> optimiser step. Returns the loss terms and the gradient norm,
-    averaged over the steps."""
+    averaged over the steps. ``extra_keys``: rollout entries the gradient's objective reads
+    besides the loss's ``training_keys`` (the teacher's actions)."""
     loss.compute_advantage(data, normalize=algo.normalize_advantage)
     loss.update_value_norm(data)
     buffer.empty()
-    buffer.extend(data.select(*loss.training_keys).reshape(-1))
+    buffer.extend(data.select(*loss.training_keys, *extra_keys).reshape(-1))
     stats: dict[str, list[torch.Tensor]] = {}
     for epoch in range(algo.epochs):
         for minibatch in range(algo.minibatches):
@@ -381,7 +413,8 @@ class StopAtIterationEnd:
 def iteration_metrics(data, update: dict[str, float], frames: int, times: dict) -> dict:
     """What one iteration logs: ``train/*`` of the rollout's episodes (and per UAV),
     ``loss/*`` of the update, ``time/*`` (``times``: ``collect_s``, ``update_s``,
-    ``iteration``; and the resident memory)."""
+    ``iteration``, and where given ``elapsed_s`` and ``total_frames``, the run's training
+    seconds and env frames so far, its warm start included; and the resident memory)."""
     rollout = episode_metrics(data)
     metrics = {f"train/{k}": v for k, v in rollout.items() if not isinstance(v, list)}
     per_uav = rollout.get("episode_reward_per_uav", [])
@@ -396,6 +429,7 @@ def iteration_metrics(data, update: dict[str, float], frames: int, times: dict) 
             "time/rss_mb": resident_memory_mb(),
         }
     )
+    metrics.update({f"time/{k}": times[k] for k in ("elapsed_s", "total_frames") if k in times})
     return metrics
 
 
@@ -474,9 +508,19 @@ def resume_point(cfg: Config, run_dir: Path, device) -> tuple[dict | None, Path]
     return checkpoint, run_dir_of(path)
 
 
-def finish(policy, cfg: Config, run_dir: Path, device, run_log: RunLog, iteration: int) -> dict:
+def finish(
+    policy,
+    cfg: Config,
+    run_dir: Path,
+    device,
+    run_log: RunLog,
+    iteration: int,
+    taught: dict | None = None,
+) -> dict:
     """After the last iteration: the greedy evaluation on the fixed seeds
-    (``eval_metrics.json``, logged under ``eval/``) and the figures; returns the metrics."""
+    (``eval_metrics.json``, logged under ``eval/``) and the figures; returns the metrics.
+    ``taught``: the warm start's summary, recorded in ``eval_metrics.json`` beside the teacher
+    (:func:`~uav_marl.evaluate.teaching_record`)."""
     results = {"iteration": iteration}
     if cfg.experiment.eval_episodes:
         results.update(
@@ -489,11 +533,18 @@ def finish(policy, cfg: Config, run_dir: Path, device, run_log: RunLog, iteratio
                 device=device,
                 figures=cfg.experiment.figures,
                 gif=cfg.experiment.gif,
+                record=teaching_record(cfg, taught),
             )
         )
         run_log.write(
             {f"eval/{k}": v for k, v in results.items() if isinstance(v, float)}, iteration
         )
+        times = time_to_score(run_dir)  # the final evaluation counts too
+        results.update(times)
+        results.update({f"{k}_censored": censored(times, k) for k in TIME_OBJECTIVES})
+        metrics_file = run_dir / "eval_metrics.json"
+        recorded = json.loads(metrics_file.read_text())
+        metrics_file.write_text(json.dumps({**recorded, "time_to_score": times}, indent=2))
     if cfg.experiment.figures:
         from uav_marl import plotting
 
@@ -525,22 +576,39 @@ def train(cfg: Config, run_dir: Path) -> dict:
         cfg.algo, cfg.model, obs_dim=env.base_env.obs_dim, n_agents=env.base_env.n_uavs,
         device=device, compile=cfg.compile,
     )  # fmt: skip
+    taught = None  # the warm start's summary: this run is taught, never pure RL
+    if checkpoint is None and cfg.warm_start.teacher is not None:
+        taught = warm_start(loss, cfg, device, run_dir)  # before the collector draws
     optimizer = torch.optim.Adam(loss.parameters(), lr=cfg.algo.lr, eps=cfg.algo.adam_eps)
     start = 0 if checkpoint is None else checkpoint["iteration"]
     frames = cfg.collector.num_envs * cfg.collector.steps_per_env
+    curriculum = Curriculum(cfg.curriculum, env.base_env)  # before the collector's first reset
     collector = Collector(
         env, loss.actor_network, frames_per_batch=frames,
         total_frames=frames * (cfg.experiment.iterations - start),
         device=device, auto_register_policy_transforms=False,
     )  # fmt: skip
     state = TrainingState(loss, optimizer, env, cfg, collector)
+    state.warm_start = taught
+    curriculum.register(state)
+    if taught is not None:
+        state.elapsed_s, state.warm_start_frames = taught["seconds"], taught["frames"]
     if checkpoint is not None:  # after the collector's first reset: it draws from the RNGs
         state.load_state_dict(checkpoint, source=f"checkpoint {cfg.resume!r}")
     checkpoint_file = run_dir / "checkpoints" / CHECKPOINT_NAME
     buffer = make_buffer(frames, cfg.algo.minibatches, device)
-    gradient = make_gradient(loss, cfg.algo, device)
+    teacher, objective = None, None
+    if cfg.algo.teacher_coeff > 0:  # the teacher's cross-entropy on every PPO batch
+        teacher = TeacherLabels(cfg.warm_start.teacher, env, **cfg.warm_start.teacher_kwargs)
+        objective = TeacherRegularisedLoss(loss, cfg.algo.teacher_coeff)
+    gradient = make_gradient(loss, cfg.algo, device, objective)
     warn_if_compiled_on_cpu(cfg.compile, gradient, device)
     run_log = RunLog(cfg, run_dir, state.iteration, device)
+    if taught is not None:  # saved at once: a kill from here on does not redo the warm start
+        run_log.write(summary_scalars(taught), 0)
+        state.save(checkpoint_file)
+        log.warning("taught run: warm start from the scripted %s (warm_start.json), saved "
+                    "as iteration 0", cfg.warm_start.teacher)  # fmt: skip
 
     # --- the loop: collect -> update (advantage, epochs x minibatches) -> log -> checkpoint
     try:
@@ -548,16 +616,28 @@ def train(cfg: Config, run_dir: Path) -> dict:
             started = time.perf_counter()
             for data in collector:
                 collected = time.perf_counter()
-                update = ppo_update(data, loss, gradient, optimizer, buffer, cfg.algo)
+                extra = ()
+                if teacher is not None:  # the teacher labels the student's own states
+                    objective.coeff = teacher_coeff_at(cfg, state.iteration + 1)
+                    teacher(data)
+                    extra = (teacher.key,)
+                update = ppo_update(data, loss, gradient, optimizer, buffer, cfg.algo, extra)
                 collector.update_policy_weights_()
                 state.iteration += 1
                 times = {
                     "collect_s": collected - started,
                     "update_s": time.perf_counter() - collected,
                 }
-                metrics = iteration_metrics(
-                    data, update, frames, {**times, "iteration": state.iteration}
+                state.elapsed_s += times["collect_s"] + times["update_s"]
+                times.update(
+                    iteration=state.iteration,
+                    elapsed_s=state.elapsed_s,
+                    total_frames=state.warm_start_frames + state.iteration * frames,
                 )
+                metrics = iteration_metrics(data, update, frames, times)
+                if objective is not None:
+                    metrics["loss/teacher_coeff"] = objective.coeff
+                metrics.update(curriculum.step(metrics))
                 run_log.iteration(metrics, state.iteration, loss.actor_network)
                 if state.iteration % cfg.experiment.checkpoint_every == 0 or stop.signal:
                     state.save(checkpoint_file)
@@ -581,7 +661,9 @@ def train(cfg: Config, run_dir: Path) -> dict:
         gradient.close()
         collector.shutdown()
 
-    results = finish(loss.actor_network, cfg, run_dir, device, run_log, state.iteration)
+    results = finish(
+        loss.actor_network, cfg, run_dir, device, run_log, state.iteration, state.warm_start
+    )
     log.info("done: %s", run_dir)
     print(f"done: {run_dir}")
     return results
@@ -683,7 +765,10 @@ def main(dict_cfg: DictConfig) -> float:
     if cfg.resume is not None:  # train.log goes on in the resumed run's directory
         log_into(run_dir_of(resolve_checkpoint(cfg.resume)), leaving=run_dir)
     results = train(cfg, run_dir)
-    objective = float(results.get(cfg.experiment.objective, float("nan")))
+    key = cfg.experiment.objective
+    if key in TIME_OBJECTIVES:  # never reached: twice the run's budget (lower is better)
+        key = f"{key}_censored"
+    objective = float(results.get(key, float("nan")))
     if objective != objective:
         log.warning(
             "experiment.objective %s is NaN (no evaluation, or a score where the scripted relay "

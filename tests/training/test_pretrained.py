@@ -1,5 +1,6 @@
-"""The shipped paper-swarm policy (``pretrained/paper_mpe``): it is the paper's task, it loads,
-and its greedy evaluation reproduces the figures shipped beside it."""
+"""The shipped paper-swarm policies (``pretrained/paper_mpe``, pure RL, and
+``pretrained/paper_mpe_taught``, taught by the relay): each is the paper's task, loads, and
+its greedy evaluation reproduces the figures shipped beside it; the taught one says so."""
 
 import json
 from pathlib import Path
@@ -11,19 +12,20 @@ from uav_marl.checkpoint import FORMAT_VERSION, load_checkpoint
 from uav_marl.evaluate import load_policy, run_episodes
 from uav_marl.plotting import read_scalar
 
-PRETRAINED = Path(__file__).resolve().parents[2] / "pretrained" / "paper_mpe"
+ROOT = Path(__file__).resolve().parents[2] / "pretrained"
 
 
-@pytest.fixture(scope="module")
-def shipped():
-    checkpoint = load_checkpoint(PRETRAINED)
+@pytest.fixture(scope="module", params=["paper_mpe", "paper_mpe_taught"])
+def shipped(request):
+    folder = ROOT / request.param
+    checkpoint = load_checkpoint(folder)
     actor, cfg = load_policy(checkpoint, torch.device("cpu"))
-    metrics = json.loads((PRETRAINED / "eval_metrics.json").read_text())
-    return checkpoint, actor, cfg, metrics
+    metrics = json.loads((folder / "eval_metrics.json").read_text())
+    return checkpoint, actor, cfg, metrics, folder
 
 
 def test_it_is_the_paper_swarm_with_table_two_weights(shipped):
-    checkpoint, _, cfg, _ = shipped
+    checkpoint, _, cfg, _, _ = shipped
     assert checkpoint["format_version"] == FORMAT_VERSION
     env = cfg.env
     assert (env.n_uavs, env.n_landmarks, env.l_wave, env.limit) == (6, 2, 5.0, 13.0)
@@ -37,7 +39,7 @@ def test_it_is_the_paper_swarm_with_table_two_weights(shipped):
 
 
 def test_greedy_evaluation_on_eight_episodes_reproduces_the_shipped_figures(shipped):
-    _, actor, cfg, shipped_metrics = shipped
+    _, actor, cfg, shipped_metrics, _ = shipped
     metrics, _ = run_episodes(
         actor, cfg, episodes=8, seed=shipped_metrics["seed"], device=torch.device("cpu")
     )
@@ -50,7 +52,18 @@ def test_greedy_evaluation_on_eight_episodes_reproduces_the_shipped_figures(ship
 
 
 def test_the_logs_cover_every_iteration_so_the_figures_can_be_redrawn(shipped):
-    checkpoint, *_ = shipped
-    steps, values = read_scalar(PRETRAINED, "train/episode_reward_mean")
+    checkpoint, *_, folder = shipped
+    steps, values = read_scalar(folder, "train/episode_reward_mean")
     assert steps.tolist() == list(range(1, checkpoint["iteration"] + 1))
     assert bool(torch.isfinite(torch.as_tensor(values)).all())
+
+
+def test_the_taught_policy_says_it_was_taught_and_the_pure_rl_one_does_not(shipped):
+    checkpoint, _, cfg, metrics, folder = shipped
+    if folder.name == "paper_mpe":
+        assert cfg.warm_start.teacher is None and metrics.get("teacher") is None
+        return
+    assert checkpoint["warm_start"]["teacher"] == "relay" == metrics["teacher"]
+    assert cfg.warm_start.teacher == "relay" and metrics["teacher_coeff"] > 0
+    summary = json.loads((folder / "warm_start.json").read_text())
+    assert metrics["warm_start"]["frames"] == summary["frames"] == checkpoint["warm_start_frames"]

@@ -59,6 +59,12 @@ class AlgorithmConfig:
     # torch CPU thread; 1 on a GPU).
     chunk_frames: Optional[int] = None
     gradient_workers: int = 0
+    # A scripted teacher's actions on the PPO batch (the student's own states, labelled by
+    # warm_start.teacher): loss_teacher = teacher_coeff * teacher_decay**(iteration - 1) times
+    # the policy's cross-entropy to them (uav_marl.objectives.TeacherRegularisedLoss). 0: none,
+    # the loss is PPO's alone. A run that uses it is labelled as taught (README, "Teachers").
+    teacher_coeff: float = 0.0
+    teacher_decay: float = 1.0
 
     # The model config class this algorithm builds (its YAML picks it by default).
     model_type: ClassVar[type] = object

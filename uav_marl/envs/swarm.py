@@ -165,6 +165,7 @@ class UavSwarmEnv(EnvBase):
         self._visited = torch.zeros(*batch, m, dtype=torch.bool, device=dev)
         self._step_count = torch.zeros(*batch, dtype=torch.long, device=dev)
         self._layout: torch.Tensor | None = None
+        self._landmark_range = self.limit
         self._set_seed(seed)
 
     def observation_scale(self) -> tuple[float, float]:
@@ -178,6 +179,17 @@ class UavSwarmEnv(EnvBase):
             else gain / (1.0 - self.velocity_decay)
         )
         return self.limit, top_speed
+
+    @property
+    def landmark_range(self) -> float:
+        """Half-width of the square the next resets draw landmarks in, ``(0, limit]``
+        (``limit`` unless changed, e.g. by a curriculum: ``uav_marl.curriculum``). Only the
+        draw changes: the observation scale, the reward weights and the specs keep ``limit``."""
+        return self._landmark_range
+
+    @landmark_range.setter
+    def landmark_range(self, value: float) -> None:
+        self._landmark_range = check_range("landmark_range", value, 0, self.limit, low_open=True)
 
     # ------------------------------------------------------------------ multi-agent API
     @property
@@ -286,7 +298,7 @@ class UavSwarmEnv(EnvBase):
         # Draw for every env, keep the masked rows: no data-dependent shapes, no host sync.
         landmarks = (
             torch.rand(b, m, 2, generator=self.rng, device=self.device) * 2 - 1
-        ) * self.limit
+        ) * self._landmark_range
         if self._layout is not None:
             landmarks = self._layout
         if mask is None:

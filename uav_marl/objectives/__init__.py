@@ -1,5 +1,5 @@
 """Training objectives built on the modules: MAT's PPO loss, TorchRL's MAPPO / IPPO losses on
-the same update schedule, and the chunked gradient."""
+the same update schedule, the chunked gradient, and a teacher's actions as a loss term."""
 
 from uav_marl.objectives.chunked_gradient import (
     ChunkedGradient,
@@ -8,12 +8,20 @@ from uav_marl.objectives.chunked_gradient import (
 )
 from uav_marl.objectives.mat_ppo import MATPPOLoss
 from uav_marl.objectives.multiagent_ppo import PerIterationIPPOLoss, PerIterationMAPPOLoss
+from uav_marl.objectives.teacher import (
+    TEACHER_ACTION_KEY,
+    TeacherRegularisedLoss,
+    teacher_log_likelihood,
+)
 
 __all__ = [
+    "TEACHER_ACTION_KEY",
+    "TeacherRegularisedLoss",
     "ChunkedGradient",
     "MATPPOLoss",
     "PerIterationIPPOLoss",
     "PerIterationMAPPOLoss",
     "default_chunk_frames",
     "default_workers",
+    "teacher_log_likelihood",
 ]

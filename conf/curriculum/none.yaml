@@ -1,0 +1,2 @@
+# No curriculum: landmarks within env.limit from the first iteration.
+name: null

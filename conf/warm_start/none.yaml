@@ -1,0 +1,2 @@
+# No warm start: PPO from a fresh network (pure RL).
+teacher: null

@@ -1,0 +1,80 @@
+"""The curriculum over the landmark range: its schedule, its stage in checkpoints, and
+observations that mean the same at every stage."""
+
+import pytest
+import torch
+
+from tests.training.test_train import compose_config, run
+from uav_marl.checkpoint import load_checkpoint
+from uav_marl.config import CurriculumConfig
+from uav_marl.curriculum import Curriculum
+from uav_marl.envs import UavSwarmEnv
+from uav_marl.plotting import read_scalar
+
+
+def test_the_linear_curriculum_grows_the_landmark_range_to_the_limit_on_schedule():
+    env = UavSwarmEnv(num_envs=256, limit=10.0, seed=0)
+    curriculum = Curriculum(CurriculumConfig(name="linear", start=0.2, iterations=4), env)
+    used = [curriculum.step({})["curriculum/landmark_range"] for _ in range(6)]
+    assert used == pytest.approx([2.0, 4.0, 6.0, 8.0, 10.0, 10.0])
+    # The draw follows the range; at the task's range it is the env's own draw.
+    env.landmark_range = 3.0
+    assert float(env.reset()["landmark_position"].abs().max()) <= 3.0
+    assert float(env.reset()["landmark_position"].abs().max()) > 2.5
+
+
+def test_the_coverage_curriculum_steps_only_after_iterations_that_reach_the_threshold():
+    env = UavSwarmEnv(num_envs=2, limit=10.0, seed=0)
+    cfg = CurriculumConfig(name="coverage", start=0.5, threshold=0.8, step=0.2)
+    curriculum = Curriculum(cfg, env)
+    for coverage in (0.5, 0.8, 0.79, 0.9, 1.0, 1.0):
+        curriculum.step({"train/coverage_final": coverage})
+    assert env.landmark_range == pytest.approx(10.0)  # 5 -> 7 -> 9 -> 10 (capped)
+    curriculum = Curriculum(cfg, env)
+    curriculum.step({"train/coverage_final": 0.9})
+    again = Curriculum(cfg, env)
+    again.load_state_dict(curriculum.state_dict())  # what a checkpoint restores
+    assert env.landmark_range == pytest.approx(7.0) and again.fraction == pytest.approx(0.7)
+
+
+@pytest.mark.parametrize("normalize", [False, True])
+def test_the_observation_of_a_state_is_the_same_at_every_stage(normalize):
+    layout = torch.tensor([[1.5, -2.0], [0.5, 3.0]])
+    observations = []
+    for fraction in (0.25, 0.6, 1.0):
+        env = UavSwarmEnv(num_envs=3, limit=12.0, normalize_observations=normalize, seed=1)
+        env.landmark_range = fraction * env.limit
+        td = env.reset_with_landmarks(layout)
+        td["agents", "action"] = torch.tensor([[1, 3, 0, 2, 4, 1]]).expand(3, 6)
+        observations.append(env.step(td)["next", "agents", "observation"])
+    assert all(torch.equal(o, observations[0]) for o in observations[1:])
+    assert env.observation_scale()[0] == 12.0
+
+
+def test_bad_curriculum_settings_are_named():
+    env = UavSwarmEnv(num_envs=1, limit=10.0)
+    with pytest.raises(ValueError, match=r"landmark_range must be in \(0, 10.0\], got 11"):
+        env.landmark_range = 11
+    for cfg, message in (
+        (CurriculumConfig(name="steps"), "curriculum.name must be null or one of"),
+        (CurriculumConfig(name="linear", start=0), r"curriculum.start must be in \(0, 1\]"),
+        (CurriculumConfig(name="linear", iterations=0), "curriculum.iterations must be an"),
+        (CurriculumConfig(name="coverage", step=0), r"curriculum.step must be in \(0, 1\]"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            Curriculum(cfg, env)
+    assert compose_config("curriculum=linear").curriculum.name == "linear"
+
+
+def test_a_run_logs_its_curriculum_and_resumes_its_stage(tmp_path):
+    common = ["experiment=smoke", "curriculum=coverage", "curriculum.threshold=0",
+              "curriculum.start=0.5", "curriculum.step=0.25", "experiment.eval_episodes=0",
+              "experiment.figures=false", "experiment.progress=false"]  # fmt: skip
+    run_dir = tmp_path / "run"
+    run("uav_marl.train", *common, "experiment.iterations=2", f"hydra.run.dir={run_dir}")
+    assert load_checkpoint(run_dir)["stateful"]["curriculum"]["fraction"] == 1.0
+    run("uav_marl.train", *common, "experiment.iterations=3", f"resume={run_dir}",
+        f"hydra.run.dir={tmp_path / 'again'}")  # fmt: skip
+    _, used = read_scalar(run_dir, "curriculum/landmark_range")
+    limit = compose_config("experiment=smoke").env.limit
+    assert used.tolist() == pytest.approx([0.5 * limit, 0.75 * limit, limit])

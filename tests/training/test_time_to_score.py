@@ -1,0 +1,64 @@
+"""Time-to-score from a run's logs: the first evaluation at a level, its frames and seconds
+with the warm start counted, the censored objective, and the older logs' fallback."""
+
+import json
+import math
+
+import pytest
+
+from benchmarks.time_to_score import report
+from uav_marl.time_to_score import censored, plot_score_against_time, time_to_score
+
+
+def write_log(run_dir, name, rows):
+    path = run_dir / "logs" / "scalars" / f"{name}.csv"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("".join(f"{step},{value}\n" for step, value in rows))
+
+
+def test_the_first_evaluation_at_a_level_gives_its_frames_and_seconds(tmp_path):
+    write_log(tmp_path, "eval/score", [(10, 0.2), (20, 0.55), (30, 0.4), (40, 1.02), (50, 1.1)])
+    write_log(tmp_path, "time/total_frames", [(s, 1000 + 100 * s) for s in range(1, 51)])
+    write_log(tmp_path, "time/elapsed_s", [(s, 60 + 2.0 * s) for s in range(1, 51)])
+    times = time_to_score(tmp_path)
+    assert times["frames_to_score_0.5"] == 3000 and times["seconds_to_score_0.5"] == 100
+    assert times["frames_to_score_1.0"] == 5000 and times["seconds_to_score_1.0"] == 140
+    assert times["total_frames"] == 6000 and times["total_seconds"] == 160
+    assert censored(times, "seconds_to_score_1.0") == 140
+    rows = report([tmp_path])
+    assert len(rows) == 2 and "| 1.0 | 5,000 | 140 |" in rows[1]
+
+
+def test_a_level_never_reached_is_nan_and_counts_twice_the_budget(tmp_path):
+    write_log(tmp_path, "eval/score", [(5, 0.1), (10, 0.7)])
+    write_log(tmp_path, "time/total_frames", [(s, 100 * s) for s in range(1, 11)])
+    write_log(tmp_path, "time/elapsed_s", [(s, 3.0 * s) for s in range(1, 11)])
+    times = time_to_score(tmp_path)
+    assert times["seconds_to_score_0.5"] == 30 and math.isnan(times["seconds_to_score_1.0"])
+    assert censored(times, "seconds_to_score_1.0") == 60
+    assert censored(times, "frames_to_score_1.0") == 2000
+    assert "| 1.0 | n/a | n/a | 1,000 | 30 |" in report([tmp_path])[1]
+
+
+def test_older_logs_count_iteration_times_and_the_warm_start_from_its_summary(tmp_path):
+    write_log(tmp_path, "eval/score", [(2, 0.6)])
+    write_log(tmp_path, "time/frames", [(1, 100), (2, 200), (3, 300)])
+    write_log(tmp_path, "time/fps", [(1, 50), (2, 25), (3, 100)])  # 2 s, 4 s, 1 s
+    (tmp_path / "warm_start.json").write_text(json.dumps({"frames": 1000, "seconds": 30.0}))
+    times = time_to_score(tmp_path)
+    assert times["frames_to_score_0.5"] == 1200
+    assert times["seconds_to_score_0.5"] == pytest.approx(36.0)
+    assert times["total_seconds"] == pytest.approx(37.0)
+
+
+def test_a_warm_start_that_reaches_a_level_by_itself_counts_at_its_own_cost(tmp_path):
+    write_log(tmp_path, "eval/score", [(10, 1.2)])
+    write_log(tmp_path, "time/total_frames", [(s, 5000 + 100 * s) for s in range(1, 11)])
+    write_log(tmp_path, "time/elapsed_s", [(s, 40.0 + s) for s in range(1, 11)])
+    summary = {"frames": 5000, "seconds": 40.0, "score": 0.7}
+    (tmp_path / "warm_start.json").write_text(json.dumps(summary))
+    times = time_to_score(tmp_path)
+    assert (times["frames_to_score_0.5"], times["seconds_to_score_0.5"]) == (5000, 40.0)
+    assert (times["frames_to_score_1.0"], times["seconds_to_score_1.0"]) == (6000, 50.0)
+    out = plot_score_against_time({"taught": tmp_path}, tmp_path / "score.png")
+    assert out.is_file() and out.stat().st_size > 1000
