@@ -177,3 +177,28 @@ def test_the_objective_is_measured_with_table_two_weights():
         assert ranked["table2/team_return_mean"] == pytest.approx(reference["team_return_mean"])
         if policy is RelayPolicy:  # it flies: the weights change its return (hovering's not)
             assert not math.isclose(own["team_return_mean"], reference["team_return_mean"])
+
+
+def test_time_to_score_search_minimises_the_censored_seconds(tmp_path):
+    sweep = tmp_path / "tts"
+    run(
+        "uav_marl.train",
+        "-m",
+        *SMOKE,
+        "search=time_to_score",
+        "hydra.sweeper.n_trials=2",
+        "experiment.eval_every=1",
+        # Smoke episodes: the relay does not beat hovering, no trial reaches a score, so each
+        # counts twice its budget in frames and the cheapest trial wins.
+        "experiment.objective=frames_to_score_0.5",
+        f"hydra.sweep.dir={sweep}",
+    )
+    results = yaml.safe_load((sweep / "optimization_results.yaml").read_text())
+    assert set(results["best_params"]) == {
+        "algo.epochs", "algo.minibatches", "collector.num_envs", "algo.lr"
+    }  # fmt: skip
+    budgets = [
+        json.loads((j / "eval_metrics.json").read_text())["time_to_score"]["total_frames"]
+        for j in job_dirs(sweep)
+    ]
+    assert len(budgets) == 2 and results["best_value"] == pytest.approx(2 * min(budgets))
