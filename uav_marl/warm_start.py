@@ -39,7 +39,7 @@ from uav_marl.builders import make_env
 from uav_marl.checks import check_range
 from uav_marl.config import Config, WarmStartConfig
 from uav_marl.envs import RelayPolicy
-from uav_marl.evaluate import normalised_score, reference_metrics, run_episodes
+from uav_marl.evaluate import scored_metrics
 from uav_marl.objectives import TEACHER_ACTION_KEY, teacher_log_likelihood
 
 # The scripted policies that can teach (any policy beside the env that writes actions).
@@ -256,20 +256,14 @@ def warm_start(loss, cfg: Config, device, run_dir: Path | None = None) -> dict:
 
 def greedy_score(policy, cfg: Config, episodes: int, device) -> dict[str, float]:
     """``score``, ``coverage_final`` and ``connected_rate`` of ``policy``'s greedy episodes on
-    the evaluation seeds (the training's generators untouched)."""
-    seed = cfg.experiment.eval_seed
+    the evaluation seeds (:func:`~uav_marl.evaluate.scored_metrics`; the training's generators
+    untouched)."""
     with torch.random.fork_rng(devices=[]):
-        metrics, _ = run_episodes(policy, cfg, episodes=episodes, seed=seed, device=device)
-        refs = reference_metrics(cfg, episodes=episodes, seed=seed, device=device)
-    score = normalised_score(
-        metrics["team_return_mean"], refs["stay"]["team_return_mean"],
-        refs["relay"]["team_return_mean"],
-    )  # fmt: skip
-    return {
-        "score": score,
-        "coverage_final": metrics["coverage_final"],
-        "connected_rate": metrics["connected_rate"],
-    }
+        metrics, _ = scored_metrics(
+            policy, cfg, episodes=episodes, seed=cfg.experiment.eval_seed, device=device,
+            sampled=False,
+        )  # fmt: skip
+    return {k: metrics[k] for k in ("score", "coverage_final", "connected_rate")}
 
 
 def summary_scalars(summary: dict) -> dict[str, float]:
