@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from tests.training.test_train import compose_config, run, start, wait_for
+from tests.training.test_train import compose_config, kill_when_logged, run, start, wait_for
 from uav_marl.checkpoint import load_checkpoint
 from uav_marl.train import drop_rows_after, train
 
@@ -51,11 +51,8 @@ def test_a_run_killed_with_sigkill_resumes_to_the_numbers_of_the_uninterrupted_r
     reference, tmp_path
 ):
     run_dir = tmp_path / "killed"
-    proc = start(*RUN, f"hydra.run.dir={run_dir}")
     # Iteration 3 is logged (after the checkpoint of iteration 2): kill it during iteration 4.
-    wait_for(run_dir / "train.log", "iter 3 ", proc)
-    proc.send_signal(signal.SIGKILL)
-    proc.communicate(timeout=60)
+    proc = kill_when_logged(run_dir, "iter 3 ", *RUN)
     assert proc.returncode == -signal.SIGKILL
     assert load_checkpoint(run_dir)["iteration"] == 2  # checkpoint_every=2: 1 iteration lost
     run("uav_marl.train", *RUN, f"resume={run_dir}", f"hydra.run.dir={tmp_path / 'resumed'}")

@@ -2,6 +2,7 @@
 
 import json
 import math
+import signal
 import subprocess
 import sys
 import time
@@ -50,6 +51,16 @@ def wait_for(path: Path, text: str, proc: subprocess.Popen, timeout: float = 300
         assert proc.poll() is None, f"the run ended before {text!r}: {proc.communicate()}"
         assert time.time() < deadline, f"no {text!r} in {path}"
         time.sleep(0.05)
+
+
+def kill_when_logged(run_dir: Path, text: str, *overrides: str) -> subprocess.Popen:
+    """Start a training into ``run_dir``, SIGKILL it once ``train.log`` shows ``text``, and
+    return the finished process."""
+    proc = start(*overrides, f"hydra.run.dir={run_dir}")
+    wait_for(run_dir / "train.log", text, proc)
+    proc.send_signal(signal.SIGKILL)
+    proc.communicate(timeout=60)
+    return proc
 
 
 def assert_image(path: Path, fmt: str) -> None:

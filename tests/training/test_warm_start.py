@@ -3,14 +3,13 @@ scores, the critic is fitted, the untaught path is unchanged, and a taught run r
 and says it was taught."""
 
 import json
-import signal
 from pathlib import Path
 
 import pytest
 import torch
 
 from tests.training.test_reliability import RUN, logged_rows
-from tests.training.test_train import compose_config, run, start, wait_for
+from tests.training.test_train import compose_config, kill_when_logged, run
 from uav_marl.builders import make_env, make_loss
 from uav_marl.checkpoint import load_checkpoint
 from uav_marl.envs import RelayPolicy
@@ -209,10 +208,7 @@ def test_a_taught_run_killed_after_its_warm_start_resumes_to_the_uninterrupted_n
     taught_reference, tmp_path
 ):
     run_dir = tmp_path / "killed"
-    proc = start(*TAUGHT, f"hydra.run.dir={run_dir}")
-    wait_for(run_dir / "train.log", "iter 3 ", proc)  # the checkpoint of iteration 2 is there
-    proc.send_signal(signal.SIGKILL)
-    proc.communicate(timeout=60)
+    kill_when_logged(run_dir, "iter 3 ", *TAUGHT)  # the checkpoint of iteration 2 is there
     assert load_checkpoint(run_dir)["iteration"] == 2
     run("uav_marl.train", *TAUGHT, f"resume={run_dir}", f"hydra.run.dir={tmp_path / 'resumed'}")
     train_log = (run_dir / "train.log").read_text()
@@ -228,10 +224,7 @@ def test_a_run_killed_right_after_its_warm_start_keeps_it_and_resumes_exactly(
     taught_reference, tmp_path
 ):
     run_dir = tmp_path / "killed"
-    proc = start(*TAUGHT, f"hydra.run.dir={run_dir}")
-    wait_for(run_dir / "train.log", "saved as iteration 0", proc)
-    proc.send_signal(signal.SIGKILL)
-    proc.communicate(timeout=60)
+    kill_when_logged(run_dir, "saved as iteration 0", *TAUGHT)
     assert load_checkpoint(run_dir)["iteration"] in (0, 2)  # 2 if it got that far
     run("uav_marl.train", *TAUGHT, f"resume={run_dir}", f"hydra.run.dir={tmp_path / 'resumed'}")
     assert (run_dir / "train.log").read_text().count("warm start done") == 1
