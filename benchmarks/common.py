@@ -128,6 +128,7 @@ def make_setup(
     model = algo.model_type()
     env = make_env(
         EnvConfig(n_uavs=n_uavs, max_steps=max_steps),
+        algo,
         model,
         num_envs=num_envs,
         device=device,

@@ -3,7 +3,7 @@
 ``python -m benchmarks.memory_growth [--iterations 1000] [--early 100] [--algo mat]``
 
 Trains ``experiment=smoke`` (8 envs x 20 steps, 2 epochs of 2 minibatches) for
-``--iterations`` iterations through ``uav_marl.train.train`` itself (loggers, checkpoints every
+``--iterations`` iterations through ``uav_marl.training.train`` itself (loggers, checkpoints every
 ``--checkpoint-every``, progress bar off) and reads the ``time/rss_mb`` it logs every
 iteration. Prints the resident memory at iteration ``--early`` and at the last one, their
 ratio, and the growth per iteration from a least-squares line over the iterations after
@@ -21,9 +21,9 @@ import numpy as np
 from hydra import compose, initialize_config_dir
 
 from benchmarks.common import print_header, row
+from uav_marl.analysis.plotting import read_scalar
 from uav_marl.config import CONF_DIR, Config
-from uav_marl.plotting import read_scalar
-from uav_marl.train import train
+from uav_marl.training.loop import train
 
 
 def run(

@@ -31,7 +31,7 @@ from uav_marl.algorithms import MATConfig
 from uav_marl.envs import UavSwarmEnv
 from uav_marl.modules import MATActor, MultiAgentTransformer
 from uav_marl.objectives import default_workers
-from uav_marl.train import make_buffer, make_gradient, ppo_update
+from uav_marl.training.update import make_buffer, make_gradient, ppo_update
 
 CPU = torch.device("cpu")
 

@@ -1,5 +1,5 @@
 """Time-to-score of finished runs: the env frames and training seconds (warm start included)
-until the greedy score first reached 0.5 and 1.0 (``uav_marl.time_to_score``).
+until the greedy score first reached 0.5 and 1.0 (``uav_marl.analysis.time_to_score``).
 
 ``python -m benchmarks.time_to_score RUN_DIR [RUN_DIR ...] [--plot OUT.png]``: one table row per
 run and level,
@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from uav_marl.time_to_score import LEVELS, plot_score_against_time, time_to_score
+from uav_marl.analysis.time_to_score import LEVELS, plot_score_against_time, time_to_score
 
 
 def report(run_dirs: list[Path], levels=LEVELS) -> list[str]:

@@ -4,8 +4,9 @@
 ``[--max-steps 100] [--chunk-frames N] [--gradient-workers N] [--compile] [--device cuda]``
 
 Per iteration: TorchRL ``Collector`` over ``UavSwarmEnv`` with ``MATActor`` (``--envs`` x
-``--steps`` frames), then ``train.ppo_update`` (GAE, value norm, 10 epochs x 1 minibatch,
-gradient accumulated over ``chunk_frames`` chunks). Prints frames/s of the whole iteration,
+``--steps`` frames), then the learner's update (GAE, value norm, 10 epochs x 1 minibatch,
+gradient accumulated over ``chunk_frames`` chunks): the training loop's own core,
+``uav_marl.training.loop.iterations``. Prints frames/s of the whole iteration,
 the collection / update split, the peak memory, and the time 5,000 such iterations take.
 ``--compile`` builds the pipeline as ``compile=true`` does (env step and MAT forward compiled).
 """
@@ -14,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 
 import torch
 from torchrl.collectors import Collector
@@ -22,7 +22,9 @@ from torchrl.collectors import Collector
 from benchmarks.common import make_setup, peak_rss_mb, print_header, row
 from uav_marl.algorithms import AlgorithmConfig, MATConfig
 from uav_marl.builders import resolve_device
-from uav_marl.train import gradient_settings, make_buffer, make_gradient, ppo_update
+from uav_marl.training.loop import Learner
+from uav_marl.training.loop import iterations as iterations_of
+from uav_marl.training.update import gradient_settings
 
 
 def bench(
@@ -42,10 +44,8 @@ def bench(
     env, actor, loss = make_setup(
         num_envs, n_uavs, max_steps=max_steps, algo=algo, device=device, compile=compile
     )
-    optimizer = torch.optim.Adam(loss.parameters(), lr=algo.lr, eps=algo.adam_eps)
     frames = num_envs * steps
-    buffer = make_buffer(frames, algo.minibatches, device)
-    gradient = make_gradient(loss, algo, device)
+    learner = Learner.build(loss, algo, device, frames)
     collector = Collector(
         env,
         actor,
@@ -55,21 +55,15 @@ def bench(
         auto_register_policy_transforms=False,
     )
     times: dict[str, list[float]] = {"collect": [], "update": [], "total": []}
-    start = time.perf_counter()
-    for i, data in enumerate(collector):
-        collected = time.perf_counter()
-        ppo_update(data, loss, gradient, optimizer, buffer, algo)
-        collector.update_policy_weights_()
-        if device.type == "cuda":
-            torch.cuda.synchronize()
-        done = time.perf_counter()
+    synchronize = device.type == "cuda"
+    loop = iterations_of(collector, learner, synchronize=synchronize)
+    for i, (_, _, seconds) in enumerate(loop):
         if i > 0:  # the first iteration warms up allocators and kernels
-            times["collect"].append(collected - start)
-            times["update"].append(done - collected)
-            times["total"].append(done - start)
-        start = time.perf_counter()
+            times["collect"].append(seconds["collect_s"])
+            times["update"].append(seconds["update_s"])
+            times["total"].append(seconds["collect_s"] + seconds["update_s"])
     collector.shutdown()
-    gradient.close()
+    learner.gradient.close()
     return times
 
 

@@ -1,8 +1,8 @@
-# Training config: `uav-marl-train` (or `python -m uav_marl.train`).
+# Training config: `uav-marl-train` (or `python -m uav_marl.cli.train`).
 # Groups mirror the package: env -> UavSwarmEnv, algo -> the algorithm's loss, policy and
 # optimiser (uav_marl.algorithms: mat, mappo, ippo), model -> the networks it builds (picked
 # by the algo's YAML), collector -> rollout size, logger, experiment, warm_start -> a scripted
-# teacher before PPO (uav_marl.warm_start), curriculum -> the landmark range over the run.
+# teacher before PPO (uav_marl.training.warm_start), curriculum -> the landmark range over the run.
 defaults:
   - base_config
   - env: paper
@@ -30,6 +30,9 @@ hydra:
     chdir: false
     config:
       override_dirname:  # job folder names: what the job learns, not speed or output keys
+        # The one list of the keys that do not change what a job learns: Hydra leaves them
+        # out of job folder names, resume=auto matches runs without them, and the sweep
+        # summary and the report group jobs without them (uav_marl/analysis/sweep_summary.py).
         exclude_keys:
           - experiment.progress
           - experiment.gif
@@ -37,11 +40,15 @@ hydra:
           - experiment.torch_threads
           - experiment.device
           - algo.gradient_workers
+          - algo.chunk_frames
+          - logger.backend
+          - logger.project
+          - logger.wandb_mode
           - experiment.objective  # its values hold a '/'
           - resume  # resume=auto finds a run by the other overrides
-  callbacks:  # <sweep dir>/sweep_summary.md when a multirun ends (uav_marl/sweep_summary.py)
+  callbacks:  # <sweep dir>/sweep_summary.md when a multirun ends (uav_marl/analysis/sweep_summary.py)
     sweep_summary:
-      _target_: uav_marl.sweep_summary.SweepSummary
+      _target_: uav_marl.analysis.sweep_summary.SweepSummary
   job_logging:  # per-iteration lines go to <run_dir>/train.log; the console has the tqdm bar
     handlers:
       console:

@@ -13,12 +13,9 @@ from torchrl.envs import Compose, EnvBase, RewardSum, TransformedEnv
 from torchrl.objectives import LossModule
 
 from uav_marl.algorithms import AlgorithmConfig, algorithm_config
-from uav_marl.algorithms.mat import ORDER_KEY
 from uav_marl.config import EnvConfig
 from uav_marl.envs import N_ACTIONS, UavSwarmEnv
-from uav_marl.modules import RandomAgentOrder
-
-EPISODE_REWARD_KEY = ("agents", "episode_reward")
+from uav_marl.metrics import EPISODE_REWARD_KEY
 
 
 def resolve_device(device: str, name: str = "experiment.device") -> torch.device:
@@ -41,23 +38,25 @@ def resolve_device(device: str, name: str = "experiment.device") -> torch.device
 
 def make_env(
     env_cfg: EnvConfig,
-    model_cfg,
+    algo_cfg: AlgorithmConfig | None = None,
+    model_cfg=None,
     *,
     num_envs: int,
     device: torch.device,
     seed: int,
     compile: bool = False,
 ) -> EnvBase:
-    """``UavSwarmEnv`` with an episode-reward counter (and, for a model with
-    ``random_order``, a random decoding order per episode).
+    """``UavSwarmEnv`` with an episode-reward counter, then the transforms the algorithm asks
+    for with its model (:meth:`~uav_marl.algorithms.AlgorithmConfig.env_transforms`: MAT's
+    random decoding order per episode); no algorithm: the counter alone.
 
     ``compile`` compiles the transformed env's ``step_and_maybe_reset`` (TorchRL's
     ``compile=`` keyword of every env).
     """
     base = UavSwarmEnv(num_envs=num_envs, device=device, seed=seed, **asdict(env_cfg))
     transforms = [RewardSum(in_keys=[("agents", "reward")], out_keys=[EPISODE_REWARD_KEY])]
-    if getattr(model_cfg, "random_order", False):
-        transforms.append(RandomAgentOrder(base.n_uavs, order_key=ORDER_KEY, seed=seed + 1))
+    if algo_cfg is not None:
+        transforms += algo_cfg.env_transforms(model_cfg, n_agents=base.n_uavs, seed=seed)
     return TransformedEnv(base, Compose(*transforms), compile=bool(compile))
 
 

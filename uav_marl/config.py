@@ -79,7 +79,7 @@ class ExperimentConfig:
     seed: int = 0
     device: str = "auto"  # "auto" picks cuda when present
     # 0: torch's default, or in a multirun whose jobs share the machine, cores per job
-    # (uav_marl.train.threads_per_job)
+    # (uav_marl.training.resume.threads_per_job)
     torch_threads: int = 0
     checkpoint_every: int = 25
     eval_episodes: int = 8
@@ -91,18 +91,18 @@ class ExperimentConfig:
     gif: bool = True
     progress: bool = True
     # What uav-marl-train returns to a sweeper: a figure of the final greedy evaluation
-    # (uav_marl.train.OBJECTIVES); table2/*: under the paper's reward weights.
+    # (uav_marl.training.validate.OBJECTIVES); table2/*: under the paper's reward weights.
     objective: str = "table2/score"
 
 
 @dataclass
 class WarmStartConfig:
     """A warm start from a scripted teacher before the first PPO iteration
-    (``uav_marl.warm_start``; ``warm_start=relay``). ``teacher: null`` (``warm_start=none``, the
-    default) runs none. A run that used a teacher says so in its checkpoint, its
-    ``eval_metrics.json`` and its report rows."""
+    (``uav_marl.training.warm_start``; ``warm_start=relay``). ``teacher: null``
+    (``warm_start=none``, the default) runs none. A run that used a teacher says so in its
+    checkpoint, its ``eval_metrics.json`` and its report rows."""
 
-    teacher: Optional[str] = None  # a scripted policy of uav_marl.warm_start.TEACHERS
+    teacher: Optional[str] = None  # a scripted policy of uav_marl.training.warm_start.TEACHERS
     # Keyword arguments of the teacher, e.g. {spacing: 0.98} for RelayPolicy's chain spacing
     # (the score's reference stays the default relay).
     teacher_kwargs: dict[str, Any] = field(default_factory=dict)
@@ -120,7 +120,7 @@ class WarmStartConfig:
 @dataclass
 class CurriculumConfig:
     """Landmarks drawn within a range that grows to the task's ``env.limit``
-    (``uav_marl.curriculum``; ``curriculum=linear``); the observation scale stays
+    (``uav_marl.training.curriculum``; ``curriculum=linear``); the observation scale stays
     ``env.limit`` throughout. ``name: null`` (``curriculum=none``, the default): none."""
 
     name: Optional[str] = None  # linear | coverage
@@ -146,7 +146,7 @@ class Config:
     warm_start: WarmStartConfig = field(default_factory=WarmStartConfig)
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
     # A checkpoint file, a run directory, or "auto": the newest unfinished run with the same
-    # experiment name and overrides (uav_marl.train.auto_resume).
+    # experiment name and overrides (uav_marl.training.resume.auto_resume).
     resume: Optional[str] = None
     compile: bool = False  # torch.compile the env step and MAT's teacher-forced pass
 

@@ -1,8 +1,8 @@
 # IPPO (algo=ippo, uav_marl/algorithms/ippo.py): TorchRL's IPPOLoss, MAPPO's MLP policy and
 # a decentralised critic (each UAV values its own observation only). Its own settings
 # (clip_epsilon, entropy_coeff, lr) are MAPPO's for MPE (Yu et al. 2022: clip 0.2, entropy
-# 0.01, lr 7e-4, 2 hidden layers of 64 with ReLU); the update schedule is MAT's
-# (conf/algo/mat.yaml), the same for every algorithm.
+# 0.01, lr 7e-4, 2 hidden layers of 64 with ReLU); the update schedule is the one every
+# algorithm shares (AlgorithmConfig, uav_marl/algorithms/base.py).
 defaults:
   - ippo_schema
   - /model@_global_.model: mlp
@@ -17,14 +17,3 @@ lr: 7.0e-4
 critic_coeff: 0.5
 loss_critic_type: l2
 clip_value_loss: true
-gamma: 0.99
-lmbda: 0.95
-value_norm: true
-value_norm_beta: 0.9  # per iteration, as MAT's (not TorchRL's per-minibatch update)
-normalize_advantage: true
-adam_eps: 1.0e-5
-max_grad_norm: 10.0
-epochs: 10
-minibatches: 1
-chunk_frames: null
-gradient_workers: 0

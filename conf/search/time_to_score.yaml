@@ -6,7 +6,7 @@
 #
 # Each trial returns the training seconds (warm start included) until its greedy score first
 # reached 1.0, from greedy evaluations every experiment.eval_every iterations
-# (uav_marl/time_to_score.py); a trial that never got there counts twice its budget. Lower is
+# (uav_marl/analysis/time_to_score.py); a trial that never got there counts twice its budget. Lower is
 # better. Results: <sweep dir>/optimization_results.yaml and sweep_summary.md.
 defaults:
   - override /hydra/sweeper: optuna

@@ -3,8 +3,9 @@ from tensordict import TensorDict
 from torchrl.envs import TransformedEnv
 from torchrl.envs.utils import ExplorationType, check_env_specs, set_exploration_type
 
+from uav_marl.algorithms import RandomAgentOrder
 from uav_marl.envs import UavSwarmEnv
-from uav_marl.modules import MATActor, MATCritic, RandomAgentOrder
+from uav_marl.modules import MATActor, MATCritic
 from uav_marl.modules.mat_actor import _permute, _unpermute
 
 from .conftest import make_transformer

@@ -7,7 +7,7 @@ import torch
 
 from uav_marl.algorithms import MATConfig
 from uav_marl.objectives import ChunkedGradient, default_chunk_frames, default_workers
-from uav_marl.train import LOSS_STATS, LOSS_TERMS, gradient_settings
+from uav_marl.training.update import LOSS_STATS, LOSS_TERMS, gradient_settings
 
 from .test_mat_ppo import collect, setup
 

@@ -4,8 +4,9 @@ from torchrl.envs import TransformedEnv
 from torchrl.modules import PopArtValueNorm
 from torchrl.objectives.value import MultiAgentGAE
 
+from uav_marl.algorithms import RandomAgentOrder
 from uav_marl.envs import UavSwarmEnv
-from uav_marl.modules import MATActor, MATCritic, MultiAgentTransformer, RandomAgentOrder
+from uav_marl.modules import MATActor, MATCritic, MultiAgentTransformer
 from uav_marl.objectives import MATPPOLoss
 
 
@@ -185,6 +186,7 @@ def test_bad_hyperparameters(kwargs, name):
         MATPPOLoss(MATActor(mat), MATCritic(mat), **kwargs)
 
 
+@pytest.mark.slow
 def test_tiny_learning_problem_improves_well_beyond_the_untrained_policy():
     """300 PPO steps on 2 UAVs / 1 landmark raise the greedy episode reward clearly."""
     from torchrl.envs.utils import ExplorationType, set_exploration_type

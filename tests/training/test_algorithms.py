@@ -2,7 +2,9 @@
 evaluates through the entry points; the critics see what their algorithm says; the value
 normaliser follows the same schedule for all; schemas refuse another algorithm's keys."""
 
+import inspect
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -10,23 +12,31 @@ import torch
 from hydra.core.config_store import ConfigStore
 from hydra.errors import ConfigCompositionException
 
-from tests.training.test_train import compose_config, run
-from uav_marl.algorithms import ALGORITHMS, MAPPOConfig, MLPModelConfig
+from tests.helpers import compose_config, run
+from uav_marl.algorithms import (
+    ALGORITHMS,
+    MAPPOConfig,
+    MATModelConfig,
+    MLPModelConfig,
+    RandomAgentOrder,
+)
+from uav_marl.analysis.plotting import read_scalar
 from uav_marl.builders import make_env, make_loss
-from uav_marl.checkpoint import load_checkpoint
 from uav_marl.config import CONF_DIR, EnvConfig
-from uav_marl.plotting import read_scalar
-from uav_marl.train import train
+from uav_marl.training.checkpoint import CarriesGenerator, TrainingState, load_checkpoint
+from uav_marl.training.loop import train
+from uav_marl.training.update import PPOLoss, make_buffer, make_gradient, ppo_update
 
 CPU = torch.device("cpu")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", sorted(ALGORITHMS))
 def test_each_algorithm_trains_resumes_and_evaluates_through_the_entry_points(algo, tmp_path):
     run_dir = tmp_path / "run"
     common = ["experiment=smoke", f"algo={algo}", "experiment.progress=false"]
     run(
-        "uav_marl.train",
+        "uav_marl.cli.train",
         *common,
         "experiment.iterations=2",
         "experiment.checkpoint_every=1",
@@ -36,7 +46,7 @@ def test_each_algorithm_trains_resumes_and_evaluates_through_the_entry_points(al
     first = load_checkpoint(run_dir)
     assert first["iteration"] == 2 and first["config"]["algo"]["name"] == algo
     run(
-        "uav_marl.train",
+        "uav_marl.cli.train",
         *common,
         f"resume={run_dir}",
         "experiment.iterations=3",
@@ -50,7 +60,7 @@ def test_each_algorithm_trains_resumes_and_evaluates_through_the_entry_points(al
     assert steps.tolist() == [1, 2, 3]
     out = tmp_path / "eval"
     run(
-        "uav_marl.evaluate",
+        "uav_marl.cli.evaluate",
         f"checkpoint={run_dir}",
         "episodes=2",
         "gif=false",
@@ -62,7 +72,7 @@ def test_each_algorithm_trains_resumes_and_evaluates_through_the_entry_points(al
 
 
 def mlp_losses(n_agents=4):
-    env = make_env(EnvConfig(n_uavs=n_agents), MLPModelConfig(), num_envs=5, device=CPU, seed=0)
+    env = make_env(EnvConfig(n_uavs=n_agents), num_envs=5, device=CPU, seed=0)
     losses = {
         name: make_loss(
             ALGORITHMS[name](),
@@ -137,12 +147,14 @@ def test_a_key_of_another_algorithm_is_refused_at_composition(overrides, message
     assert message in str(err.value.__cause__ or err.value)
 
 
+@pytest.mark.slow
 def test_an_algorithm_refuses_a_model_it_does_not_build(tmp_path):
     cfg = compose_config("experiment=smoke", "algo=mat", "model=mlp")
     with pytest.raises(ValueError, match="algo=mat builds model=mat, got model=mlp"):
         train(cfg, tmp_path / "run")
 
 
+@pytest.mark.slow
 def test_a_run_resumes_only_with_its_own_algorithm(tmp_path):
     run_dir = tmp_path / "run"
     train(
@@ -174,3 +186,51 @@ def test_every_registered_algorithm_has_its_schema_and_yaml_and_composes_with_ev
     assert all(getattr(mat, k) == getattr(mappo, k) for k in shared)
     assert (mappo.clip_epsilon, mat.clip_epsilon) == (0.2, 0.05)
     assert isinstance(mappo, MAPPOConfig)
+
+
+@pytest.mark.parametrize("name", sorted(ALGORITHMS))
+def test_every_algorithms_loss_keeps_the_loops_contract(name):
+    """The loop calls every loss through :class:`PPOLoss` only: a registered algorithm's loss
+    has its members with their signatures, and one update through them on a real rollout
+    writes the advantage, moves the value normaliser once and trains on the declared keys."""
+    algo = ALGORITHMS[name](epochs=1)
+    model = algo.model_type()
+    if hasattr(model, "n_embd"):
+        model.n_embd = 16
+    env = make_env(EnvConfig(n_uavs=3, max_steps=8), algo, model, num_envs=4, device=CPU, seed=0)
+    loss = make_loss(algo, model, obs_dim=env.base_env.obs_dim, n_agents=3, device=CPU)
+    assert isinstance(loss, PPOLoss)
+    for member in ("compute_advantage", "update_value_norm"):
+        params = list(inspect.signature(getattr(loss, member)).parameters)
+        expected = inspect.signature(getattr(PPOLoss, member)).parameters
+        assert params[: len(expected) - 1] == [p for p in expected if p != "self"], member
+    with torch.no_grad():  # as the collector rolls out
+        data = env.rollout(8, loss.actor_network, break_when_any_done=False)
+    loss.compute_advantage(data, normalize=True)
+    assert data.get("advantage").shape == (4, 8, 3, 1)
+    assert all(key in data.keys(True) for key in loss.training_keys)
+    before = [p.detach().clone() for p in loss.parameters()]
+    optimizer = torch.optim.Adam(loss.parameters(), lr=1e-3)
+    update = ppo_update(
+        data, loss, make_gradient(loss, algo, CPU), optimizer, make_buffer(32, 1, CPU), algo
+    )
+    assert all(math.isfinite(v) for v in update.values())
+    assert any(not torch.equal(a, b) for a, b in zip(before, loss.parameters(), strict=True))
+
+
+def test_an_algorithm_declares_the_env_transforms_it_needs():
+    """MAT with a random decoding order gets its order transform from its own config, and the
+    checkpoint saves that transform's generator without knowing what it is; the others ask
+    the env for nothing."""
+    mat, model = ALGORITHMS["mat"](), MATModelConfig(random_order=True)
+    (order,) = mat.env_transforms(model, n_agents=3, seed=4)
+    assert isinstance(order, RandomAgentOrder) and isinstance(order, CarriesGenerator)
+    assert mat.env_transforms(MATModelConfig(random_order=False), n_agents=3, seed=4) == []
+    for name in ("mappo", "ippo"):
+        assert ALGORITHMS[name]().env_transforms(MLPModelConfig(), n_agents=3, seed=4) == []
+    env = make_env(EnvConfig(n_uavs=3), mat, model, num_envs=2, device=CPU, seed=4)
+    env.reset()
+    loss = make_loss(mat, model, obs_dim=env.base_env.obs_dim, n_agents=3, device=CPU)
+    state = TrainingState(loss, torch.optim.Adam(loss.parameters()), env, compose_config())
+    saved = state.state_dict()["rng"]
+    assert torch.equal(saved[RandomAgentOrder.rng_key], env.transform[-1].get_rng_state())

@@ -6,15 +6,16 @@ from pathlib import Path
 import pytest
 import torch
 
-from tests.training.test_train import compose_config
-from uav_marl.checkpoint import (
+from tests.helpers import compose_config
+from uav_marl.evaluation import run_episodes
+from uav_marl.training.checkpoint import (
     FORMAT_VERSION,
     load_checkpoint,
+    load_policy,
     save_checkpoint,
     upgrade_checkpoint,
 )
-from uav_marl.evaluate import load_policy, run_episodes
-from uav_marl.train import train
+from uav_marl.training.loop import train
 
 OLD = sorted((Path(__file__).resolve().parents[1] / "data" / "checkpoints").glob("*.pt"))
 
@@ -45,6 +46,7 @@ def test_old_checkpoint_loads_in_the_current_format_and_acts(file):
     assert metrics["episode_reward_mean"] < 0 and 0 <= metrics["coverage_final"] <= 1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("file", OLD, ids=lambda f: f.stem)
 def test_old_checkpoint_resumes(file, tmp_path):
     run_dir = tmp_path / "run"

@@ -11,7 +11,7 @@ from uav_marl.builders import make_env, make_loss
 from uav_marl.config import EnvConfig
 from uav_marl.envs import UavSwarmEnv
 from uav_marl.modules import MultiAgentTransformer
-from uav_marl.train import make_buffer, make_gradient, ppo_update
+from uav_marl.training.update import make_buffer, make_gradient, ppo_update
 
 STEPS = 12
 pytestmark = pytest.mark.slow
@@ -101,7 +101,7 @@ def test_compile_flag_builds_a_pipeline_that_trains_like_the_eager_one():
     for compile in (False, True):
         torch.manual_seed(0)
         model = MATModelConfig(n_embd=16)
-        env = make_env(env_cfg, model, num_envs=8, device="cpu", seed=0, compile=compile)
+        env = make_env(env_cfg, algo, model, num_envs=8, device="cpu", seed=0, compile=compile)
         loss = make_loss(
             algo, model, obs_dim=env.base_env.obs_dim, n_agents=3, device="cpu", compile=compile
         )

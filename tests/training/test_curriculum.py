@@ -4,12 +4,12 @@ observations that mean the same at every stage."""
 import pytest
 import torch
 
-from tests.training.test_train import compose_config, run
-from uav_marl.checkpoint import load_checkpoint
+from tests.helpers import compose_config, run
+from uav_marl.analysis.plotting import read_scalar
 from uav_marl.config import CurriculumConfig
-from uav_marl.curriculum import Curriculum
 from uav_marl.envs import UavSwarmEnv
-from uav_marl.plotting import read_scalar
+from uav_marl.training.checkpoint import load_checkpoint
+from uav_marl.training.curriculum import Curriculum
 
 
 def test_the_linear_curriculum_grows_the_landmark_range_to_the_limit_on_schedule():
@@ -66,14 +66,15 @@ def test_bad_curriculum_settings_are_named():
     assert compose_config("curriculum=linear").curriculum.name == "linear"
 
 
+@pytest.mark.slow
 def test_a_run_logs_its_curriculum_and_resumes_its_stage(tmp_path):
     common = ["experiment=smoke", "curriculum=coverage", "curriculum.threshold=0",
               "curriculum.start=0.5", "curriculum.step=0.25", "experiment.eval_episodes=0",
               "experiment.figures=false", "experiment.progress=false"]  # fmt: skip
     run_dir = tmp_path / "run"
-    run("uav_marl.train", *common, "experiment.iterations=2", f"hydra.run.dir={run_dir}")
+    run("uav_marl.cli.train", *common, "experiment.iterations=2", f"hydra.run.dir={run_dir}")
     assert load_checkpoint(run_dir)["stateful"]["curriculum"]["fraction"] == 1.0
-    run("uav_marl.train", *common, "experiment.iterations=3", f"resume={run_dir}",
+    run("uav_marl.cli.train", *common, "experiment.iterations=3", f"resume={run_dir}",
         f"hydra.run.dir={tmp_path / 'again'}")  # fmt: skip
     _, used = read_scalar(run_dir, "curriculum/landmark_range")
     limit = compose_config("experiment=smoke").env.limit

@@ -7,7 +7,7 @@ import torch
 
 from uav_marl.config import Config, EnvConfig
 from uav_marl.envs import RelayPolicy, StayPolicy
-from uav_marl.evaluate import normalised_score, run_episodes, scored_metrics
+from uav_marl.evaluation import normalised_score, run_episodes, scored_metrics
 
 CPU = torch.device("cpu")
 

@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 import torch
 
-from uav_marl.checkpoint import FORMAT_VERSION, load_checkpoint
-from uav_marl.evaluate import load_policy, run_episodes
-from uav_marl.plotting import read_scalar
+from uav_marl.analysis.plotting import read_scalar
+from uav_marl.evaluation import run_episodes
+from uav_marl.training.checkpoint import FORMAT_VERSION, load_checkpoint, load_policy
 
 ROOT = Path(__file__).resolve().parents[2] / "pretrained"
 

@@ -7,46 +7,27 @@ from pathlib import Path
 import pytest
 import torch
 
-from tests.training.test_train import compose_config, kill_when_logged, run, start, wait_for
-from uav_marl.checkpoint import load_checkpoint
-from uav_marl.train import drop_rows_after, train
-
-# A smoke run whose episodes (20 steps) end on every iteration boundary, with the random
-# decoding order: every generator and the carried env state matter for an exact resume.
-RUN = [
-    "experiment=smoke",
-    "model.random_order=true",
-    "experiment.iterations=6",
-    "experiment.checkpoint_every=2",
-    "experiment.eval_episodes=0",
-    "experiment.figures=false",
-    "experiment.progress=false",
-]
-
-
-def logged_rows(run_dir: Path) -> dict[str, str]:
-    """Every CSV log of a run but the timings (``time/*``): name -> its rows."""
-    scalars = run_dir / "logs" / "scalars"
-    return {
-        str(f.relative_to(scalars)): f.read_text()
-        for f in sorted(scalars.rglob("*.csv"))
-        if not str(f.relative_to(scalars)).startswith("time")
-    }
+from tests.helpers import RUN, compose_config, kill_when_logged, logged_rows, run, start, wait_for
+from uav_marl.training.checkpoint import load_checkpoint
+from uav_marl.training.loop import train
+from uav_marl.training.run_log import drop_rows_after
 
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory) -> Path:
     run_dir = tmp_path_factory.mktemp("reference") / "run"
-    run("uav_marl.train", *RUN, f"hydra.run.dir={run_dir}")
+    run("uav_marl.cli.train", *RUN, f"hydra.run.dir={run_dir}")
     return run_dir
 
 
+@pytest.mark.slow
 def test_two_runs_of_the_same_config_and_seed_log_the_same_numbers(reference, tmp_path):
-    run("uav_marl.train", *RUN, f"hydra.run.dir={tmp_path / 'again'}")
+    run("uav_marl.cli.train", *RUN, f"hydra.run.dir={tmp_path / 'again'}")
     rows = logged_rows(tmp_path / "again")
     assert len(rows) > 20 and rows == logged_rows(reference)
 
 
+@pytest.mark.slow
 def test_a_run_killed_with_sigkill_resumes_to_the_numbers_of_the_uninterrupted_run(
     reference, tmp_path
 ):
@@ -55,12 +36,13 @@ def test_a_run_killed_with_sigkill_resumes_to_the_numbers_of_the_uninterrupted_r
     proc = kill_when_logged(run_dir, "iter 3 ", *RUN)
     assert proc.returncode == -signal.SIGKILL
     assert load_checkpoint(run_dir)["iteration"] == 2  # checkpoint_every=2: 1 iteration lost
-    run("uav_marl.train", *RUN, f"resume={run_dir}", f"hydra.run.dir={tmp_path / 'resumed'}")
+    run("uav_marl.cli.train", *RUN, f"resume={run_dir}", f"hydra.run.dir={tmp_path / 'resumed'}")
     assert load_checkpoint(run_dir)["iteration"] == 6
     # Rows 3.. the killed process wrote are dropped and written again, identically.
     assert logged_rows(run_dir) == logged_rows(reference)
 
 
+@pytest.mark.slow
 def test_sigterm_stops_at_the_end_of_the_iteration_and_resume_auto_continues_it(tmp_path):
     root = tmp_path / "outputs"
     overrides = ["experiment=smoke", "experiment.iterations=12", "experiment.checkpoint_every=100"]
@@ -78,7 +60,7 @@ def test_sigterm_stops_at_the_end_of_the_iteration_and_resume_auto_continues_it(
     # resume=auto with the same overrides finds it, says so, and leaves no new run directory.
     second = root / "day" / "second"
     out = run(
-        "uav_marl.train", *overrides, "experiment.progress=false", "resume=auto",
+        "uav_marl.cli.train", *overrides, "experiment.progress=false", "resume=auto",
         f"hydra.run.dir={second}",
     )  # fmt: skip
     assert f"resume=auto: continuing {first}" in out.stdout
@@ -87,26 +69,28 @@ def test_sigterm_stops_at_the_end_of_the_iteration_and_resume_auto_continues_it(
     # The first run is finished now: nothing to continue, so a new run, and it says so.
     third = root / "day" / "third"
     out = run(
-        "uav_marl.train", *overrides, "experiment.progress=false", "resume=auto",
+        "uav_marl.cli.train", *overrides, "experiment.progress=false", "resume=auto",
         f"hydra.run.dir={third}",
     )  # fmt: skip
     assert "starting a new run" in out.stdout and load_checkpoint(third)["iteration"] == 12
 
 
+@pytest.mark.slow
 def test_a_non_finite_update_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_path):
     run_dir = tmp_path / "nan"
     common = ["experiment=smoke", "experiment.progress=false", "experiment.eval_episodes=0"]
-    run("uav_marl.train", *common, "experiment.iterations=2", f"hydra.run.dir={run_dir}")
+    run("uav_marl.cli.train", *common, "experiment.iterations=2", f"hydra.run.dir={run_dir}")
     good = load_checkpoint(run_dir)
     proc = run(
-        "uav_marl.train", *common, "algo.lr=1e30", f"resume={run_dir}",
+        "uav_marl.cli.train", *common, "algo.lr=1e30", f"resume={run_dir}",
         "experiment.iterations=20", "experiment.checkpoint_every=1",
         f"hydra.run.dir={tmp_path / 'resumed'}", check=False,
     )  # fmt: skip
     assert proc.returncode != 0
     message = proc.stderr + proc.stdout
     assert "NonFiniteUpdate" in message and "iteration 3: epoch " in message, message
-    assert "Nothing of it was applied or saved; the last good checkpoint is" in message
+    said = "The failing step was not applied and nothing of this iteration was saved; "
+    assert said + "the last good checkpoint is" in message
     # An lr of 1e30 leaves finite (huge) weights after its first step; the next loss is NaN.
     checkpoint = load_checkpoint(run_dir)
     assert checkpoint["iteration"] == 2
@@ -116,6 +100,7 @@ def test_a_non_finite_update_stops_the_run_and_keeps_the_last_good_checkpoint(tm
     )
 
 
+@pytest.mark.slow
 def test_resume_names_a_run_directory_without_a_checkpoint(tmp_path):
     (tmp_path / "empty").mkdir()
     cfg = compose_config("experiment=smoke", f"resume={tmp_path / 'empty'}")
@@ -123,6 +108,7 @@ def test_resume_names_a_run_directory_without_a_checkpoint(tmp_path):
         train(cfg, tmp_path / "new")
 
 
+@pytest.mark.slow
 def test_resume_names_the_checkpoint_of_another_env_size(reference, tmp_path):
     cfg = compose_config(*RUN, "env.n_uavs=4", f"resume={reference}", "experiment.iterations=8")
     with pytest.raises(ValueError) as err:
@@ -142,24 +128,25 @@ def test_drop_rows_after_keeps_earlier_rows_and_drops_a_line_cut_short(tmp_path)
     assert path.read_text() == "1,0.5\n"
 
 
+@pytest.mark.slow
 def test_a_resume_drops_what_was_logged_after_the_checkpoint_in_csv_and_tensorboard(tmp_path):
     """Iteration 3 was logged but its checkpoint was not written (the run was killed): after
     the resume every iteration appears once, in the CSV and in TensorBoard."""
     pytest.importorskip("tensorboard")
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    from uav_marl.checkpoint import save_checkpoint
+    from uav_marl.training.checkpoint import save_checkpoint
 
     run_dir = tmp_path / "run"
     common = ["experiment=smoke", "logger=tensorboard", "experiment.eval_episodes=0"]
     common += ["experiment.figures=false", "experiment.progress=false"]
-    run("uav_marl.train", *common, "experiment.iterations=3", f"hydra.run.dir={run_dir}")
+    run("uav_marl.cli.train", *common, "experiment.iterations=3", f"hydra.run.dir={run_dir}")
     path = run_dir / "checkpoints" / "checkpoint.pt"
     wound_back = {**torch.load(path, weights_only=False), "iteration": 2}
     wound_back.pop("carried")  # the state after iteration 2 is not known any more
     save_checkpoint(path, wound_back)
     run(
-        "uav_marl.train", *common, "experiment.iterations=4", f"resume={run_dir}",
+        "uav_marl.cli.train", *common, "experiment.iterations=4", f"resume={run_dir}",
         f"hydra.run.dir={tmp_path / 'resumed'}",
     )  # fmt: skip
     csv_steps = (run_dir / "logs" / "scalars" / "loss" / "loss_critic.csv").read_text().split()
@@ -169,6 +156,7 @@ def test_a_resume_drops_what_was_logged_after_the_checkpoint_in_csv_and_tensorbo
     assert [e.step for e in events.Scalars("loss/loss_critic")] == [1, 2, 3, 4]
 
 
+@pytest.mark.slow
 def test_resume_auto_continues_a_multirun_job_with_the_same_overrides(tmp_path):
     """A multirun job stopped by SIGTERM is found by its override directory from a new sweep,
     and a job with other overrides starts afresh."""
@@ -189,7 +177,7 @@ def test_resume_auto_continues_a_multirun_job_with_the_same_overrides(tmp_path):
     assert 2 <= stopped < 12
     second = root / "second"
     out = run(
-        "uav_marl.train", "-m", *overrides, "experiment.seed=0,1", "resume=auto",
+        "uav_marl.cli.train", "-m", *overrides, "experiment.seed=0,1", "resume=auto",
         f"hydra.sweep.dir={second}",
     )  # fmt: skip
     assert f"resume=auto: continuing {job}" in out.stdout
@@ -201,7 +189,7 @@ def test_resume_auto_continues_a_multirun_job_with_the_same_overrides(tmp_path):
 
 
 def test_only_errors_about_nan_or_inf_count_as_non_finite():
-    from uav_marl.train import mentions_non_finite
+    from uav_marl.training.update import mentions_non_finite
 
     assert mentions_non_finite(RuntimeError("probability tensor contains either `inf`, `nan`"))
     assert mentions_non_finite(ValueError("Expected parameter logits ... found invalid values"))

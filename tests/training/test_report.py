@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from tests.training.test_train import assert_image, run
-from uav_marl.report import iqm_with_ci
+from tests.helpers import assert_image, run
+from uav_marl.analysis.report import iqm_with_ci
 
 rliable = pytest.importorskip("rliable")
 
@@ -39,7 +39,7 @@ def test_report_of_a_multirun_has_one_row_per_algorithm_with_ci_and_curves(tmp_p
     """A 2 x 2 multirun (MAT and MAPPO, two seeds each) gives one row per algorithm."""
     sweep = tmp_path / "sweep"
     run(
-        "uav_marl.train",
+        "uav_marl.cli.train",
         "-m",
         "experiment=smoke",
         "algo=mat,mappo",
@@ -49,7 +49,7 @@ def test_report_of_a_multirun_has_one_row_per_algorithm_with_ci_and_curves(tmp_p
         "experiment.seed=0,1",
         f"hydra.sweep.dir={sweep}",
     )
-    proc = run("uav_marl.report", str(sweep), "--reps", "500")
+    proc = run("uav_marl.cli.report", str(sweep), "--reps", "500")
     assert "| mat |" in proc.stdout and "| mappo |" in proc.stdout
     assert "stay (scripted)" in proc.stdout
     with open(sweep / "report.csv") as f:
@@ -67,6 +67,7 @@ def test_report_of_a_multirun_has_one_row_per_algorithm_with_ci_and_curves(tmp_p
     assert [s.split(",")[0] for s in steps] == ["1", "2", "3", "3"]  # + the final evaluation
 
 
+@pytest.mark.slow
 def test_report_of_a_folder_without_runs_says_so(tmp_path):
-    proc = run("uav_marl.report", str(tmp_path), check=False)
+    proc = run("uav_marl.cli.report", str(tmp_path), check=False)
     assert proc.returncode != 0 and "no finished runs under" in proc.stderr

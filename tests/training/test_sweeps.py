@@ -8,12 +8,12 @@ import pytest
 import torch
 import yaml
 
-from tests.training.test_train import run
+from tests.helpers import run
+from uav_marl.analysis.sweep_summary import group_name, job_dirs, summarise
 from uav_marl.config import Config
 from uav_marl.envs import RelayPolicy, StayPolicy
-from uav_marl.evaluate import scored_metrics, table_two_metrics
-from uav_marl.sweep_summary import group_name, job_dirs, summarise
-from uav_marl.train import threads_per_job
+from uav_marl.evaluation import scored_metrics, table_two_metrics
+from uav_marl.training.resume import threads_per_job
 
 SMOKE = ("experiment=smoke", "experiment.progress=false", "experiment.gif=false")
 
@@ -21,7 +21,7 @@ SMOKE = ("experiment=smoke", "experiment.progress=false", "experiment.gif=false"
 def two_seed_multirun(sweep_dir, *launcher):
     """A smoke multirun over seeds 0 and 1 on ``launcher``; returns its two finished jobs."""
     run(
-        "uav_marl.train",
+        "uav_marl.cli.train",
         "-m",
         *SMOKE,
         *launcher,
@@ -81,23 +81,24 @@ def test_a_requeued_submitit_job_continues_its_run(tmp_path):
         "experiment.seed=0",
         f"hydra.sweep.dir={sweep}",
     )
-    run("uav_marl.train", "-m", *args)
+    run("uav_marl.cli.train", "-m", *args)
     (job,) = job_dirs(sweep)
     path = job / "checkpoints" / "checkpoint.pt"
     checkpoint = torch.load(path, weights_only=False)
     assert checkpoint["iteration"] == 3
     torch.save({**checkpoint, "iteration": 2}, path)
-    run("uav_marl.train", "-m", *args)
+    run("uav_marl.cli.train", "-m", *args)
     assert job_dirs(sweep) == [job]
     assert torch.load(path, weights_only=False)["iteration"] == 3
     log = (job / "train.log").read_text()
     assert "requeued job: continuing from" in log and "at iteration 2" in log
 
 
+@pytest.mark.slow
 def test_optuna_reward_weight_search_writes_its_best_weights(tmp_path):
     sweep = tmp_path / "optuna"
     run(
-        "uav_marl.train",
+        "uav_marl.cli.train",
         "-m",
         *SMOKE,
         "search=reward_weights",
@@ -179,10 +180,11 @@ def test_the_objective_is_measured_with_table_two_weights():
             assert not math.isclose(own["team_return_mean"], reference["team_return_mean"])
 
 
+@pytest.mark.slow
 def test_time_to_score_search_minimises_the_censored_seconds(tmp_path):
     sweep = tmp_path / "tts"
     run(
-        "uav_marl.train",
+        "uav_marl.cli.train",
         "-m",
         *SMOKE,
         "search=time_to_score",

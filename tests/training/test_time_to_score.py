@@ -7,7 +7,7 @@ import math
 import pytest
 
 from benchmarks.time_to_score import report
-from uav_marl.time_to_score import censored, plot_score_against_time, time_to_score
+from uav_marl.analysis.time_to_score import censored, plot_score_against_time, time_to_score
 
 
 def write_log(run_dir, name, rows):

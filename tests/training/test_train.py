@@ -3,78 +3,26 @@
 import json
 import math
 import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 from PIL import Image
 
+from tests.helpers import assert_image, compose_config, run, start, wait_for
+from uav_marl.analysis.plotting import read_scalar
 from uav_marl.builders import make_loss
-from uav_marl.checkpoint import load_checkpoint
-from uav_marl.config import CONF_DIR, Config
-from uav_marl.evaluate import load_policy, run_episodes
-from uav_marl.plotting import read_scalar
-from uav_marl.train import train
-
-REPO = Path(__file__).resolve().parents[2]
-
-
-def run(module: str, *overrides: str, check: bool = True) -> subprocess.CompletedProcess:
-    proc = subprocess.run(
-        [sys.executable, "-m", module, *overrides],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    if check and proc.returncode != 0:
-        raise AssertionError(f"{module} {overrides} failed:\n{proc.stdout}\n{proc.stderr}")
-    return proc
-
-
-def start(*args: str) -> subprocess.Popen:
-    """``python -m uav_marl.train *args`` in the background (to be signalled or killed)."""
-    cmd = [sys.executable, "-m", "uav_marl.train", *args]
-    return subprocess.Popen(
-        cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-    )
-
-
-def wait_for(path: Path, text: str, proc: subprocess.Popen, timeout: float = 300) -> None:
-    deadline = time.time() + timeout
-    while text not in (path.read_text() if path.exists() else ""):
-        assert proc.poll() is None, f"the run ended before {text!r}: {proc.communicate()}"
-        assert time.time() < deadline, f"no {text!r} in {path}"
-        time.sleep(0.05)
-
-
-def kill_when_logged(run_dir: Path, text: str, *overrides: str) -> subprocess.Popen:
-    """Start a training into ``run_dir``, SIGKILL it once ``train.log`` shows ``text``, and
-    return the finished process."""
-    proc = start(*overrides, f"hydra.run.dir={run_dir}")
-    wait_for(run_dir / "train.log", text, proc)
-    proc.send_signal(signal.SIGKILL)
-    proc.communicate(timeout=60)
-    return proc
-
-
-def assert_image(path: Path, fmt: str) -> None:
-    assert path.is_file(), path
-    with Image.open(path) as img:
-        assert img.format == fmt and img.size[0] > 100 and img.size[1] > 100
-        img.verify()
+from uav_marl.evaluation import run_episodes
+from uav_marl.training.checkpoint import load_checkpoint, load_policy
+from uav_marl.training.loop import train
 
 
 @pytest.fixture(scope="module")
 def smoke_run(tmp_path_factory) -> Path:
     run_dir = tmp_path_factory.mktemp("smoke") / "run"
     run(
-        "uav_marl.train",
+        "uav_marl.cli.train",
         "experiment=smoke",
         f"hydra.run.dir={run_dir}",
         "experiment.progress=false",
@@ -82,6 +30,7 @@ def smoke_run(tmp_path_factory) -> Path:
     return run_dir
 
 
+@pytest.mark.slow
 def test_smoke_run_leaves_logs_checkpoint_and_figures(smoke_run):
     steps, reward = read_scalar(smoke_run, "train/episode_reward_mean")
     assert steps.tolist() == [1, 2, 3] and all(r < 0 for r in reward)
@@ -121,10 +70,11 @@ def test_smoke_run_leaves_logs_checkpoint_and_figures(smoke_run):
     assert (smoke_run / ".hydra" / "config.yaml").is_file()
 
 
+@pytest.mark.slow
 def test_resume_continues_the_iteration_count(smoke_run, tmp_path):
     before = load_checkpoint(smoke_run)
     run(
-        "uav_marl.train",
+        "uav_marl.cli.train",
         "experiment=smoke",
         f"resume={smoke_run}",
         "experiment.iterations=5",
@@ -140,6 +90,7 @@ def test_resume_continues_the_iteration_count(smoke_run, tmp_path):
     assert after["optimizer"]["state"][0]["step"] > before["optimizer"]["state"][0]["step"]
 
 
+@pytest.mark.slow
 def test_evaluation_reproduces_its_metrics(smoke_run, tmp_path):
     checkpoint = load_checkpoint(smoke_run)
     actor, cfg = load_policy(checkpoint, torch.device("cpu"))
@@ -149,7 +100,7 @@ def test_evaluation_reproduces_its_metrics(smoke_run, tmp_path):
     # The CLI writes the same numbers.
     out = tmp_path / "eval"
     run(
-        "uav_marl.evaluate",
+        "uav_marl.cli.evaluate",
         f"checkpoint={smoke_run}",
         "episodes=4",
         "seed=7",
@@ -162,10 +113,11 @@ def test_evaluation_reproduces_its_metrics(smoke_run, tmp_path):
     assert_image(out / "fig6_snapshots.png", "PNG")
 
 
+@pytest.mark.slow
 def test_scripted_policies_are_evaluated_without_a_checkpoint(tmp_path):
     out = tmp_path / "relay"
     run(
-        "uav_marl.evaluate",
+        "uav_marl.cli.evaluate",
         "policy=relay",
         "env=mpe",
         "env.n_uavs=4",
@@ -181,6 +133,7 @@ def test_scripted_policies_are_evaluated_without_a_checkpoint(tmp_path):
     assert_image(out / "fig6_snapshots.png", "PNG")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "overrides,message",
     [
@@ -192,19 +145,21 @@ def test_scripted_policies_are_evaluated_without_a_checkpoint(tmp_path):
 )
 def test_bad_evaluation_requests_are_reported(overrides, message, smoke_run, tmp_path):
     overrides = [o.format(run=smoke_run) for o in overrides]
-    proc = run("uav_marl.evaluate", *overrides, f"hydra.run.dir={tmp_path}", check=False)
+    proc = run("uav_marl.cli.evaluate", *overrides, f"hydra.run.dir={tmp_path}", check=False)
     assert proc.returncode != 0
     assert message in proc.stderr + proc.stdout
 
 
+@pytest.mark.slow
 def test_plot_command_redraws_curves(smoke_run, tmp_path):
-    proc = run("uav_marl.plot", str(smoke_run), "--out", str(tmp_path))
+    proc = run("uav_marl.cli.plot", str(smoke_run), "--out", str(tmp_path))
     assert "fig4_episode_reward.png" in proc.stdout
     assert_image(tmp_path / "fig4_episode_reward.png", "PNG")
     assert_image(tmp_path / "fig5_individual_rewards.png", "PNG")
     assert_image(tmp_path / "training_metrics.png", "PNG")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "override,message",
     [
@@ -220,15 +175,10 @@ def test_plot_command_redraws_curves(smoke_run, tmp_path):
 )
 def test_bad_overrides_fail_with_a_clear_message(override, message, tmp_path):
     proc = run(
-        "uav_marl.train", "experiment=smoke", override, f"hydra.run.dir={tmp_path}", check=False
+        "uav_marl.cli.train", "experiment=smoke", override, f"hydra.run.dir={tmp_path}", check=False
     )
     assert proc.returncode != 0
     assert message in proc.stderr + proc.stdout
-
-
-def compose_config(*overrides: str) -> Config:
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        return OmegaConf.to_object(compose("config", overrides=list(overrides)))
 
 
 def test_presets_compose():
@@ -263,6 +213,7 @@ def test_presets_compose():
     assert (sweep.env.n_uavs, sweep.env.l_wave, sweep.env.w_connectivity) == (8, 4.0, 20.0)
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore:score is NaN")  # landmarks too near for flying to pay
 def test_training_beats_the_untrained_policy_on_the_same_seeds(tmp_path):
     cfg = compose_config(
@@ -320,9 +271,10 @@ def test_training_learns_to_fly_where_flying_pays(tmp_path):
     assert result["score"] > 0.3 and result["coverage_final"] > 0.3, result
 
 
+@pytest.mark.slow
 def test_resume_refuses_a_different_network_or_a_finished_run(smoke_run, tmp_path):
     proc = run(
-        "uav_marl.train",
+        "uav_marl.cli.train",
         "experiment=smoke",
         f"resume={smoke_run}",
         "env.n_uavs=4",
@@ -333,7 +285,7 @@ def test_resume_refuses_a_different_network_or_a_finished_run(smoke_run, tmp_pat
     assert proc.returncode != 0
     assert "env.n_uavs: 6 in the checkpoint, 4 now" in proc.stderr
     proc = run(
-        "uav_marl.train",
+        "uav_marl.cli.train",
         "experiment=smoke",
         f"resume={smoke_run}",
         "experiment.iterations=1",
@@ -344,9 +296,10 @@ def test_resume_refuses_a_different_network_or_a_finished_run(smoke_run, tmp_pat
     assert "must exceed the checkpoint's iteration" in proc.stderr
 
 
+@pytest.mark.slow
 def test_multirun_sweep_over_reward_weights(tmp_path):
     run(
-        "uav_marl.train",
+        "uav_marl.cli.train",
         "-m",
         "experiment=smoke",
         "env.w_base=2.5,10",
@@ -364,10 +317,11 @@ def test_multirun_sweep_over_reward_weights(tmp_path):
     assert sorted(weights) == [2.5, 10.0]
 
 
+@pytest.mark.slow
 def test_tensorboard_backend_logs_next_to_the_csv(tmp_path):
     pytest.importorskip("tensorboard")  # in the dev extra, so CI runs this
     run(
-        "uav_marl.train",
+        "uav_marl.cli.train",
         "experiment=smoke",
         "logger=tensorboard",
         "experiment.eval_episodes=0",
@@ -383,7 +337,7 @@ def test_tensorboard_backend_logs_next_to_the_csv(tmp_path):
 def test_missing_logger_package_is_reported(tmp_path, monkeypatch):
     import importlib.util
 
-    from uav_marl import train as train_module
+    from uav_marl.training import run_log as train_module
 
     real = importlib.util.find_spec
     monkeypatch.setattr(
@@ -394,9 +348,9 @@ def test_missing_logger_package_is_reported(tmp_path, monkeypatch):
         train_module.make_loggers(cfg, tmp_path)
 
 
+@pytest.mark.slow
 def test_ctrl_c_saves_a_checkpoint_that_resumes(tmp_path):
     """An interrupted run loses nothing: SIGINT writes the last finished iteration."""
-    import signal
 
     proc = start(
         f"hydra.run.dir={tmp_path}",
@@ -415,7 +369,7 @@ def test_ctrl_c_saves_a_checkpoint_that_resumes(tmp_path):
     steps, _ = read_scalar(tmp_path, "train/episode_reward_mean")
     assert steps.tolist() == list(range(1, stopped + 1))
     run(
-        "uav_marl.train",
+        "uav_marl.cli.train",
         "experiment=smoke",
         f"resume={tmp_path}",
         f"experiment.iterations={stopped + 2}",

@@ -8,13 +8,12 @@ from pathlib import Path
 import pytest
 import torch
 
-from tests.training.test_reliability import RUN, logged_rows
-from tests.training.test_train import compose_config, kill_when_logged, run
+from tests.helpers import RUN, compose_config, kill_when_logged, logged_rows, run
 from uav_marl.builders import make_env, make_loss
-from uav_marl.checkpoint import load_checkpoint
 from uav_marl.envs import RelayPolicy
 from uav_marl.objectives import TEACHER_ACTION_KEY, TeacherRegularisedLoss, teacher_log_likelihood
-from uav_marl.warm_start import (
+from uav_marl.training.checkpoint import load_checkpoint
+from uav_marl.training.warm_start import (
     TeacherLabels,
     _greedy_agreement,
     _rollout,
@@ -56,7 +55,7 @@ def quick_clone():
         "warm_start.eval_episodes=32",
     )
     torch.manual_seed(0)
-    env = make_env(cfg.env, cfg.model, num_envs=8, device="cpu", seed=0)
+    env = make_env(cfg.env, cfg.algo, cfg.model, num_envs=8, device="cpu", seed=0)
     loss = loss_of(cfg, env)
     return cfg, loss, warm_start(loss, cfg, "cpu")
 
@@ -66,7 +65,7 @@ def test_the_warm_started_policy_imitates_the_relay_on_held_out_states_and_score
     cfg, loss, summary = quick_clone
     # Held-out states: the clone's own episodes from a seed neither the warm start nor the
     # evaluation used, labelled by the relay.
-    env = make_env(cfg.env, cfg.model, num_envs=64, device="cpu", seed=987)
+    env = make_env(cfg.env, cfg.algo, cfg.model, num_envs=64, device="cpu", seed=987)
     torch.manual_seed(987)
     data = TeacherLabels("relay", env)(_rollout(env, loss.actor_network, 100, 6400, greedy=True))
     agreement = _greedy_agreement(loss.actor_network, data)
@@ -82,7 +81,7 @@ def test_the_warm_started_policy_imitates_the_relay_on_held_out_states_and_score
 @pytest.mark.slow
 def test_after_critic_pretraining_the_first_ppo_epoch_explains_the_returns(quick_clone):
     cfg, loss, _ = quick_clone
-    env = make_env(cfg.env, cfg.model, num_envs=64, device="cpu", seed=55)
+    env = make_env(cfg.env, cfg.algo, cfg.model, num_envs=64, device="cpu", seed=55)
     torch.manual_seed(55)
     fresh = loss_of(cfg, env)
 
@@ -96,9 +95,10 @@ def test_after_critic_pretraining_the_first_ppo_epoch_explains_the_returns(quick
     assert first_epoch_explained_variance(fresh) < 0.5  # an unfitted critic does not
 
 
+@pytest.mark.slow
 def test_the_teacher_term_is_the_cross_entropy_to_the_teachers_actions_and_pulls_toward_them():
     cfg = compose_config("experiment=smoke")
-    env = make_env(cfg.env, cfg.model, num_envs=8, device="cpu", seed=0)
+    env = make_env(cfg.env, cfg.algo, cfg.model, num_envs=8, device="cpu", seed=0)
     loss = loss_of(cfg, env)
     torch.manual_seed(0)
     data = TeacherLabels("relay", env)(env.rollout(20, loss.actor_network))
@@ -127,7 +127,7 @@ def test_the_teachers_arguments_reach_it_and_bad_ones_are_named():
     cfg = compose_config(
         "experiment=smoke", "warm_start=relay", "+warm_start.teacher_kwargs.spacing=0.5"
     )
-    env = make_env(cfg.env, cfg.model, num_envs=4, device="cpu", seed=0)
+    env = make_env(cfg.env, cfg.algo, cfg.model, num_envs=4, device="cpu", seed=0)
     labels = TeacherLabels("relay", env, **cfg.warm_start.teacher_kwargs)
     assert labels.teacher.link_length == pytest.approx(0.5 * cfg.env.l_wave)
     with pytest.raises(ValueError, match="teacher_kwargs .'gap': 1. do not fit relay"):
@@ -136,7 +136,7 @@ def test_the_teachers_arguments_reach_it_and_bad_ones_are_named():
 
 def test_mats_teacher_likelihood_is_teacher_forced_on_the_teachers_earlier_actions():
     cfg = compose_config("experiment=smoke")
-    env = make_env(cfg.env, cfg.model, num_envs=4, device="cpu", seed=0)
+    env = make_env(cfg.env, cfg.algo, cfg.model, num_envs=4, device="cpu", seed=0)
     loss = loss_of(cfg, env)
     td = env.reset()
     td[TEACHER_ACTION_KEY] = torch.zeros(4, cfg.env.n_uavs, dtype=torch.long)
@@ -150,7 +150,7 @@ def test_mats_teacher_likelihood_is_teacher_forced_on_the_teachers_earlier_actio
 
 def test_the_teacher_weight_decays_per_iteration_and_bad_settings_are_named():
     cfg = compose_config("warm_start=relay", "algo.teacher_coeff=0.4", "algo.teacher_decay=0.5")
-    assert [teacher_coeff_at(cfg, i) for i in (1, 2, 3)] == [0.4, 0.2, 0.1]
+    assert [teacher_coeff_at(cfg.algo, i) for i in (1, 2, 3)] == [0.4, 0.2, 0.1]
     for overrides, message in (
         (["algo.teacher_coeff=0.1"], "algo.teacher_coeff=0.1 needs a teacher: pass warm_start"),
         (["warm_start=relay", "algo.teacher_coeff=-1"], "algo.teacher_coeff must be >= 0"),
@@ -163,6 +163,7 @@ def test_the_teacher_weight_decays_per_iteration_and_bad_settings_are_named():
             check_warm_start(compose_config(*overrides))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ["mat", "mappo"])
 def test_without_a_teacher_the_logs_are_those_of_the_code_before_it(algo, tmp_path):
     """``warm_start=none`` and ``algo.teacher_coeff=0`` (the defaults) log what main logged
@@ -171,7 +172,7 @@ def test_without_a_teacher_the_logs_are_those_of_the_code_before_it(algo, tmp_pa
     golden = json.loads((DATA / "logs" / "smoke_7050d73.json").read_text())[algo]
     run_dir = tmp_path / "run"
     run(
-        "uav_marl.train",
+        "uav_marl.cli.train",
         "experiment=smoke",
         f"algo={algo}",
         "warm_start=none",
@@ -200,17 +201,18 @@ TAUGHT = [*RUN, *TINY, "algo.teacher_coeff=0.5", "algo.teacher_decay=0.9"]
 @pytest.fixture(scope="module")
 def taught_reference(tmp_path_factory) -> Path:
     run_dir = tmp_path_factory.mktemp("taught") / "run"
-    run("uav_marl.train", *TAUGHT, f"hydra.run.dir={run_dir}")
+    run("uav_marl.cli.train", *TAUGHT, f"hydra.run.dir={run_dir}")
     return run_dir
 
 
+@pytest.mark.slow
 def test_a_taught_run_killed_after_its_warm_start_resumes_to_the_uninterrupted_numbers(
     taught_reference, tmp_path
 ):
     run_dir = tmp_path / "killed"
     kill_when_logged(run_dir, "iter 3 ", *TAUGHT)  # the checkpoint of iteration 2 is there
     assert load_checkpoint(run_dir)["iteration"] == 2
-    run("uav_marl.train", *TAUGHT, f"resume={run_dir}", f"hydra.run.dir={tmp_path / 'resumed'}")
+    run("uav_marl.cli.train", *TAUGHT, f"resume={run_dir}", f"hydra.run.dir={tmp_path / 'resumed'}")
     train_log = (run_dir / "train.log").read_text()
     assert train_log.count("warm start done") == 1  # the resumed run did not warm-start again
     rows = logged_rows(run_dir)
@@ -220,17 +222,19 @@ def test_a_taught_run_killed_after_its_warm_start_resumes_to_the_uninterrupted_n
     assert coeff == pytest.approx([0.5 * 0.9**i for i in range(6)])
 
 
+@pytest.mark.slow
 def test_a_run_killed_right_after_its_warm_start_keeps_it_and_resumes_exactly(
     taught_reference, tmp_path
 ):
     run_dir = tmp_path / "killed"
     kill_when_logged(run_dir, "saved as iteration 0", *TAUGHT)
     assert load_checkpoint(run_dir)["iteration"] in (0, 2)  # 2 if it got that far
-    run("uav_marl.train", *TAUGHT, f"resume={run_dir}", f"hydra.run.dir={tmp_path / 'resumed'}")
+    run("uav_marl.cli.train", *TAUGHT, f"resume={run_dir}", f"hydra.run.dir={tmp_path / 'resumed'}")
     assert (run_dir / "train.log").read_text().count("warm start done") == 1
     assert logged_rows(run_dir) == logged_rows(taught_reference)
 
 
+@pytest.mark.slow
 def test_a_taught_run_says_so_in_its_checkpoint_evaluation_and_report(taught_reference, tmp_path):
     checkpoint = load_checkpoint(taught_reference)
     assert checkpoint["warm_start"]["teacher"] == "relay"
@@ -239,7 +243,7 @@ def test_a_taught_run_says_so_in_its_checkpoint_evaluation_and_report(taught_ref
     assert summary["gradient_steps"] == 3 * 5 and len(summary["rounds"]) == 3
     assert checkpoint["warm_start"]["frames"] == summary["frames"] == 640 + 2 * 160
     # A re-evaluation of the checkpoint says it too.
-    run("uav_marl.evaluate", f"checkpoint={taught_reference}", "episodes=2", "figures=false",
+    run("uav_marl.cli.evaluate", f"checkpoint={taught_reference}", "episodes=2", "figures=false",
         f"hydra.run.dir={tmp_path / 'eval'}")  # fmt: skip
     evaluated = json.loads((tmp_path / "eval" / "eval_metrics.json").read_text())
     assert evaluated["teacher"] == "relay" and evaluated["warm_start"]["frames"] == 960
@@ -248,13 +252,13 @@ def test_a_taught_run_says_so_in_its_checkpoint_evaluation_and_report(taught_ref
     evaluated_runs = [o for o in RUN if not o.startswith("experiment.eval_episodes")]
     evaluated_runs += ["experiment.eval_episodes=2", "experiment.iterations=2"]
     untaught = tmp_path / "untaught"
-    run("uav_marl.train", *evaluated_runs, f"hydra.run.dir={untaught}")
+    run("uav_marl.cli.train", *evaluated_runs, f"hydra.run.dir={untaught}")
     eval_run = tmp_path / "taught_eval"
-    run("uav_marl.train", *evaluated_runs, *TAUGHT[len(RUN) :], f"hydra.run.dir={eval_run}")
+    run("uav_marl.cli.train", *evaluated_runs, *TAUGHT[len(RUN) :], f"hydra.run.dir={eval_run}")
     recorded = json.loads((eval_run / "eval_metrics.json").read_text())
     assert recorded["teacher"] == "relay"
     assert recorded["time_to_score"]["total_frames"] == 960 + 2 * 160  # the warm start counts
-    from uav_marl.report import find_runs, table_rows
+    from uav_marl.analysis.report import find_runs, table_rows
 
     rows = table_rows(find_runs([eval_run, untaught]), reps=100)
     teachers = {r["teacher"] for r in rows if r["runs"] != "-"}

@@ -6,6 +6,7 @@ and the evaluation treat every algorithm alike. To add one: a module here with i
 dataclass, an entry below, and ``conf/algo/<name>.yaml`` (README, "Adding an algorithm").
 """
 
+from uav_marl.algorithms.agent_order import RandomAgentOrder
 from uav_marl.algorithms.base import AlgorithmConfig
 from uav_marl.algorithms.ippo import IPPOConfig
 from uav_marl.algorithms.mappo import MAPPOConfig
@@ -42,6 +43,7 @@ __all__ = [
     "MATConfig",
     "MATModelConfig",
     "MLPModelConfig",
+    "RandomAgentOrder",
     "algorithm_config",
     "model_config",
 ]

@@ -12,6 +12,10 @@ members the loop calls on every algorithm:
 - ``update_value_norm(data)``: feed the iteration's returns to the value normaliser, once;
 - ``training_keys``: the rollout entries the loss reads (what the minibatch buffer keeps).
 
+That contract is the typed :class:`~uav_marl.training.update.PPOLoss`. An algorithm that
+needs something of the env (MAT's random decoding order) says so in
+:meth:`~AlgorithmConfig.env_transforms`.
+
 The loop optimises ``loss.parameters()`` and checkpoints ``loss.state_dict()``, so every
 algorithm is trained, saved and resumed the same way.
 """
@@ -87,6 +91,13 @@ class AlgorithmConfig:
         ``model`` is an instance of :attr:`model_type`; ``compile`` asks the algorithm to
         ``torch.compile`` what it can (``compile=true`` of ``uav-marl-train``)."""
         raise NotImplementedError
+
+    def env_transforms(self, model, *, n_agents: int, seed: int) -> list:
+        """TorchRL transforms this algorithm needs on the env it trains and is evaluated on
+        (e.g. MAT's per-episode random decoding order), appended after the episode-reward
+        counter by :func:`~uav_marl.builders.make_env`. ``seed``: the env's seed. None by
+        default."""
+        return []
 
     def check_model(self, model) -> None:
         if not isinstance(model, self.model_type):

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
+from uav_marl.algorithms.agent_order import RandomAgentOrder
 from uav_marl.algorithms.base import AlgorithmConfig, make_value_norm
 from uav_marl.algorithms.models import MATModelConfig
 from uav_marl.modules import MATActor, MATCritic, MultiAgentTransformer
@@ -27,6 +28,7 @@ class MATConfig(AlgorithmConfig):
     clip_epsilon: float = 0.05
     entropy_coeff: float = 0.01
     lr: float = 7e-4
+    critic_coeff: float = 1.0  # the authors' value_loss_coef
     huber_delta: float = 10.0
     clip_value_loss: bool = True
 
@@ -38,6 +40,13 @@ class MATConfig(AlgorithmConfig):
         "model.n_block",
         "model.random_order",
     )
+
+    def env_transforms(self, model, *, n_agents, seed):
+        """With ``model.random_order``: a fresh random decoding order per episode, written
+        under :data:`ORDER_KEY` (its own generator, seeded ``seed + 1``)."""
+        if not getattr(model, "random_order", False):
+            return []
+        return [RandomAgentOrder(n_agents, order_key=ORDER_KEY, seed=seed + 1)]
 
     def make_loss(self, model, *, obs_dim, n_agents, n_actions, device, compile=False):
         """MAT actor and critic sharing one transformer (and the value normaliser) in a

@@ -9,7 +9,13 @@ Importing this package registers the gymnasium id ``uav_marl/UavSwarm-v0``
 from uav_marl.envs.dynamics import ACTION_DIRECTIONS, N_ACTIONS
 from uav_marl.envs.graph import adjacency, connected_to_bs, hop_counts, reachability
 from uav_marl.envs.gymnasium import ENV_ID, UavSwarmGymEnv, UavSwarmVectorEnv, register
-from uav_marl.envs.heuristics import RandomPolicy, RelayPolicy, StayPolicy
+from uav_marl.envs.heuristics import (
+    REFERENCES,
+    SCRIPTED_POLICIES,
+    RandomPolicy,
+    RelayPolicy,
+    StayPolicy,
+)
 from uav_marl.envs.rewards import REWARD_TERMS, reward_terms
 from uav_marl.envs.swarm import UavSwarmEnv
 
@@ -17,7 +23,9 @@ __all__ = [
     "ACTION_DIRECTIONS",
     "ENV_ID",
     "N_ACTIONS",
+    "REFERENCES",
     "REWARD_TERMS",
+    "SCRIPTED_POLICIES",
     "RandomPolicy",
     "RelayPolicy",
     "StayPolicy",

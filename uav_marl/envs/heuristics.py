@@ -171,3 +171,9 @@ class RelayPolicy(_ScriptedPolicy):
 
 
 __all__ = ["RandomPolicy", "RelayPolicy", "StayPolicy"]
+
+
+# The scripted policies by name (``uav-marl-eval policy=<name>``), and the two that set the
+# score's scale: 0 is hovering at the BS (``stay``), 1 is the scripted relay (``relay``).
+SCRIPTED_POLICIES = {"stay": StayPolicy, "random": RandomPolicy, "relay": RelayPolicy}
+REFERENCES = ("stay", "relay")

@@ -2,7 +2,9 @@
 
 Conventions (``DESIGN.md``): the BS sits at ``bs_pos`` (origin by default); a UAV is *at the
 BS* when its distance to it is ``<= bs_radius``; the network graph links nodes closer than
-``l_wave``. Every function is batched over leading dimensions ``*B``.
+``l_wave``. Every function is batched over leading dimensions ``*B``. One function per term,
+each from the graph quantities the env step computes once (distances, adjacency, at-BS
+flags); :func:`reward_terms` computes them from positions.
 """
 
 from __future__ import annotations
@@ -21,26 +23,20 @@ from uav_marl.envs.graph import (
 REWARD_TERMS = ("landmark", "separation", "connectivity", "base")
 
 
-def landmark_reward(
-    uav_pos: torch.Tensor, landmark_pos: torch.Tensor, visited: torch.Tensor
-) -> torch.Tensor:
+def landmark_reward(nearest: torch.Tensor, visited: torch.Tensor) -> torch.Tensor:
     """R_l: minus the distance from each unvisited landmark to its nearest UAV, summed.
 
     Args:
-        uav_pos: ``[*B, n, 2]``; landmark_pos: ``[*B, m, 2]``; visited: ``[*B, m]`` bool.
+        nearest: ``[*B, m]`` distance from each landmark to its nearest UAV
+            (:func:`~uav_marl.envs.graph.nearest_distance`); visited: ``[*B, m]`` bool.
 
     Returns:
         ``[*B]`` (shared by all UAVs).
     """
-    return _landmark(nearest_distance(landmark_pos, uav_pos), visited)
-
-
-def _landmark(nearest: torch.Tensor, visited: torch.Tensor) -> torch.Tensor:
-    """:func:`landmark_reward` from the ``[*B, m]`` landmark-to-nearest-UAV distances."""
     return -(nearest * (~visited).to(nearest.dtype)).sum(dim=-1)
 
 
-def separation_reward(uav_pos: torch.Tensor, at_bs: torch.Tensor, l_wave: float) -> torch.Tensor:
+def separation_reward(uav_dist: torch.Tensor, at_bs: torch.Tensor, l_wave: float) -> torch.Tensor:
     """R_u: keep about ``l_wave`` from the nearest other UAV.
 
     0 for a UAV at the BS. Otherwise, with ``d`` the distance to its nearest other UAV:
@@ -48,16 +44,11 @@ def separation_reward(uav_pos: torch.Tensor, at_bs: torch.Tensor, l_wave: float)
     A lone UAV (n = 1) has no neighbour and gets 0.
 
     Args:
-        uav_pos: ``[*B, n, 2]``; at_bs: ``[*B, n]`` bool.
+        uav_dist: ``[*B, n, n]`` UAV-UAV distances; at_bs: ``[*B, n]`` bool.
 
     Returns:
         ``[*B, n]``.
     """
-    return _separation(pairwise_distance(uav_pos, uav_pos), at_bs, l_wave)
-
-
-def _separation(uav_dist: torch.Tensor, at_bs: torch.Tensor, l_wave: float) -> torch.Tensor:
-    """:func:`separation_reward` from the ``[*B, n, n]`` UAV-UAV distances."""
     n = uav_dist.shape[-1]
     if n == 1:
         return torch.zeros_like(uav_dist[..., 0])
@@ -121,11 +112,11 @@ def reward_term_tensors(
     shared_shape = (*batch, n)
     if nearest is None:
         nearest = nearest_distance(landmark_pos, uav_pos)
-    landmark = _landmark(nearest, visited)
+    landmark = landmark_reward(nearest, visited)
     connectivity = connectivity_reward(adjacency_from_distances(node_dist, l_wave))
     return (
         landmark.unsqueeze(-1).expand(shared_shape),
-        _separation(node_dist[..., 1:, 1:], at_bs, l_wave),
+        separation_reward(node_dist[..., 1:, 1:], at_bs, l_wave),
         connectivity.unsqueeze(-1).expand(shared_shape),
         base_reward(at_bs),
     )

@@ -183,7 +183,7 @@ class UavSwarmEnv(EnvBase):
     @property
     def landmark_range(self) -> float:
         """Half-width of the square the next resets draw landmarks in, ``(0, limit]``
-        (``limit`` unless changed, e.g. by a curriculum: ``uav_marl.curriculum``). Only the
+        (``limit`` unless changed, e.g. by a curriculum: ``uav_marl.training.curriculum``). Only the
         draw changes: the observation scale, the reward weights and the specs keep ``limit``."""
         return self._landmark_range
 

@@ -1,7 +1,6 @@
 """Policy and value networks: MAT and its TensorDict wrappers, MAPPO's MLP, a value head (no
 env code)."""
 
-from uav_marl.modules.agent_order import RandomAgentOrder
 from uav_marl.modules.mat_actor import MATActor, MATCritic
 from uav_marl.modules.mlp import multi_agent_mlp
 from uav_marl.modules.transformer import MultiAgentTransformer
@@ -12,6 +11,5 @@ __all__ = [
     "MATActor",
     "MATCritic",
     "MultiAgentTransformer",
-    "RandomAgentOrder",
     "multi_agent_mlp",
 ]

@@ -8,7 +8,7 @@ Decoding order: by default agents decode in index order ``0..n-1``. When ``order
 given and present in the input, it holds a permutation ``[*B, n]`` (position ``k`` decodes
 agent ``order[k]``); observations are permuted into that order and every output (actions,
 log-probs, logits, values) is permuted back, so actions always land on the right agent.
-``uav_marl.modules.agent_order.RandomAgentOrder`` draws such a permutation per episode.
+``uav_marl.algorithms.agent_order.RandomAgentOrder`` draws such a permutation per episode.
 """
 
 from __future__ import annotations

@@ -20,9 +20,19 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
 
+from uav_marl.envs import REWARD_TERMS  # noqa: E402
 from uav_marl.envs.graph import adjacency, connected_to_bs  # noqa: E402
+from uav_marl.metrics import METRICS  # noqa: E402
 
 SCALARS = Path("logs") / "scalars"
+# The figures a run directory holds, by what they show (named here only).
+FIGURES = {
+    "episode_reward": "fig4_episode_reward.png",
+    "individual_rewards": "fig5_individual_rewards.png",
+    "snapshots": "fig6_snapshots.png",
+    "training_metrics": "training_metrics.png",
+    "gif": "episode.gif",
+}
 
 
 def read_scalar(run_dir: str | Path, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -68,7 +78,7 @@ def plot_episode_reward(run_dir: str | Path, out: str | Path) -> Path:
     ax.set(xlabel="iteration (episode)", ylabel="average episode reward", title="Episode reward")
     ax.grid(alpha=0.3)
     ax.legend()
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def plot_individual_rewards(run_dir: str | Path, n_uavs: int, out: str | Path) -> Path:
@@ -80,28 +90,48 @@ def plot_individual_rewards(run_dir: str | Path, n_uavs: int, out: str | Path) -
     ax.set(xlabel="iteration (episode)", ylabel="episode reward", title="Individual rewards")
     ax.grid(alpha=0.3)
     ax.legend(ncol=2, fontsize="small")
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def plot_training_metrics(run_dir: str | Path, out: str | Path) -> Path:
-    """Reward terms per step, connectivity rate, final coverage and flying UAVs per iteration."""
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7))
-    for term in ("landmark", "separation", "connectivity", "base"):
+    """The reward terms per step, then one panel per metric of the registry with ``panel``
+    (connectivity rate, final coverage, flying UAVs), per iteration."""
+    panels = [m for m in METRICS if m.panel]
+    cols = 2
+    rows = -(-(len(panels) + 1) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(10, 3.5 * rows), squeeze=False)
+    flat = list(axes.flat)
+    for term in REWARD_TERMS:
         steps, values = read_scalar(run_dir, f"train/term_per_step/{term}")
-        axes[0, 0].plot(steps, values, label=term)
-    axes[0, 0].set(title="reward terms (unweighted, per UAV and step)", xlabel="iteration")
-    axes[0, 0].legend(fontsize="small")
-    for ax, name, title in (
-        (axes[0, 1], "train/connected_rate", "steps with every UAV connected to the BS"),
-        (axes[1, 0], "train/coverage_final", "landmarks visited by the end of an episode"),
-        (axes[1, 1], "train/n_flying_mean", "UAVs away from the BS (mean over steps)"),
-    ):
-        steps, values = read_scalar(run_dir, name)
+        flat[0].plot(steps, values, label=term)
+    flat[0].set(title="reward terms (unweighted, per UAV and step)", xlabel="iteration")
+    flat[0].legend(fontsize="small")
+    for ax, metric in zip(flat[1:], panels, strict=False):
+        steps, values = read_scalar(run_dir, f"train/{metric.name}")
         ax.plot(steps, values, color="C0")
-        ax.set(title=title, xlabel="iteration")
-    for ax in axes.flat:
+        ax.set(title=metric.label, xlabel="iteration")
+    for ax in flat[len(panels) + 1 :]:
+        ax.axis("off")
+    for ax in flat:
         ax.grid(alpha=0.3)
-    return _save(fig, out)
+    return save_figure(fig, out)
+
+
+def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Path]:
+    """Fig. 4, Fig. 5 (when the logs have per-UAV rewards) and the training metrics of a run
+    directory's CSV logs, into ``out_dir`` (default: the run directory)."""
+    run_dir = Path(run_dir)
+    out = Path(out_dir) if out_dir is not None else run_dir
+    written = [
+        plot_episode_reward(run_dir, out / FIGURES["episode_reward"]),
+        plot_training_metrics(run_dir, out / FIGURES["training_metrics"]),
+    ]
+    n_uavs = len(list((run_dir / SCALARS / "train").glob("uav_*")))
+    if n_uavs:
+        written.append(
+            plot_individual_rewards(run_dir, n_uavs, out / FIGURES["individual_rewards"])
+        )
+    return written
 
 
 def _draw_state(ax, episode: dict, t: int) -> None:
@@ -158,7 +188,7 @@ def plot_snapshots(episode: dict, out: str | Path, steps: Sequence[int] | None =
         _draw_state(ax, episode, t)
     np.atleast_1d(axes)[0].legend(loc="lower left", fontsize="x-small")
     fig.suptitle("UAVs (red edge: cut off from the BS), L_wave circles and network links")
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def animate_episode(episode: dict, out: str | Path, fps: int = 10) -> Path:
@@ -177,7 +207,8 @@ def animate_episode(episode: dict, out: str | Path, fps: int = 10) -> Path:
     return out
 
 
-def _save(fig, out: str | Path) -> Path:
+def save_figure(fig, out: str | Path) -> Path:
+    """Write ``fig`` to ``out`` (tight layout, 110 dpi; folders made) and close it."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()

@@ -36,13 +36,14 @@ import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, Protocol, runtime_checkable
 
 import torch
 from omegaconf import OmegaConf
+from tensordict.nn import TensorDictModuleBase
 
-from uav_marl.config import Config, structured_config
-from uav_marl.modules import RandomAgentOrder
+from uav_marl.builders import make_loss
+from uav_marl.config import Config, config_from_container, structured_config
 
 CHECKPOINT_NAME = "checkpoint.pt"
 FORMAT_VERSION = 3
@@ -52,6 +53,20 @@ REQUIRED_KEYS = {
     2: ("iteration", "transformer", "value_norm", "optimizer", "rng", "config", "obs_dim"),
     3: ("iteration", "loss", "optimizer", "rng", "config", "obs_dim"),
 }
+
+
+@runtime_checkable
+class CarriesGenerator(Protocol):
+    """A part of the training env with a random generator of its own (an env transform such as
+    the random decoding order an algorithm asks for): :class:`TrainingState` saves its state
+    under ``rng[<rng_key>]`` and restores it, so a resumed run draws what the run would have
+    drawn. Nothing else of it is known to the checkpoint."""
+
+    rng_key: str
+
+    def get_rng_state(self) -> torch.Tensor | None: ...
+
+    def set_rng_state(self, state: torch.Tensor, device: torch.device | str = "cpu") -> None: ...
 
 
 def write_atomically(path: str | Path, write: Callable[[BinaryIO], None]) -> Path:
@@ -162,6 +177,26 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") 
     return upgrade_checkpoint(checkpoint, source=f"checkpoint {str(file)!r}")
 
 
+def load_policy(checkpoint: dict, device: torch.device) -> tuple[TensorDictModuleBase, Config]:
+    """The policy of a checkpoint (any algorithm; ``loss.actor_network``, in eval mode: it acts
+    on the env's TensorDicts, greedily under TorchRL's deterministic exploration type) and the
+    run's training config. ``checkpoint`` is what :func:`load_checkpoint` returns (one of an
+    earlier format is upgraded here too)."""
+    checkpoint = upgrade_checkpoint(checkpoint)
+    cfg = config_from_container(checkpoint["config"])
+    loss = make_loss(
+        cfg.algo,
+        cfg.model,
+        obs_dim=checkpoint["obs_dim"],
+        n_agents=cfg.env.n_uavs,
+        device=device,
+    )
+    load_loss_state(loss, checkpoint["loss"], "checkpoint")
+    policy = loss.actor_network
+    policy.eval()
+    return policy, cfg
+
+
 def check_resumable(cfg: Config, checkpoint: dict[str, Any], source: str = "checkpoint") -> None:
     """A checkpoint's networks only fit the same algorithm, swarm, observation and model sizes
     (its algorithm's ``network_keys``): a ``ValueError`` naming ``source`` lists every key that
@@ -194,7 +229,8 @@ class TrainingState:
 
     ``state_dict()`` holds the loss module's state (policy, critic, value normaliser: every
     algorithm alike), the optimiser's, the iteration, the config, the observation width, the
-    random generators (torch's, the env's, the random decoding order's when the env has one)
+    random generators (torch's, the env's, and those of the env transforms that carry one,
+    :class:`CarriesGenerator`, e.g. MAT's random decoding order)
     and, with a ``collector``, the carried state: the env's swarms between two steps and the
     TensorDict the collector steps next (even when episodes end on an iteration boundary, the
     next episode's landmarks are already drawn there). ``load_state_dict()`` puts them back, so
@@ -223,15 +259,15 @@ class TrainingState:
         # ``load_state_dict``), saved under ``stateful`` by name: the curriculum.
         self.stateful: dict[str, Any] = {}
 
-    def _agent_order(self) -> RandomAgentOrder | None:
-        transforms = getattr(self.env, "transform", [])
-        return next((t for t in transforms if isinstance(t, RandomAgentOrder)), None)
+    def _generators(self) -> list[CarriesGenerator]:
+        """The env transforms with a generator of their own."""
+        return [t for t in getattr(self.env, "transform", []) if isinstance(t, CarriesGenerator)]
 
     def state_dict(self) -> dict[str, Any]:
         rng = {"torch": torch.get_rng_state(), "env": self.env.base_env.rng.get_state()}
-        order = self._agent_order()
-        if order is not None and order.get_rng_state() is not None:
-            rng["agent_order"] = order.get_rng_state()
+        for part in self._generators():
+            if part.get_rng_state() is not None:
+                rng[part.rng_key] = part.get_rng_state()
         if torch.cuda.is_available():
             rng["cuda"] = torch.cuda.get_rng_state_all()
         state = {  # save_checkpoint stamps the format_version
@@ -271,9 +307,9 @@ class TrainingState:
             self.collector._carrier.update(carried["next"])
         rng = state["rng"]
         self.env.base_env.rng.set_state(rng["env"])
-        order = self._agent_order()
-        if order is not None and "agent_order" in rng:
-            order.set_rng_state(rng["agent_order"], self.env.device)
+        for part in self._generators():
+            if part.rng_key in rng:
+                part.set_rng_state(rng[part.rng_key], self.env.device)
         if "cuda" in rng and torch.cuda.is_available():
             torch.cuda.set_rng_state_all(rng["cuda"])
         torch.set_rng_state(rng["torch"])
@@ -287,32 +323,3 @@ class TrainingState:
 
     def save(self, path: str | Path) -> Path:
         return save_checkpoint(path, self.state_dict())
-
-
-def find_unfinished_run(root: Path, experiment_name: str, override_dirname: str) -> Path | None:
-    """``resume=auto``: the checkpoint of the newest unfinished run under ``root`` (its
-    iteration below its configured ``experiment.iterations``) with the same experiment name
-    and the same overrides (Hydra's ``override_dirname``, which leaves out ``resume`` and the
-    speed and output keys; multirun jobs match by it too); None if there is none."""
-    import yaml
-
-    found = []
-    for hydra_yaml in Path(root).glob("**/.hydra/hydra.yaml"):
-        run_dir = hydra_yaml.parent.parent
-        file = run_dir / "checkpoints" / CHECKPOINT_NAME
-        config_yaml = hydra_yaml.parent / "config.yaml"
-        if not file.is_file() or not config_yaml.is_file():
-            continue
-        try:
-            job = yaml.safe_load(hydra_yaml.read_text())["hydra"]["job"]
-            config = yaml.safe_load(config_yaml.read_text())
-            iteration = load_checkpoint(file)["iteration"]
-        except Exception:  # a half-written or foreign run: not one to continue
-            continue
-        same = (
-            config["experiment"]["name"] == experiment_name
-            and job.get("override_dirname", "") == override_dirname
-        )
-        if same and iteration < config["experiment"]["iterations"]:
-            found.append((file.stat().st_mtime, file))
-    return max(found)[1] if found else None

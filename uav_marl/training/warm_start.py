@@ -35,11 +35,12 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from uav_marl.algorithms import AlgorithmConfig
 from uav_marl.builders import make_env
 from uav_marl.checks import check_range
 from uav_marl.config import Config, WarmStartConfig
 from uav_marl.envs import RelayPolicy
-from uav_marl.evaluate import scored_metrics
+from uav_marl.evaluation.score import scored_metrics
 from uav_marl.objectives import TEACHER_ACTION_KEY, teacher_log_likelihood
 
 # The scripted policies that can teach (any policy beside the env that writes actions).
@@ -84,10 +85,10 @@ def is_taught(cfg: Config) -> bool:
     return cfg.warm_start.teacher is not None
 
 
-def teacher_coeff_at(cfg: Config, iteration: int) -> float:
+def teacher_coeff_at(algo: AlgorithmConfig, iteration: int) -> float:
     """The teacher term's weight in PPO iteration ``iteration`` (1-based):
-    ``teacher_coeff * teacher_decay ** (iteration - 1)``."""
-    return cfg.algo.teacher_coeff * cfg.algo.teacher_decay ** (iteration - 1)
+    ``algo.teacher_coeff * algo.teacher_decay ** (iteration - 1)``."""
+    return algo.teacher_coeff * algo.teacher_decay ** (iteration - 1)
 
 
 class TeacherLabels:
@@ -194,8 +195,9 @@ def warm_start(loss, cfg: Config, device, run_dir: Path | None = None) -> dict:
     steps = cfg.env.max_steps
     num_envs = max(1, min(cfg.collector.num_envs, -(-ws.round_frames // steps)))
     env = make_env(
-        cfg.env, cfg.model, num_envs=num_envs, device=device, seed=cfg.experiment.seed + 7919
-    )
+        cfg.env, cfg.algo, cfg.model, num_envs=num_envs, device=device,
+        seed=cfg.experiment.seed + 7919,
+    )  # fmt: skip
     label = TeacherLabels(ws.teacher, env, **ws.teacher_kwargs)
     actor = loss.actor_network
     keep = list(dict.fromkeys([*actor.in_keys, TEACHER_ACTION_KEY]))
@@ -256,7 +258,7 @@ def warm_start(loss, cfg: Config, device, run_dir: Path | None = None) -> dict:
 
 def greedy_score(policy, cfg: Config, episodes: int, device) -> dict[str, float]:
     """``score``, ``coverage_final`` and ``connected_rate`` of ``policy``'s greedy episodes on
-    the evaluation seeds (:func:`~uav_marl.evaluate.scored_metrics`; the training's generators
+    the evaluation seeds (:func:`~uav_marl.evaluation.scored_metrics`; the training's generators
     untouched)."""
     with torch.random.fork_rng(devices=[]):
         metrics, _ = scored_metrics(

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uav_marl.plotting import read_scalar
+from uav_marl.analysis.plotting import read_scalar
 
 LEVELS = (0.5, 1.0)
 # uav-marl-train's objectives (lower is better); a run that never reached the level counts
@@ -112,7 +112,7 @@ def plot_score_against_time(runs: dict[str, str | Path], out: str | Path, levels
     as horizontal lines: 0 hovering at the BS, 1 the scripted relay."""
     import matplotlib.pyplot as plt
 
-    from uav_marl.plotting import _save
+    from uav_marl.analysis.plotting import save_figure
 
     fig, ax = plt.subplots(figsize=(7, 4.2))
     for label, run_dir in runs.items():
@@ -127,4 +127,4 @@ def plot_score_against_time(runs: dict[str, str | Path], out: str | Path, levels
     ax.set_title("Score against training time")
     ax.legend()
     ax.grid(alpha=0.3)
-    return _save(fig, out)
+    return save_figure(fig, out)

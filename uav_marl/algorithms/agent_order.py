@@ -1,4 +1,5 @@
-"""A per-episode random decoding order for MAT, as a TorchRL transform.
+"""A per-episode random decoding order for MAT, as a TorchRL env transform (MAT asks for it
+through :meth:`~uav_marl.algorithms.MATConfig.env_transforms`).
 
 MAT decodes agents one after another; its paper says any order works. ``RandomAgentOrder``
 draws a permutation ``[*B, n]`` at every (partial) reset and carries it through the
@@ -26,6 +27,8 @@ class RandomAgentOrder(Transform):
         order_key: where the permutation ``[*B, n]`` (long) is written.
         seed: seed of the transform's own generator (None: from torch's global RNG).
     """
+
+    rng_key = "agent_order"  # where a checkpoint keeps its generator's state
 
     def __init__(
         self,

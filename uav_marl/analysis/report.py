@@ -3,7 +3,7 @@ confidence intervals (rliable; Agarwal et al. 2021, the protocol Gorsane et al. 
 cooperative MARL), the normalised score, coverage, connectivity and speed, with the scripted
 references as rows.
 
-``uav-marl-report DIR... [--out OUT]`` (or ``python -m uav_marl.report``): each DIR is a run
+``uav-marl-report DIR... [--out OUT]`` (or ``python -m uav_marl.cli.report``): each DIR is a run
 directory or a Hydra multirun directory (its jobs). Writes ``report.md``, ``report.csv`` and
 ``report.png`` to ``OUT`` (default: the first DIR) and prints the Markdown table.
 
@@ -18,7 +18,6 @@ per algorithm and task, from the ``eval/`` curves a run logs with ``experiment.e
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import math
@@ -29,14 +28,17 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
-from uav_marl.plotting import read_scalar
-from uav_marl.sweep_summary import group_name, job_dirs
-from uav_marl.time_to_score import LEVELS, time_to_score
+from uav_marl.analysis.plotting import read_scalar
+from uav_marl.analysis.sweep_summary import group_name, job_dirs
+from uav_marl.analysis.time_to_score import LEVELS, time_to_score
+from uav_marl.envs.heuristics import REFERENCES
+from uav_marl.metrics import COLUMNS as METRIC_COLUMNS
 
 BOOTSTRAP_SEED = 0
 BOOTSTRAP_REPS = 2000
 CURVE_POINTS = 40  # learning-curve points bootstrapped per line
-REFERENCES = ("stay", "relay")
+# The registry's columns shown as means over a row's runs (the team return has its IQM).
+MEANS = tuple(m for m in METRIC_COLUMNS if m.name != "team_return_mean")
 
 
 @dataclass
@@ -55,7 +57,7 @@ class Run:
     curve_source: str = ""
     references: dict = field(default_factory=dict)
     teacher: str | None = None  # the scripted teacher of a taught run; None: pure RL
-    times: dict = field(default_factory=dict)  # uav_marl.time_to_score.time_to_score
+    times: dict = field(default_factory=dict)  # uav_marl.analysis.time_to_score.time_to_score
 
 
 def algorithm_name(cfg: dict) -> str:
@@ -210,9 +212,7 @@ ROW_FIELDS = (
     "score_iqm",
     "score_ci_low",
     "score_ci_high",
-    "coverage",
-    "connected",
-    "flying",
+    *(m.column for m in MEANS),
     "fps",
     "wall_min",
     "teacher",
@@ -263,9 +263,7 @@ def table_rows(runs: list[Run], reps: int = BOOTSTRAP_REPS) -> list[dict]:
                 "score_iqm": score[0],
                 "score_ci_low": score[1],
                 "score_ci_high": score[2],
-                "coverage": float(np.mean([r.metrics["coverage_final"] for r in members])),
-                "connected": float(np.mean([r.metrics["connected_rate"] for r in members])),
-                "flying": float(np.mean([r.metrics["n_flying_mean"] for r in members])),
+                **{m.column: float(np.mean([r.metrics[m.name] for r in members])) for m in MEANS},
                 "fps": float(np.nanmean([r.fps for r in members])),
                 "wall_min": float(np.nanmean([r.wall_s for r in members])) / 60,
                 "teacher": taught_label({r.teacher for r in members}),
@@ -290,9 +288,7 @@ def table_rows(runs: list[Run], reps: int = BOOTSTRAP_REPS) -> list[dict]:
                     "score_iqm": 0.0 if name == "stay" else 1.0,
                     "score_ci_low": math.nan,
                     "score_ci_high": math.nan,
-                    "coverage": ref["coverage_final"],
-                    "connected": ref["connected_rate"],
-                    "flying": ref["n_flying_mean"],
+                    **{m.column: ref[m.name] for m in MEANS},
                     "fps": math.nan,
                     "wall_min": math.nan,
                     "teacher": "-",
@@ -319,12 +315,12 @@ def markdown(rows: list[dict], runs: list[Run], reps: int) -> str:
         "did, of the row's runs).",
         "",
         "| task | algorithm | teacher | overrides | runs | team return IQM [95% CI] | CI width "
-        "| score IQM [95% CI] | coverage | connected | UAVs away | frames/s | wall (min) "
+        "| score IQM [95% CI] "
+        + "".join(f"| {m.header} " for m in MEANS)
+        + "| frames/s | wall (min) "
         + "".join(f"| time to score {level} s " for level in LEVELS)
         + "|",
-        "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:"
-        + "|---:" * len(LEVELS)
-        + "|",
+        "|---|---|---|---|---:|---:|---:|---:" + "|---:" * (len(MEANS) + 2 + len(LEVELS)) + "|",
     ]
     for row in rows:
         ret = _fmt(row["return_iqm"], 0)
@@ -341,9 +337,9 @@ def markdown(rows: list[dict], runs: list[Run], reps: int) -> str:
         lines.append(
             f"| {row['task']} | {row['algorithm']} | {row['teacher']} "
             f"| {row['overrides'] or '-'} | {row['runs']} "
-            f"| {ret} | {_fmt(row['return_ci_width'], 0)} | {score} | {_fmt(row['coverage'])} "
-            f"| {_fmt(row['connected'])} | {_fmt(row['flying'])} | {_fmt(row['fps'], 0)} "
-            f"| {_fmt(row['wall_min'], 1)} {times}|"
+            f"| {ret} | {_fmt(row['return_ci_width'], 0)} | {score} "
+            + "".join(f"| {_fmt(row[m.column])} " for m in MEANS)
+            + f"| {_fmt(row['fps'], 0)} | {_fmt(row['wall_min'], 1)} {times}|"
         )
     return "\n".join(lines) + "\n"
 
@@ -353,7 +349,7 @@ def plot_curves(runs: list[Run], out: Path, reps: int = BOOTSTRAP_REPS) -> Path:
     algorithm and task; runs of a line are cut to their common length."""
     import matplotlib.pyplot as plt
 
-    from uav_marl.plotting import _save
+    from uav_marl.analysis.plotting import save_figure
 
     fig, ax = plt.subplots(figsize=(7, 4.2))
     lines: dict[tuple[str, str], list[Run]] = {}
@@ -379,7 +375,7 @@ def plot_curves(runs: list[Run], out: Path, reps: int = BOOTSTRAP_REPS) -> Path:
     ax.set_title("IQM with 95% stratified-bootstrap CI")
     if lines:
         ax.legend()
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def write_report(
@@ -404,26 +400,6 @@ def write_report(
         writer.writerows(rows)
     plot_curves(runs, out_dir / "report.png", reps=reps)
     return text, out_dir
-
-
-def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("dirs", nargs="+", type=Path, help="run or multirun directories")
-    parser.add_argument("--out", type=Path, default=None, help="output folder (default: DIR 1)")
-    parser.add_argument("--reps", type=int, default=BOOTSTRAP_REPS, help="bootstrap resamples")
-    args = parser.parse_args(argv)
-    if args.reps < 100:
-        parser.error(f"--reps must be >= 100 for a 95% interval, got {args.reps}")
-    try:
-        text, out_dir = write_report(args.dirs, args.out, reps=args.reps)
-    except ValueError as err:
-        raise SystemExit(str(err)) from None
-    print(text)
-    print(f"wrote {out_dir / 'report.md'}, report.csv, report.png")
-
-
-if __name__ == "__main__":
-    main()
 
 
 __all__ = ["Run", "find_runs", "iqm_with_ci", "table_rows", "write_report"]

@@ -4,13 +4,12 @@
 Written at the end of every ``uav-marl-train -m ...`` by the :class:`SweepSummary` callback
 (``conf/config.yaml``), whatever the launcher (basic, joblib, submitit, ray) or sweeper
 (basic, Optuna); ``uav-marl-sweep-summary <multirun dir>`` (or ``python -m
-uav_marl.sweep_summary``) redraws it, e.g. while jobs still run. A job counts once its
+uav_marl.cli.sweep_summary``) redraws it, e.g. while jobs still run. A job counts once its
 ``eval_metrics.json`` exists; the others are counted as unfinished.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import statistics
@@ -19,28 +18,28 @@ from pathlib import Path
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
+from uav_marl.config import CONF_DIR
+from uav_marl.metrics import COLUMNS as METRIC_COLUMNS
+
 SUMMARY_NAME = "sweep_summary.md"
-# Overrides that do not change what a job learns: pooled (seeds) or ignored (speed, outputs).
+# Overrides that do not change what a job learns: pooled (seeds) or ignored (speed, outputs:
+# Hydra's exclude_keys in conf/config.yaml, the one list of them).
 POOLED = ("experiment.seed",)
-COSMETIC = (
-    "experiment.progress",
-    "experiment.gif",
-    "experiment.figures",
-    "experiment.torch_threads",
-    "experiment.device",
-    "experiment.objective",
-    "algo.gradient_workers",
-    "algo.chunk_frames",
-    "logger.",
-    "hydra.",
-)
+
+
+def cosmetic_keys() -> tuple[str, ...]:
+    """The keys ``conf/config.yaml`` excludes from Hydra's job folder names (speed and output
+    keys): a job differs from another by what it learns, never by these."""
+    cfg = OmegaConf.load(Path(CONF_DIR) / "config.yaml")
+    return tuple(cfg.hydra.job.config.override_dirname.exclude_keys)
+
+
+COSMETIC = cosmetic_keys()
+# The table's columns: the score (under the run's weights and Table II's), then the registry's.
 COLUMNS = (
     ("score", "score"),
     ("table2/score", "score, Table II weights"),
-    ("coverage_final", "coverage"),
-    ("connected_rate", "connected"),
-    ("n_flying_mean", "UAVs away"),
-    ("team_return_mean", "team return"),
+    *((m.name, m.header) for m in METRIC_COLUMNS),
 )
 
 
@@ -55,11 +54,12 @@ def _key(override: str) -> str:
 
 
 def group_name(overrides: list[str]) -> str:
-    """The overrides that define a group: all but seeds and speed / output keys."""
+    """The overrides that define a group: all but seeds, speed / output keys
+    (:data:`COSMETIC`) and Hydra's own settings (``hydra.*``: launcher, sweeper)."""
     kept = [
         o
         for o in overrides
-        if _key(o) not in POOLED and not any(_key(o).startswith(c) for c in COSMETIC)
+        if _key(o) not in POOLED and _key(o) not in COSMETIC and not _key(o).startswith("hydra.")
     ]
     return " ".join(sorted(kept)) or "(no overrides)"
 
@@ -122,18 +122,3 @@ class SweepSummary(Callback):
         sweep_dir = Path(config.hydra.sweep.dir)
         if sweep_dir.is_dir():
             print(f"sweep summary: {write_summary(sweep_dir)}")
-
-
-def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("sweep_dir", type=Path, help="a Hydra multirun directory")
-    args = parser.parse_args(argv)
-    if not args.sweep_dir.is_dir() or not job_dirs(args.sweep_dir):
-        raise SystemExit(f"{args.sweep_dir} is not a Hydra multirun directory (no */.hydra/)")
-    path = write_summary(args.sweep_dir)
-    print(path.read_text())
-    print(f"wrote {path}")
-
-
-if __name__ == "__main__":
-    main()

@@ -1,0 +1,86 @@
+"""The metric registry: each entry computes what its docstring says from a rollout, and every
+consumer (evaluation, training logs, report, sweep summary) reads its columns from it."""
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from uav_marl.analysis import report, sweep_summary
+from uav_marl.config import Config
+from uav_marl.envs import REWARD_TERMS, RelayPolicy
+from uav_marl.evaluation import scored_metrics
+from uav_marl.metrics import BY_NAME, COLUMNS, METRICS, SUMMARY, Metric, episode_metrics
+from uav_marl.training.run_log import periodic_evaluation
+
+
+def rollout(done_at_end: bool = True) -> TensorDict:
+    """Two envs, three steps, two UAVs; episodes end at the last step (or never)."""
+    done = torch.zeros(2, 3, 1, dtype=torch.bool)
+    done[:, -1] = done_at_end
+    episode_reward = torch.arange(12, dtype=torch.float32).reshape(2, 3, 2, 1)
+    nxt = TensorDict(
+        {
+            "done": done,
+            ("agents", "episode_reward"): episode_reward,
+            ("agents", "reward"): -torch.ones(2, 3, 2, 1),
+            "coverage": torch.tensor([[0.0, 0.5, 0.5], [0.0, 0.0, 1.0]]),
+            "connected": torch.tensor([[True, True, False], [True, True, True]]),
+            "n_flying": torch.tensor([[0, 1, 2], [2, 2, 2]]),
+            **{
+                ("agents", "reward_terms", k): torch.full((2, 3, 2, 1), float(i))
+                for i, k in enumerate(REWARD_TERMS)
+            },
+        },
+        batch_size=[2, 3],
+    )
+    return TensorDict({"next": nxt}, batch_size=[2, 3])
+
+
+def test_every_metric_is_what_it_says():
+    metrics = episode_metrics(rollout())
+    # Finished episodes: the last step of each env, returns [[4, 5], [10, 11]] per UAV.
+    assert metrics["episodes"] == 2
+    assert metrics["episode_reward_mean"] == pytest.approx((4 + 5 + 10 + 11) / 4)
+    assert metrics["team_return_mean"] == pytest.approx((9 + 21) / 2)
+    assert metrics["episode_reward_per_uav"] == pytest.approx([7.0, 8.0])
+    assert metrics["coverage_final"] == pytest.approx(0.75)
+    assert metrics["connected_rate"] == pytest.approx(5 / 6)
+    assert metrics["n_flying_mean"] == pytest.approx(9 / 6)
+    assert metrics["reward_per_step"] == pytest.approx(-1.0)
+    for i, k in enumerate(REWARD_TERMS):
+        assert metrics[f"term_per_step/{k}"] == pytest.approx(float(i))
+    assert set(metrics) == {m.name for m in METRICS} | {"episodes"}
+
+
+def test_metrics_over_episodes_wait_for_an_episode_to_finish():
+    metrics = episode_metrics(rollout(done_at_end=False))
+    over_episodes = {m.name for m in METRICS if m.over == "episodes"}
+    assert over_episodes and not over_episodes & set(metrics) and "episodes" not in metrics
+    assert {m.name for m in METRICS if m.over == "steps"} <= set(metrics)
+
+
+def test_a_bad_entry_is_refused():
+    with pytest.raises(ValueError, match="Metric.over must be 'episodes' or 'steps'"):
+        Metric("x", "x", lambda nxt, done: nxt, over="iterations")
+
+
+@pytest.mark.filterwarnings("ignore:score is NaN")  # the keys matter here, not the scale
+def test_every_consumer_reads_its_columns_from_the_registry():
+    names = [m.name for m in COLUMNS]
+    assert [key for key, _ in sweep_summary.COLUMNS][2:] == names
+    assert [header for _, header in sweep_summary.COLUMNS][2:] == [m.header for m in COLUMNS]
+    assert {m.column for m in report.MEANS} <= set(report.ROW_FIELDS)
+    assert {m.name for m in report.MEANS} == set(names) - {"team_return_mean"}
+    cfg = Config()
+    cfg.env.n_uavs, cfg.env.n_landmarks, cfg.env.accel, cfg.env.max_steps = 3, 1, 5.0, 30
+    cfg.experiment.eval_episodes = 2
+    curves = periodic_evaluation(
+        RelayPolicy, cfg, torch.device("cpu"), {"stay": -100.0, "relay": -50.0}
+    )
+    assert set(curves) == {"eval/score"} | {f"eval/{n}" for n in names}
+    metrics, _ = scored_metrics(
+        RelayPolicy, cfg, episodes=2, seed=0, device=torch.device("cpu"), sampled=False
+    )
+    for ref in ("stay", "relay"):
+        assert {f"{ref}/{name}" for name in SUMMARY} <= set(metrics)
+    assert all(BY_NAME[name].summary for name in SUMMARY)

@@ -1,0 +1,102 @@
+"""``uav-marl-eval``: evaluate a policy on fixed seeds -> ``eval_metrics.json`` (with the
+normalised score) and figures.
+
+``uav-marl-eval checkpoint=<run_dir or checkpoint.pt> episodes=16 seed=12345`` (Hydra app over
+``conf/eval.yaml``; ``overrides`` changes env keys, e.g. ``+overrides.l_wave=4``) evaluates a
+trained policy; ``uav-marl-eval policy=relay env=mpe env.n_uavs=4`` (``stay``, ``random``) a
+scripted one on the env group given. Every evaluation runs the scripted references
+``StayPolicy`` and ``RelayPolicy`` on the same seeds and reports ``score = (R - R_stay) /
+(R_relay - R_stay)`` (R: the team return per episode), greedy and with sampled actions.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+from functools import partial
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+from uav_marl.builders import resolve_device
+from uav_marl.checks import check_range
+from uav_marl.config import CONF_DIR, Config, EvalConfig, register_configs
+from uav_marl.envs import SCRIPTED_POLICIES, RandomPolicy
+from uav_marl.evaluation import teaching_record, write_evaluation
+from uav_marl.training.checkpoint import load_checkpoint, load_policy
+
+register_configs()
+
+
+def _env_overrides_on_the_command_line() -> list[str]:
+    from hydra.core.hydra_config import HydraConfig
+
+    return [o for o in HydraConfig.get().overrides.task if o.lstrip("+~").startswith("env")]
+
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="eval")
+def main(dict_cfg: DictConfig) -> dict:
+    from hydra.core.hydra_config import HydraConfig
+
+    eval_cfg: EvalConfig = OmegaConf.to_object(dict_cfg)
+    check_range("episodes", eval_cfg.episodes, 1, integer=True)
+    device = resolve_device(eval_cfg.device, name="device")
+    if eval_cfg.policy is not None:
+        if eval_cfg.policy not in SCRIPTED_POLICIES:
+            raise ValueError(
+                f"policy must be one of {sorted(SCRIPTED_POLICIES)} (a scripted policy), "
+                f"got {eval_cfg.policy!r}; for a trained one pass checkpoint=<run dir> instead"
+            )
+        if eval_cfg.checkpoint is not None:
+            raise ValueError("pass either policy= (a scripted policy) or checkpoint=, not both")
+        if eval_cfg.overrides:
+            raise ValueError("overrides.* is for checkpoints; set env.<key>=... for policy=")
+        cfg = Config(env=eval_cfg.env)
+        policy = SCRIPTED_POLICIES[eval_cfg.policy]
+        if eval_cfg.policy == "random":
+            policy = partial(RandomPolicy, seed=eval_cfg.seed)
+        label = eval_cfg.policy
+        record = None
+    else:
+        if eval_cfg.checkpoint is None:
+            raise ValueError(
+                "pass checkpoint=<run dir or checkpoint.pt>, or policy=stay|random|relay"
+            )
+        env_overrides = _env_overrides_on_the_command_line()
+        if env_overrides:
+            raise ValueError(
+                "a checkpoint is evaluated on its own env: change env keys with "
+                f"+overrides.<key>=..., not {env_overrides}"
+            )
+        checkpoint = load_checkpoint(eval_cfg.checkpoint, map_location=device)
+        policy, cfg = load_policy(checkpoint, device)
+        for key, value in eval_cfg.overrides.items():
+            if key not in asdict(cfg.env):
+                raise ValueError(
+                    f"overrides.{key}: not an env key; choose from {sorted(asdict(cfg.env))}"
+                )
+            setattr(cfg.env, key, value)
+        label = "checkpoint"
+        record = teaching_record(cfg, checkpoint.get("warm_start"))
+    out_dir = Path(HydraConfig.get().runtime.output_dir)
+    metrics = write_evaluation(
+        policy,
+        cfg,
+        out_dir,
+        episodes=eval_cfg.episodes,
+        seed=eval_cfg.seed,
+        device=device,
+        figures=eval_cfg.figures,
+        gif=eval_cfg.gif,
+        sampled=eval_cfg.sampled and eval_cfg.policy in (None, "random"),  # stay/relay: fixed
+        label=label,
+        record=record,
+    )
+    print(json.dumps({k: v for k, v in metrics.items() if not isinstance(v, list)}, indent=2))
+    print(f"wrote {out_dir}")
+    return metrics
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,58 @@
+"""What an evaluation writes (the end of a training run, ``uav-marl-eval``):
+``eval_metrics.json`` (the score, the references, Table II, how the policy was taught) and
+the Fig. 6 snapshots and GIF of the first greedy episode."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import torch
+
+from uav_marl.analysis import plotting
+from uav_marl.config import Config
+from uav_marl.evaluation.score import scored_metrics, table_two_metrics
+
+
+def teaching_record(cfg: Config, warm_start: dict | None = None) -> dict:
+    """What ``eval_metrics.json`` says of how a trained policy was taught: ``teacher`` (the
+    scripted policy of ``warm_start.teacher``, or None: pure RL), ``teacher_coeff`` (its term
+    in the PPO loss) and, for a warm-started run, ``warm_start`` (its summary without the
+    per-round rows)."""
+    record = {"teacher": cfg.warm_start.teacher, "teacher_coeff": cfg.algo.teacher_coeff}
+    if warm_start is not None:
+        record["warm_start"] = {k: v for k, v in warm_start.items() if k != "rounds"}
+    return record
+
+
+def write_evaluation(
+    policy,
+    cfg: Config,
+    out_dir: Path,
+    *,
+    episodes: int,
+    seed: int,
+    device: torch.device,
+    figures: bool,
+    gif: bool,
+    sampled: bool = True,
+    label: str = "checkpoint",
+    record: dict | None = None,
+) -> dict:
+    """Run :func:`scored_metrics` (plus :func:`table_two_metrics`) and write
+    ``eval_metrics.json`` and the Fig. 6 snapshots / GIF of the first greedy episode. ``label``
+    names the policy in the JSON; ``record`` adds entries to it (:func:`teaching_record`)."""
+    metrics, episode = scored_metrics(
+        policy, cfg, episodes=episodes, seed=seed, device=device, sampled=sampled
+    )
+    metrics.update(
+        table_two_metrics(policy, cfg, metrics, episodes=episodes, seed=seed, device=device)
+    )
+    metrics = {"policy": label, "episodes": episodes, "seed": seed, **(record or {}), **metrics}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "eval_metrics.json").write_text(json.dumps(metrics, indent=2))
+    if figures:
+        plotting.plot_snapshots(episode, out_dir / plotting.FIGURES["snapshots"])
+        if gif:
+            plotting.animate_episode(episode, out_dir / plotting.FIGURES["gif"])
+    return metrics

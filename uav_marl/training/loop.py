@@ -1,0 +1,305 @@
+"""The training loop, the same for every algorithm: build -> collect -> update -> log ->
+checkpoint, and at the end the evaluation and the figures.
+
+:func:`train` reads top to bottom. :func:`iterations` (collect, then the :class:`Learner`'s
+update, timed) is the loop's core, which the training benchmark runs too. Everything lands in
+the run directory:
+
+- ``logs/``: TorchRL logger output (CSV by default: ``logs/scalars/<name>.csv``);
+- ``checkpoints/checkpoint.pt``: a :class:`~uav_marl.training.checkpoint.TrainingState`,
+  written atomically every ``checkpoint_every`` iterations, at the end and on Ctrl-C;
+  ``resume=<run_dir or file>`` continues it (same run directory);
+- the figures (:data:`~uav_marl.analysis.plotting.FIGURES`) and ``eval_metrics.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.collectors import Collector
+
+from uav_marl.algorithms import AlgorithmConfig
+from uav_marl.analysis import plotting
+from uav_marl.analysis.time_to_score import OBJECTIVES as TIME_OBJECTIVES
+from uav_marl.analysis.time_to_score import censored, time_to_score
+from uav_marl.builders import make_env, make_loss, resolve_device
+from uav_marl.config import Config
+from uav_marl.evaluation import teaching_record, write_evaluation
+from uav_marl.objectives import TeacherRegularisedLoss
+from uav_marl.training.checkpoint import CHECKPOINT_NAME, TrainingState
+from uav_marl.training.curriculum import Curriculum
+from uav_marl.training.resume import resume_point
+from uav_marl.training.run_log import RunLog, iteration_metrics
+from uav_marl.training.signals import StopAtIterationEnd
+from uav_marl.training.update import (
+    NonFiniteUpdate,
+    PPOLoss,
+    make_buffer,
+    make_gradient,
+    mentions_non_finite,
+    ppo_update,
+    warn_if_compiled_on_cpu,
+)
+from uav_marl.training.validate import validate
+from uav_marl.training.warm_start import (
+    TeacherLabels,
+    summary_scalars,
+    teacher_coeff_at,
+    warm_start,
+)
+
+log = logging.getLogger("uav_marl.train")  # the name train.log lines carry, from every module
+
+
+@dataclass
+class Learner:
+    """What turns a rollout into an update: the loss (policy and critic inside), its
+    optimiser, the minibatch gradient and buffer, the update schedule, and optionally a
+    scripted teacher that labels the rollout for the teacher term
+    (:class:`~uav_marl.objectives.TeacherRegularisedLoss`, weight ``teacher_coeff *
+    teacher_decay ** (iteration - 1)``)."""
+
+    loss: PPOLoss
+    optimizer: torch.optim.Optimizer
+    gradient: object  # ChunkedGradient
+    buffer: object  # TensorDictReplayBuffer
+    algo: AlgorithmConfig
+    teacher: TeacherLabels | None = None
+    objective: TeacherRegularisedLoss | None = None
+
+    @classmethod
+    def build(
+        cls, loss: PPOLoss, algo: AlgorithmConfig, device, frames: int, teacher=None
+    ) -> Learner:
+        """Adam over ``loss.parameters()``, the gradient of the loss (or of the teacher
+        term's objective around it, with a ``teacher``) and a buffer of ``frames``."""
+        optimizer = torch.optim.Adam(loss.parameters(), lr=algo.lr, eps=algo.adam_eps)
+        objective = None if teacher is None else TeacherRegularisedLoss(loss, algo.teacher_coeff)
+        gradient = make_gradient(loss, algo, device, objective)
+        buffer = make_buffer(frames, algo.minibatches, device)
+        return cls(loss, optimizer, gradient, buffer, algo, teacher, objective)
+
+    def update(self, data: TensorDictBase, iteration: int) -> dict[str, float]:
+        """PPO on the rollout ``data`` of iteration ``iteration`` (1-based): the teacher labels
+        its states first when there is one. Returns the update's loss terms."""
+        extra = ()
+        if self.teacher is not None:
+            self.objective.coeff = teacher_coeff_at(self.algo, iteration)
+            self.teacher(data)
+            extra = (self.teacher.key,)
+        update = ppo_update(
+            data, self.loss, self.gradient, self.optimizer, self.buffer, self.algo, extra
+        )
+        if self.objective is not None:
+            update["teacher_coeff"] = self.objective.coeff
+        return update
+
+
+def iterations(
+    collector: Collector, learner: Learner, first: int = 1, synchronize: bool = False
+) -> Iterator[tuple[TensorDictBase, dict[str, float], dict[str, float]]]:
+    """The loop's core: per rollout of ``collector``, the learner's update and the new weights
+    to the collector; yields ``(rollout, update, times)`` with ``times`` the ``collect_s`` and
+    ``update_s`` of the iteration (``first``: the number of the first one;
+    ``synchronize``: wait for CUDA before each clock reading)."""
+
+    def clock() -> float:
+        if synchronize:
+            torch.cuda.synchronize()
+        return time.perf_counter()
+
+    started = clock()
+    for iteration, data in enumerate(collector, start=first):
+        collected = clock()
+        update = learner.update(data, iteration)
+        collector.update_policy_weights_()
+        times = {"collect_s": collected - started, "update_s": clock() - collected}
+        yield data, update, times
+        started = clock()
+
+
+@dataclass
+class Run:
+    """The built parts of a training run (:func:`build_run`)."""
+
+    learner: Learner
+    collector: Collector
+    state: TrainingState
+    curriculum: Curriculum
+    run_log: RunLog
+    checkpoint_file: Path
+    frames: int  # per iteration
+
+    def record(self, data: TensorDictBase, update: dict, times: dict) -> None:
+        """Count the iteration done and log it: its training time and frames (the warm start
+        included), its metrics, the curriculum's next stage."""
+        state = self.state
+        state.iteration += 1
+        state.elapsed_s += times["collect_s"] + times["update_s"]
+        times = {
+            **times,
+            "iteration": state.iteration,
+            "elapsed_s": state.elapsed_s,
+            "total_frames": state.warm_start_frames + state.iteration * self.frames,
+        }
+        teacher_coeff = update.pop("teacher_coeff", None)
+        metrics = iteration_metrics(data, update, self.frames, times)
+        if teacher_coeff is not None:
+            metrics["loss/teacher_coeff"] = teacher_coeff
+        metrics.update(self.curriculum.step(metrics))
+        self.run_log.iteration(metrics, state.iteration, self.learner.loss.actor_network)
+
+    def close(self) -> None:
+        self.run_log.close()
+        self.learner.gradient.close()
+        self.collector.shutdown()
+
+
+def build_run(cfg: Config, device, checkpoint: dict | None, run_dir: Path) -> Run:
+    """Env, loss (policy and critic inside), warm start (a new taught run), learner,
+    collector and the state a checkpoint holds (restored from ``checkpoint``), curriculum,
+    loggers."""
+    env = make_env(
+        cfg.env, cfg.algo, cfg.model, num_envs=cfg.collector.num_envs, device=device,
+        seed=cfg.experiment.seed, compile=cfg.compile,
+    )  # fmt: skip
+    loss = make_loss(
+        cfg.algo, cfg.model, obs_dim=env.base_env.obs_dim, n_agents=env.base_env.n_uavs,
+        device=device, compile=cfg.compile,
+    )  # fmt: skip
+    taught = None  # the warm start's summary: this run is taught, never pure RL
+    if checkpoint is None and cfg.warm_start.teacher is not None:
+        taught = warm_start(loss, cfg, device, run_dir)  # before the collector draws
+    frames = cfg.collector.num_envs * cfg.collector.steps_per_env
+    teacher = None
+    if cfg.algo.teacher_coeff > 0:  # the teacher's cross-entropy on every PPO batch
+        teacher = TeacherLabels(cfg.warm_start.teacher, env, **cfg.warm_start.teacher_kwargs)
+    learner = Learner.build(loss, cfg.algo, device, frames, teacher)
+    curriculum = Curriculum(cfg.curriculum, env.base_env)  # before the collector's first reset
+    start = 0 if checkpoint is None else checkpoint["iteration"]
+    collector = Collector(
+        env, loss.actor_network, frames_per_batch=frames,
+        total_frames=frames * (cfg.experiment.iterations - start),
+        device=device, auto_register_policy_transforms=False,
+    )  # fmt: skip
+    state = TrainingState(loss, learner.optimizer, env, cfg, collector)
+    state.warm_start = taught
+    curriculum.register(state)
+    if taught is not None:
+        state.elapsed_s, state.warm_start_frames = taught["seconds"], taught["frames"]
+    if checkpoint is not None:  # after the collector's first reset: it draws from the RNGs
+        state.load_state_dict(checkpoint, source=f"checkpoint {cfg.resume!r}")
+    warn_if_compiled_on_cpu(cfg.compile, learner.gradient, device)
+    run = Run(
+        learner, collector, state, curriculum, RunLog(cfg, run_dir, state.iteration, device),
+        run_dir / "checkpoints" / CHECKPOINT_NAME, frames,
+    )  # fmt: skip
+    if taught is not None:  # saved at once: a kill from here on does not redo the warm start
+        run.run_log.write(summary_scalars(taught), 0)
+        state.save(run.checkpoint_file)
+        log.warning("taught run: warm start from the scripted %s (warm_start.json), saved "
+                    "as iteration 0", cfg.warm_start.teacher)  # fmt: skip
+    return run
+
+
+def train(cfg: Config, run_dir: Path) -> dict:
+    """Run (or resume) one training run of ``cfg.algo``; returns the final evaluation."""
+    validate(cfg)
+    device = resolve_device(cfg.experiment.device)
+    if cfg.experiment.torch_threads:
+        torch.set_num_threads(cfg.experiment.torch_threads)
+    checkpoint, run_dir = resume_point(cfg, run_dir, device)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    print(f"run directory: {run_dir}")
+    torch.manual_seed(cfg.experiment.seed)
+
+    run = build_run(cfg, device, checkpoint, run_dir)
+    state = run.state
+    try:
+        with StopAtIterationEnd() as stop:  # Ctrl-C / SIGTERM: finish the iteration, save, exit
+            for data, update, times in iterations(run.collector, run.learner, state.iteration + 1):
+                run.record(data, update, times)
+                if state.iteration % cfg.experiment.checkpoint_every == 0 or stop.signal:
+                    state.save(run.checkpoint_file)
+                stop.exit_if_requested(state.iteration, run_dir)
+            state.save(run.checkpoint_file)
+    except (NonFiniteUpdate, RuntimeError, ValueError) as err:
+        if not isinstance(err, NonFiniteUpdate) and not mentions_non_finite(err):
+            raise
+        raise non_finite_error(err, state.iteration + 1, run.checkpoint_file) from None
+    finally:
+        run.close()
+
+    results = finish(
+        state.loss.actor_network, cfg, run_dir, device, run.run_log, state.iteration,
+        state.warm_start,
+    )  # fmt: skip
+    log.info("done: %s", run_dir)
+    print(f"done: {run_dir}")
+    return results
+
+
+def non_finite_error(err: Exception, iteration: int, checkpoint_file: Path) -> NonFiniteUpdate:
+    """What a run says when iteration ``iteration`` met a NaN or Inf: the failing optimiser
+    step was not applied (or undone), nothing of the iteration was saved, and where to resume
+    from."""
+    last = (
+        f"the last good checkpoint is {checkpoint_file} (resume from it with a smaller "
+        "algo.lr or a larger algo.max_grad_norm)"
+        if checkpoint_file.is_file()
+        else "no checkpoint was written before it"
+    )
+    return NonFiniteUpdate(
+        f"iteration {iteration}: {err}. The failing step was not applied and nothing of this "
+        f"iteration was saved; {last}"
+    )
+
+
+def finish(
+    policy,
+    cfg: Config,
+    run_dir: Path,
+    device,
+    run_log: RunLog,
+    iteration: int,
+    taught: dict | None = None,
+) -> dict:
+    """After the last iteration: the greedy evaluation on the fixed seeds
+    (``eval_metrics.json``, logged under ``eval/``, with the run's time-to-score) and the
+    figures; returns the metrics. ``taught``: the warm start's summary, recorded in
+    ``eval_metrics.json`` beside the teacher
+    (:func:`~uav_marl.evaluation.teaching_record`)."""
+    results = {"iteration": iteration}
+    if cfg.experiment.eval_episodes:
+        results.update(
+            write_evaluation(
+                policy,
+                cfg,
+                run_dir,
+                episodes=cfg.experiment.eval_episodes,
+                seed=cfg.experiment.eval_seed,
+                device=device,
+                figures=cfg.experiment.figures,
+                gif=cfg.experiment.gif,
+                record=teaching_record(cfg, taught),
+            )
+        )
+        run_log.write(
+            {f"eval/{k}": v for k, v in results.items() if isinstance(v, float)}, iteration
+        )
+        times = time_to_score(run_dir)  # the final evaluation counts too
+        results.update(times)
+        results.update({f"{k}_censored": censored(times, k) for k in TIME_OBJECTIVES})
+        metrics_file = run_dir / "eval_metrics.json"
+        recorded = json.loads(metrics_file.read_text())
+        metrics_file.write_text(json.dumps({**recorded, "time_to_score": times}, indent=2))
+    if cfg.experiment.figures:
+        plotting.plot_run(run_dir)
+    return results
