@@ -2,13 +2,14 @@
 real multirun with learning curves from experiment.eval_every, and bad input."""
 
 import csv
+import json
 
 import numpy as np
 import pytest
 from scipy import stats
 
 from tests.helpers import assert_image, run
-from uav_marl.analysis.report import iqm_with_ci
+from uav_marl.analysis.report import find_runs, iqm_with_ci, table_rows
 
 rliable = pytest.importorskip("rliable")
 
@@ -71,3 +72,30 @@ def test_report_of_a_multirun_has_one_row_per_algorithm_with_ci_and_curves(tmp_p
 def test_report_of_a_folder_without_runs_says_so(tmp_path):
     proc = run("uav_marl.cli.report", str(tmp_path), check=False)
     assert proc.returncode != 0 and "no finished runs under" in proc.stderr
+
+
+def test_pooled_keys_join_runs_in_one_row(tmp_path):
+    """``--pool KEY``: runs that differ in KEY (and the seed) share a row; without it they
+    are rows of their own."""
+
+    def fake_run(name, overrides, seed, score):
+        run_dir = tmp_path / name
+        (run_dir / ".hydra").mkdir(parents=True)
+        cfg = {"experiment": {"name": "quick", "seed": seed}, "algo": {"name": "mat"}}
+        cfg["env"] = {"n_uavs": 3, "n_landmarks": 1, "limit": 6.0, "accel": 5.0}
+        (run_dir / ".hydra" / "config.yaml").write_text(json.dumps(cfg))
+        (run_dir / ".hydra" / "overrides.yaml").write_text(json.dumps(overrides))
+        metrics = {"team_return_mean": -500.0 - score, "score": score, "coverage_final": 0.5}
+        metrics.update({"connected_rate": 1.0, "n_flying_mean": 1.0, "episodes": 4})
+        (run_dir / "eval_metrics.json").write_text(json.dumps(metrics))
+        return run_dir
+
+    runs = [
+        fake_run("a", ["experiment.iterations=10", "experiment.seed=0"], 0, 0.5),
+        fake_run("b", ["experiment.iterations=20", "experiment.seed=1"], 1, 0.7),
+    ]
+    assert len({r.group for r in find_runs(runs)}) == 2
+    pooled = find_runs(runs, pool=("experiment.iterations",))
+    assert {r.group for r in pooled} == {""}
+    rows = [r for r in table_rows(pooled, reps=200) if r["runs"] != "-"]
+    assert len(rows) == 1 and rows[0]["runs"] == 2

@@ -116,8 +116,10 @@ def _curve(run_dir: Path) -> tuple[tuple[np.ndarray, np.ndarray] | None, str]:
     return None, ""
 
 
-def load_run(run_dir: Path) -> Run | None:
-    """A :class:`Run` from a run directory with ``eval_metrics.json``, or None."""
+def load_run(run_dir: Path, pool: tuple[str, ...] = ()) -> Run | None:
+    """A :class:`Run` from a run directory with ``eval_metrics.json``, or None. ``pool``:
+    override keys left out of its row's name besides the seed (runs that differ only in
+    them share a row, e.g. ``experiment.iterations`` of runs all stopped at one budget)."""
     metrics_file = run_dir / "eval_metrics.json"
     cfg = _config(run_dir)
     if not metrics_file.is_file() or cfg is None:
@@ -125,7 +127,12 @@ def load_run(run_dir: Path) -> Run | None:
     metrics = json.loads(metrics_file.read_text())
     overrides = _overrides(run_dir)
     # What the runs of a row share besides task and algorithm: the learning overrides.
-    kept = [o for o in overrides if not o.lstrip("+~").startswith(("experiment=", "algo="))]
+    kept = [
+        o
+        for o in overrides
+        if not o.lstrip("+~").startswith(("experiment=", "algo="))
+        and o.lstrip("+~").split("=", 1)[0] not in pool
+    ]
     group = "" if not kept else group_name(kept).replace("(no overrides)", "")
     fps, wall = _speed(run_dir)
     curve, source = _curve(run_dir)
@@ -154,14 +161,14 @@ def load_run(run_dir: Path) -> Run | None:
     )
 
 
-def find_runs(paths: list[Path]) -> list[Run]:
+def find_runs(paths: list[Path], pool: tuple[str, ...] = ()) -> list[Run]:
     """Every finished run in ``paths`` (run directories, or multirun directories whose jobs
-    are run directories), in order."""
+    are run directories), in order; ``pool``: as in :func:`load_run`."""
     runs = []
     for path in paths:
         path = Path(path)
         candidates = [path] if (path / "eval_metrics.json").is_file() else job_dirs(path)
-        runs += [r for r in map(load_run, candidates) if r is not None]
+        runs += [r for r in (load_run(c, pool) for c in candidates) if r is not None]
     return runs
 
 
@@ -379,11 +386,15 @@ def plot_curves(runs: list[Run], out: Path, reps: int = BOOTSTRAP_REPS) -> Path:
 
 
 def write_report(
-    paths: list[Path], out_dir: Path | None = None, reps: int = BOOTSTRAP_REPS
+    paths: list[Path],
+    out_dir: Path | None = None,
+    reps: int = BOOTSTRAP_REPS,
+    pool: tuple[str, ...] = (),
 ) -> tuple[str, Path]:
     """Write ``report.md``, ``report.csv`` and ``report.png`` for the runs under ``paths``;
-    returns the Markdown and the output folder."""
-    runs = find_runs(paths)
+    returns the Markdown and the output folder. ``pool``: override keys whose values the rows
+    pool, besides the seed (:func:`load_run`)."""
+    runs = find_runs(paths, tuple(pool))
     if not runs:
         raise ValueError(
             f"no finished runs under {[str(p) for p in paths]} (a run directory has "
@@ -393,6 +404,8 @@ def write_report(
     out_dir.mkdir(parents=True, exist_ok=True)
     rows = table_rows(runs, reps=reps)
     text = markdown(rows, runs, reps)
+    if pool:
+        text += f"\nRows pool runs whatever their {', '.join(pool)} (`--pool`).\n"
     (out_dir / "report.md").write_text(text)
     with open(out_dir / "report.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=ROW_FIELDS)

@@ -1,8 +1,8 @@
-"""``uav-marl-report DIR... [--out OUT] [--reps N]``: the results report over run directories
-(IQM with 95% stratified-bootstrap CIs, score, coverage, connectivity, speed, time-to-score;
-:mod:`uav_marl.analysis.report`). Each DIR is a run directory or a Hydra multirun directory
-(its jobs); writes ``report.md``, ``report.csv`` and ``report.png`` to ``OUT`` (default: the
-first DIR) and prints the Markdown table."""
+"""``uav-marl-report DIR... [--out OUT] [--reps N] [--pool KEY...]``: the results report
+over run directories (IQM with 95% stratified-bootstrap CIs, score, coverage, connectivity,
+speed, time-to-score; :mod:`uav_marl.analysis.report`). Each DIR is a run directory or a
+Hydra multirun directory (its jobs); writes ``report.md``, ``report.csv`` and ``report.png``
+to ``OUT`` (default: the first DIR) and prints the Markdown table."""
 
 from __future__ import annotations
 
@@ -17,11 +17,19 @@ def main(argv=None) -> None:
     parser.add_argument("dirs", nargs="+", type=Path, help="run or multirun directories")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default: DIR 1)")
     parser.add_argument("--reps", type=int, default=BOOTSTRAP_REPS, help="bootstrap resamples")
+    parser.add_argument(
+        "--pool",
+        nargs="+",
+        default=[],
+        metavar="KEY",
+        help="override keys a row pools besides the seed, e.g. experiment.iterations for "
+        "runs all stopped at one time budget",
+    )
     args = parser.parse_args(argv)
     if args.reps < 100:
         parser.error(f"--reps must be >= 100 for a 95% interval, got {args.reps}")
     try:
-        text, out_dir = write_report(args.dirs, args.out, reps=args.reps)
+        text, out_dir = write_report(args.dirs, args.out, reps=args.reps, pool=tuple(args.pool))
     except ValueError as err:
         raise SystemExit(str(err)) from None
     print(text)
