@@ -1,3 +1,4 @@
+import pytest
 import torch
 from tensordict import TensorDict
 from torchrl.envs import TransformedEnv
@@ -99,3 +100,13 @@ def test_random_agent_order_transform():
         assert (order[:, start : start + 4] == order[:, start : start + 1]).all()
     assert not torch.equal(order[:, 0], order[:, 4])
     assert not torch.equal(order[0, 0], order[1, 0])
+
+
+def test_the_decoding_order_transform_is_still_importable_from_its_old_home():
+    import uav_marl.modules
+
+    with pytest.warns(DeprecationWarning, match="moved to uav_marl.algorithms.RandomAgentOrder"):
+        old = uav_marl.modules.RandomAgentOrder
+    assert old is RandomAgentOrder
+    with pytest.raises(AttributeError, match="no attribute 'Nothing'"):
+        uav_marl.modules.Nothing  # noqa: B018

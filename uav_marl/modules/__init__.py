@@ -1,6 +1,8 @@
 """Policy and value networks: MAT and its TensorDict wrappers, MAPPO's MLP, a value head (no
 env code)."""
 
+import warnings
+
 from uav_marl.modules.mat_actor import MATActor, MATCritic
 from uav_marl.modules.mlp import multi_agent_mlp
 from uav_marl.modules.transformer import MultiAgentTransformer
@@ -13,3 +15,18 @@ __all__ = [
     "MultiAgentTransformer",
     "multi_agent_mlp",
 ]
+
+
+def __getattr__(name: str):
+    """``uav_marl.modules.RandomAgentOrder``, where it lived before it became MAT's env
+    transform in :mod:`uav_marl.algorithms` (still importable, with a DeprecationWarning)."""
+    if name == "RandomAgentOrder":
+        warnings.warn(
+            "uav_marl.modules.RandomAgentOrder moved to uav_marl.algorithms.RandomAgentOrder",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        from uav_marl.algorithms.agent_order import RandomAgentOrder
+
+        return RandomAgentOrder
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
