@@ -1,0 +1,11 @@
+- experiment=paper_mpe
+- algo=mappo
+- model.num_cells=128
+- curriculum=linear
+- curriculum.start=0.3
+- curriculum.iterations=600
+- experiment.iterations=4000
+- experiment.eval_every=10
+- experiment.torch_threads=1
+- experiment.seed=0
+- experiment.name=paper_mpe_curriculum
