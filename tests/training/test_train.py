@@ -391,3 +391,11 @@ def test_bad_device_is_reported(device, message):
     with pytest.raises(ValueError, match=message):
         resolve_device(device)
     assert resolve_device("cpu") == torch.device("cpu")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("old", ["train", "evaluate", "plot", "report", "sweep_summary"])
+def test_the_old_module_spellings_still_run(old):
+    """``python -m uav_marl.<name>`` from before the entry points moved to ``uav_marl.cli``."""
+    proc = run(f"uav_marl.{old}", "--help")
+    assert "usage" in proc.stdout.lower() or "powered by hydra" in proc.stdout.lower()
