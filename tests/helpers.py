@@ -44,6 +44,14 @@ def run(module: str, *overrides: str, check: bool = True) -> subprocess.Complete
     return proc
 
 
+def trained_run(tmp_path_factory, name: str, *overrides: str) -> Path:
+    """The run directory of ``uav-marl-train *overrides`` in a fresh temporary folder (for a
+    module-scoped fixture: one training that several tests read)."""
+    run_dir = tmp_path_factory.mktemp(name) / "run"
+    run("uav_marl.cli.train", *overrides, f"hydra.run.dir={run_dir}")
+    return run_dir
+
+
 def start(*args: str) -> subprocess.Popen:
     """``python -m uav_marl.cli.train *args`` in the background (to be signalled or killed)."""
     cmd = [sys.executable, "-m", "uav_marl.cli.train", *args]

@@ -7,7 +7,16 @@ from pathlib import Path
 import pytest
 import torch
 
-from tests.helpers import RUN, compose_config, kill_when_logged, logged_rows, run, start, wait_for
+from tests.helpers import (
+    RUN,
+    compose_config,
+    kill_when_logged,
+    logged_rows,
+    run,
+    start,
+    trained_run,
+    wait_for,
+)
 from uav_marl.training.checkpoint import load_checkpoint
 from uav_marl.training.loop import train
 from uav_marl.training.run_log import drop_rows_after
@@ -15,9 +24,7 @@ from uav_marl.training.run_log import drop_rows_after
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory) -> Path:
-    run_dir = tmp_path_factory.mktemp("reference") / "run"
-    run("uav_marl.cli.train", *RUN, f"hydra.run.dir={run_dir}")
-    return run_dir
+    return trained_run(tmp_path_factory, "reference", *RUN)
 
 
 @pytest.mark.slow

@@ -10,7 +10,7 @@ import torch
 from omegaconf import OmegaConf
 from PIL import Image
 
-from tests.helpers import assert_image, compose_config, run, start, wait_for
+from tests.helpers import assert_image, compose_config, run, start, trained_run, wait_for
 from uav_marl.analysis.plotting import read_scalar
 from uav_marl.builders import make_loss
 from uav_marl.evaluation import run_episodes
@@ -20,14 +20,7 @@ from uav_marl.training.loop import train
 
 @pytest.fixture(scope="module")
 def smoke_run(tmp_path_factory) -> Path:
-    run_dir = tmp_path_factory.mktemp("smoke") / "run"
-    run(
-        "uav_marl.cli.train",
-        "experiment=smoke",
-        f"hydra.run.dir={run_dir}",
-        "experiment.progress=false",
-    )
-    return run_dir
+    return trained_run(tmp_path_factory, "smoke", "experiment=smoke", "experiment.progress=false")
 
 
 @pytest.mark.slow

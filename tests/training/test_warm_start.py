@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from tests.helpers import RUN, compose_config, kill_when_logged, logged_rows, run
+from tests.helpers import RUN, compose_config, kill_when_logged, logged_rows, run, trained_run
 from uav_marl.builders import make_env, make_loss
 from uav_marl.envs import RelayPolicy
 from uav_marl.objectives import TEACHER_ACTION_KEY, TeacherRegularisedLoss, teacher_log_likelihood
@@ -200,9 +200,7 @@ TAUGHT = [*RUN, *TINY, "algo.teacher_coeff=0.5", "algo.teacher_decay=0.9"]
 
 @pytest.fixture(scope="module")
 def taught_reference(tmp_path_factory) -> Path:
-    run_dir = tmp_path_factory.mktemp("taught") / "run"
-    run("uav_marl.cli.train", *TAUGHT, f"hydra.run.dir={run_dir}")
-    return run_dir
+    return trained_run(tmp_path_factory, "taught", *TAUGHT)
 
 
 @pytest.mark.slow

@@ -127,13 +127,8 @@ def load_run(run_dir: Path, pool: tuple[str, ...] = ()) -> Run | None:
     metrics = json.loads(metrics_file.read_text())
     overrides = _overrides(run_dir)
     # What the runs of a row share besides task and algorithm: the learning overrides.
-    kept = [
-        o
-        for o in overrides
-        if not o.lstrip("+~").startswith(("experiment=", "algo="))
-        and o.lstrip("+~").split("=", 1)[0] not in pool
-    ]
-    group = "" if not kept else group_name(kept).replace("(no overrides)", "")
+    kept = [o for o in overrides if not o.lstrip("+~").startswith(("experiment=", "algo="))]
+    group = "" if not kept else group_name(kept, pool).replace("(no overrides)", "")
     fps, wall = _speed(run_dir)
     curve, source = _curve(run_dir)
     try:

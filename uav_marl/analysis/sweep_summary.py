@@ -53,14 +53,12 @@ def _key(override: str) -> str:
     return override.split("=", 1)[0].lstrip("+~")
 
 
-def group_name(overrides: list[str]) -> str:
+def group_name(overrides: list[str], pool: tuple[str, ...] = ()) -> str:
     """The overrides that define a group: all but seeds, speed / output keys
-    (:data:`COSMETIC`) and Hydra's own settings (``hydra.*``: launcher, sweeper)."""
-    kept = [
-        o
-        for o in overrides
-        if _key(o) not in POOLED and _key(o) not in COSMETIC and not _key(o).startswith("hydra.")
-    ]
+    (:data:`COSMETIC`), Hydra's own settings (``hydra.*``: launcher, sweeper) and the keys of
+    ``pool`` (pooled like the seed)."""
+    ignored = {*POOLED, *COSMETIC, *pool}
+    kept = [o for o in overrides if _key(o) not in ignored and not _key(o).startswith("hydra.")]
     return " ".join(sorted(kept)) or "(no overrides)"
 
 

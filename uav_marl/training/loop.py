@@ -94,12 +94,9 @@ class Learner:
             self.objective.coeff = teacher_coeff_at(self.algo, iteration)
             self.teacher(data)
             extra = (self.teacher.key,)
-        update = ppo_update(
+        return ppo_update(
             data, self.loss, self.gradient, self.optimizer, self.buffer, self.algo, extra
         )
-        if self.objective is not None:
-            update["teacher_coeff"] = self.objective.coeff
-        return update
 
 
 def iterations(
@@ -149,10 +146,9 @@ class Run:
             "elapsed_s": state.elapsed_s,
             "total_frames": state.warm_start_frames + state.iteration * self.frames,
         }
-        teacher_coeff = update.pop("teacher_coeff", None)
         metrics = iteration_metrics(data, update, self.frames, times)
-        if teacher_coeff is not None:
-            metrics["loss/teacher_coeff"] = teacher_coeff
+        if self.learner.objective is not None:  # the teacher term's weight this iteration
+            metrics["loss/teacher_coeff"] = self.learner.objective.coeff
         metrics.update(self.curriculum.step(metrics))
         self.run_log.iteration(metrics, state.iteration, self.learner.loss.actor_network)
 

@@ -27,7 +27,7 @@ from uav_marl.objectives import (
     default_workers,
 )
 
-log = logging.getLogger(__name__)
+log = logging.getLogger("uav_marl.train")  # the name train.log lines carry
 
 LOSS_TERMS = ("loss_objective", "loss_critic", "loss_entropy")
 LOSS_STATS = ("entropy", "clip_fraction", "kl_approx", "value_clip_fraction", "explained_variance")
