@@ -93,16 +93,26 @@ def print_header(blank_line: bool = False) -> None:
 
 
 def grid_arguments(
-    description: str, argv=None, compile_flag: bool = False, envs: tuple[int, ...] = (256, 4096)
+    description: str,
+    argv=None,
+    compile_flag: bool = False,
+    envs: tuple[int, ...] = (256, 4096),
+    links: bool = False,
 ) -> argparse.Namespace:
-    """``--envs`` (default ``envs``), ``--uavs``, ``--repeats`` (and ``--compile``): the grid a
-    benchmark sweeps."""
+    """``--envs`` (default ``envs``), ``--uavs``, ``--repeats`` (and ``--compile``, and with
+    ``links`` ``--links``, the link models, default every one): the grid a benchmark sweeps."""
+    from uav_marl.envs.links import LINK_MODELS
+
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--envs", type=int, nargs="+", default=list(envs))
     parser.add_argument("--uavs", type=int, nargs="+", default=[6])
     parser.add_argument("--repeats", type=int, default=5)
     if compile_flag:
         parser.add_argument("--compile", action="store_true", help="add torch.compile rows")
+    if links:
+        parser.add_argument(
+            "--links", nargs="+", choices=sorted(LINK_MODELS), default=list(LINK_MODELS)
+        )
     return parser.parse_args(argv)
 
 

@@ -1,11 +1,14 @@
 """Env steps/s of ``UavSwarmEnv`` through the TorchRL API vs a raw-tensor loop of the same maths.
 
-``python -m benchmarks.env_throughput [--envs 256 4096] [--uavs 6] [--compile]``. Each run
-is one reset, then steps. The raw loop does the reset's maths and then calls the env's own
-pure step function (``envs.transition.transition``) on bare tensors, so the ratio (the median
-of back-to-back pairs) is what TorchRL and TensorDict cost on top. ``--compile`` adds the same
-rows with ``UavSwarmEnv(compile=True)`` against the compiled raw loop. Both run the same
-pre-drawn actions for fewer steps than an episode (no resets after the first).
+``python -m benchmarks.env_throughput [--envs 256 4096] [--uavs 6] [--compile]
+[--links unit_disc sinr]``. Each run is one reset, then steps, under each link model
+(``uav_marl.envs.links``; default both: the paper's unit disc, then ``sinr`` with its
+defaults, whose interference costs an ``[N, N] @ [N, N]`` product per step). The raw loop
+does the reset's maths and then calls the env's own pure step function
+(``envs.transition.transition``, with the same link model) on bare tensors, so the ratio (the
+median of back-to-back pairs) is what TorchRL and TensorDict cost on top. ``--compile`` adds
+the same rows with ``UavSwarmEnv(compile=True)`` against the compiled raw loop. Both run the
+same pre-drawn actions for fewer steps than an episode (no resets after the first).
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from benchmarks.common import (
     rate,
     row,
 )
-from uav_marl.envs import REWARD_TERMS, UavSwarmEnv
+from uav_marl.envs import UavSwarmEnv
 from uav_marl.envs.dynamics import ACTION_DIRECTIONS, observation, others_index, within_reach
 from uav_marl.envs.rewards import reward_term_tensors
 from uav_marl.envs.transition import transition
@@ -46,7 +49,7 @@ def raw_loop(env: UavSwarmEnv, actions: torch.Tensor, compile: bool = False):
     b, n, m = env.num_envs, env.n_uavs, env.n_landmarks
     directions = torch.tensor(ACTION_DIRECTIONS, device=env.device)
     others, ids = others_index(n, env.device), torch.eye(n, device=env.device)
-    weights = tuple(env.reward_weights[k] for k in REWARD_TERMS)
+    weights = tuple(env.reward_weights.values())
     step = torch.compile(transition, dynamic=False) if compile else transition
 
     def run():
@@ -56,7 +59,7 @@ def raw_loop(env: UavSwarmEnv, actions: torch.Tensor, compile: bool = False):
         pos = torch.zeros(b, n, 2, device=env.device)
         vel = torch.zeros_like(pos)
         visited = within_reach(landmarks, pos, env.visit_radius)
-        reward_term_tensors(pos, landmarks, visited, l_wave=env.l_wave, bs_radius=env.bs_radius)
+        reward_term_tensors(pos, landmarks, visited, link=env.link, bs_radius=env.bs_radius)
         observation(pos, vel, landmarks, visited, others, ids)
         count = torch.zeros(b, dtype=torch.long, device=env.device)
         for a in actions:
@@ -74,7 +77,7 @@ def raw_loop(env: UavSwarmEnv, actions: torch.Tensor, compile: bool = False):
                 velocity_decay=env.velocity_decay,
                 dt=env.dt,
                 visit_radius=env.visit_radius,
-                l_wave=env.l_wave,
+                link=env.link,
                 bs_radius=env.bs_radius,
                 weights=weights,
             )
@@ -91,11 +94,18 @@ def bench(
     steps: int = STEPS,
     device: str = "cpu",
     compile: bool = False,
+    link: str = "unit_disc",
 ) -> dict[str, tuple]:
     """Rates of the TorchRL env and the raw loop (both compiled with ``compile``; the first,
-    untimed, run compiles), interleaved, and their ratio."""
+    untimed, run compiles) under the link model ``link``, interleaved, and their ratio."""
     env = UavSwarmEnv(
-        num_envs=num_envs, n_uavs=n_uavs, accel=5.0, seed=0, device=device, compile=compile
+        num_envs=num_envs,
+        n_uavs=n_uavs,
+        accel=5.0,
+        link=link,
+        seed=0,
+        device=device,
+        compile=compile,
     )
     actions = torch.randint(0, 5, (steps, num_envs, n_uavs), device=env.device)
     work = num_envs * steps
@@ -108,11 +118,16 @@ def bench(
 
 
 def report(
-    num_envs: int, n_uavs: int, repeats: int, steps: int = STEPS, compile: bool = False
+    num_envs: int,
+    n_uavs: int,
+    repeats: int,
+    steps: int = STEPS,
+    compile: bool = False,
+    link: str = "unit_disc",
 ) -> list[str]:
     """The table rows of :func:`bench`: both rates and their ratio."""
-    r = bench(num_envs, n_uavs, repeats, steps=steps, compile=compile)
-    label = f"{num_envs} envs, n={n_uavs}" + (", compiled" if compile else "")
+    r = bench(num_envs, n_uavs, repeats, steps=steps, compile=compile, link=link)
+    label = f"{num_envs} envs, n={n_uavs}, {link}" + (", compiled" if compile else "")
     return [
         row(f"env step, TorchRL API, {label}", *r["torchrl"], "env-steps/s"),
         row(f"env step, raw tensors, {label}", *r["raw"], "env-steps/s"),
@@ -121,13 +136,14 @@ def report(
 
 
 def main(argv=None) -> None:
-    args = grid_arguments(__doc__, argv, compile_flag=True)
+    args = grid_arguments(__doc__, argv, compile_flag=True, links=True)
     print_header()
     for n in args.uavs:
         for b in args.envs:
-            print("\n".join(report(b, n, args.repeats)))
-            if args.compile:
-                print("\n".join(report(b, n, args.repeats, compile=True)))
+            for link in args.links:
+                print("\n".join(report(b, n, args.repeats, link=link)))
+                if args.compile:
+                    print("\n".join(report(b, n, args.repeats, compile=True, link=link)))
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ from tensordict import TensorDict
 from uav_marl.analysis import report, sweep_summary
 from uav_marl.config import Config
 from uav_marl.envs import REWARD_TERMS, RelayPolicy
+from uav_marl.envs.links import Sinr, UnitDisc
 from uav_marl.evaluation import scored_metrics
 from uav_marl.metrics import BY_NAME, COLUMNS, METRICS, SUMMARY, Metric, episode_metrics
 from uav_marl.training.run_log import periodic_evaluation
@@ -49,14 +50,38 @@ def test_every_metric_is_what_it_says():
     assert metrics["reward_per_step"] == pytest.approx(-1.0)
     for i, k in enumerate(REWARD_TERMS):
         assert metrics[f"term_per_step/{k}"] == pytest.approx(float(i))
+    # The routing metrics need the link model: without one they are left out.
+    assert set(metrics) == {m.name for m in METRICS if not m.network} | {"episodes"}
+
+
+def test_routing_metrics_follow_the_link_model():
+    """net/*: hop counts of connected UAVs, widest-path capacities and each landmark's rate
+    (access link to its nearest UAV, then that UAV's route), from the rollout's positions."""
+    data = rollout()
+    # env 0: a chain BS - (3, 0) - (7, 0), the landmark at (8, 0); env 1: the second UAV cut
+    # off at (20, 0), the landmark at (0, 9) (nearest UAV: the first, 9.5 away: no access).
+    pos = torch.tensor([[[3.0, 0.0], [7.0, 0.0]], [[3.0, 0.0], [20.0, 0.0]]])
+    data["next"]["agents", "position"] = pos.unsqueeze(1).expand(2, 3, 2, 2).clone()
+    landmark = torch.tensor([[[8.0, 0.0]], [[0.0, 9.0]]])
+    data["next"]["landmark_position"] = landmark.unsqueeze(1).expand(2, 3, 1, 2).clone()
+    link = UnitDisc(5.0)
+    metrics = episode_metrics(data, link)
+    cap = lambda d: float(link.capacity_at(torch.tensor(d)))  # noqa: E731
+    assert metrics["net/hops"] == pytest.approx((1 + 2 + 1) / 3)  # the cut-off UAV left out
+    mbps = (cap(3.0) + cap(4.0) + cap(3.0) + 0.0) / 4 / 1e6
+    assert metrics["net/bottleneck_mbps"] == pytest.approx(mbps, rel=1e-5)
+    assert metrics["net/landmark_capacity_mbps"] == pytest.approx(cap(4.0) / 2 / 1e6, rel=1e-5)
     assert set(metrics) == {m.name for m in METRICS} | {"episodes"}
+    # Interference only removes links: under sinr no landmark gets more.
+    loud = episode_metrics(data, Sinr(5.0, activity=1.0, carrier_sense=0.0))
+    assert loud["net/landmark_capacity_mbps"] <= metrics["net/landmark_capacity_mbps"]
 
 
 def test_metrics_over_episodes_wait_for_an_episode_to_finish():
     metrics = episode_metrics(rollout(done_at_end=False))
     over_episodes = {m.name for m in METRICS if m.over == "episodes"}
     assert over_episodes and not over_episodes & set(metrics) and "episodes" not in metrics
-    assert {m.name for m in METRICS if m.over == "steps"} <= set(metrics)
+    assert {m.name for m in METRICS if m.over == "steps" and not m.network} <= set(metrics)
 
 
 def test_a_bad_entry_is_refused():

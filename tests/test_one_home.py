@@ -13,8 +13,9 @@ from omegaconf import OmegaConf
 
 from uav_marl.algorithms import ALGORITHMS, AlgorithmConfig
 from uav_marl.analysis import plotting, sweep_summary
-from uav_marl.config import CONF_DIR, EnvConfig
+from uav_marl.config import CONF_DIR, LINK_CONFIGS, Config, EnvConfig, UnitDiscConfig
 from uav_marl.envs import UavSwarmEnv
+from uav_marl.envs.links import LINK_MODELS, LinkModel
 
 PACKAGE = Path(__file__).parents[1] / "uav_marl"
 # UavSwarmEnv's arguments that are not env config keys: the batch, device, seed and the
@@ -24,13 +25,39 @@ NOT_CONFIG = {"self", "num_envs", "device", "seed", "one_hot_actions"}
 
 def test_env_defaults_are_the_envs_own():
     """``EnvConfig`` mirrors ``UavSwarmEnv``'s signature key for key and default for default,
-    and ``conf/env/paper.yaml`` (Table II, written out for readers) says the same."""
+    and ``conf/env/paper.yaml`` (Table II, written out for readers) says the same; the link
+    model, a group of its own, is the paper's unit disc by default everywhere."""
     signature = inspect.signature(UavSwarmEnv.__init__).parameters
     env_defaults = {k: p.default for k, p in signature.items() if k not in NOT_CONFIG}
     config_defaults = {f.name: f.default for f in fields(EnvConfig)}
+    assert env_defaults.pop("link") is None and config_defaults.pop("link") == "???"
     assert config_defaults == env_defaults
     paper = OmegaConf.to_container(OmegaConf.load(Path(CONF_DIR) / "env" / "paper.yaml"))
+    assert paper.pop("defaults") == [{"link": "unit_disc"}, "_self_"]
     assert paper == config_defaults
+    assert isinstance(Config().env.link, UnitDiscConfig)
+
+
+def _link_keywords(model) -> dict:
+    """A link model's keyword arguments and their defaults, its radio budget's included."""
+    keywords = {}
+    for cls in reversed(model.__mro__[: model.__mro__.index(LinkModel) + 1]):
+        for name, p in inspect.signature(cls.__init__).parameters.items():
+            if p.kind is p.KEYWORD_ONLY:
+                keywords[name] = p.default
+    return keywords
+
+
+@pytest.mark.parametrize("name", sorted(LINK_MODELS))
+def test_link_configs_mirror_the_link_models(name):
+    """``conf/env/link/<name>.yaml`` and its schema (``LINK_CONFIGS``) hold the link model's
+    keywords and defaults: the radio budget has one home, the model's signature."""
+    schema = {f.name: f.default for f in fields(LINK_CONFIGS[name])}
+    assert schema.pop("name") == name == LINK_MODELS[name].name
+    assert schema == _link_keywords(LINK_MODELS[name])
+    yaml = OmegaConf.to_container(OmegaConf.load(Path(CONF_DIR) / "env" / "link" / f"{name}.yaml"))
+    assert yaml.pop("defaults") == [f"{name}_schema", "_self_"]
+    assert yaml == schema
 
 
 @pytest.mark.parametrize("name", sorted(ALGORITHMS))

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import asdict
 
 import torch
+from omegaconf import MISSING
 from torchrl.envs import Compose, EnvBase, RewardSum, TransformedEnv
 from torchrl.objectives import LossModule
 
@@ -53,7 +54,10 @@ def make_env(
     ``compile`` compiles the transformed env's ``step_and_maybe_reset`` (TorchRL's
     ``compile=`` keyword of every env).
     """
-    base = UavSwarmEnv(num_envs=num_envs, device=device, seed=seed, **asdict(env_cfg))
+    env_kwargs = asdict(env_cfg)
+    if env_kwargs["link"] is MISSING:  # an EnvConfig() built in Python: the paper's unit disc
+        env_kwargs["link"] = None
+    base = UavSwarmEnv(num_envs=num_envs, device=device, seed=seed, **env_kwargs)
     transforms = [RewardSum(in_keys=[("agents", "reward")], out_keys=[EPISODE_REWARD_KEY])]
     if algo_cfg is not None:
         transforms += algo_cfg.env_transforms(model_cfg, n_agents=base.n_uavs, seed=seed)

@@ -29,6 +29,40 @@ from uav_marl.algorithms import (
 
 
 @dataclass
+class LinkConfig:
+    """Keyword arguments of a link model (``uav_marl.envs.links``; ``env/link=<name>``, its
+    keys ``env.link.<key>=``): the radio budget every model shares. ``l_wave`` is the env's."""
+
+    name: str = "unit_disc"
+    tx_power_dbm: float = 20.0
+    frequency_hz: float = 2.4e9
+    bandwidth_hz: float = 20e6
+    noise_figure_db: float = 7.0
+    path_loss_exponent: float = 2.5
+    metres_per_unit: float = 100.0
+    reference_distance_m: float = 1.0
+
+
+@dataclass
+class UnitDiscConfig(LinkConfig):
+    """``UnitDisc``: the paper's rule (linked iff closer than ``l_wave``)."""
+
+
+@dataclass
+class SinrConfig(LinkConfig):
+    """``Sinr``: path loss, noise and interference; linked iff the SINR reaches a threshold."""
+
+    name: str = "sinr"
+    activity: float = 0.1
+    carrier_sense: float = 1.0
+    threshold_db: Optional[float] = None  # None: derived, the range without interference is l_wave
+
+
+# The link models' schemas by name (the names of uav_marl.envs.links.LINK_MODELS).
+LINK_CONFIGS = {"unit_disc": UnitDiscConfig, "sinr": SinrConfig}
+
+
+@dataclass
 class EnvConfig:
     """Keyword arguments of ``UavSwarmEnv`` (``num_envs``, ``device``, ``seed`` come from
     ``collector`` and ``experiment``)."""
@@ -36,6 +70,9 @@ class EnvConfig:
     n_uavs: int = 6
     n_landmarks: int = 2
     l_wave: float = 5.0
+    # The link model (its schema: LINK_CONFIGS[link.name], chosen by the env/link group);
+    # the paper's unit disc when built in Python.
+    link: Any = MISSING
     limit: float = 13.0
     accel: float = 0.5
     velocity_decay: float = 0.75
@@ -47,10 +84,19 @@ class EnvConfig:
     w_separation: float = 1.0
     w_connectivity: Optional[float] = None
     w_base: Optional[float] = None
+    w_capacity: float = 0.0
+    capacity_rate: float = 1e8
     shared_reward: bool = False
     agent_id: bool = True
     normalize_observations: bool = False
     check_actions: bool = True
+
+
+def _default_link(env: EnvConfig) -> None:
+    """A config built in Python (not composed by Hydra, whose env group picks the link) gets
+    the paper's unit disc."""
+    if env.link is MISSING:
+        env.link = UnitDiscConfig()
 
 
 @dataclass
@@ -155,6 +201,7 @@ class Config:
             self.algo = MATConfig()
         if self.model is MISSING:
             self.model = algorithm_config(self.algo.name).model_type()
+        _default_link(self.env)
 
 
 @dataclass
@@ -174,6 +221,9 @@ class EvalConfig:
     gif: bool = True
     overrides: dict[str, Any] = field(default_factory=dict)  # env keys to change
 
+    def __post_init__(self):
+        _default_link(self.env)
+
 
 def find_conf_dir() -> str:
     """``conf/`` of a source checkout (or editable install), else the copy a wheel installs
@@ -190,8 +240,9 @@ CONF_DIR = find_conf_dir()
 
 def register_configs() -> None:
     """``base_config`` and ``base_eval_config``; every algorithm's schema as
-    ``algo/<name>_schema`` and every model's as ``model/<name>_schema`` (the YAMLs of those
-    groups start from them, so a key of another algorithm is refused with Hydra's message)."""
+    ``algo/<name>_schema``, every model's as ``model/<name>_schema`` and every link model's as
+    ``env/link/<name>_schema`` (the YAMLs of those groups start from them, so a key of another
+    algorithm or link model is refused with Hydra's message)."""
     cs = ConfigStore.instance()
     cs.store(name="base_config", node=Config)
     cs.store(name="base_eval_config", node=EvalConfig)
@@ -199,16 +250,28 @@ def register_configs() -> None:
         cs.store(group="algo", name=f"{name}_schema", node=schema)
     for name, schema in MODELS.items():
         cs.store(group="model", name=f"{name}_schema", node=schema)
+    for name, schema in LINK_CONFIGS.items():
+        cs.store(group="env/link", name=f"{name}_schema", node=schema)
 
 
 def structured_config(container: dict) -> DictConfig:
-    """``container`` (e.g. a checkpoint's ``config``) merged over the schemas of its algorithm
-    and model: keys added since it was written take their defaults, and a key no schema has is
-    refused."""
+    """``container`` (e.g. a checkpoint's ``config``) merged over the schemas of its algorithm,
+    model and link model: keys added since it was written take their defaults (a checkpoint
+    from before link models is the unit disc), and a key no schema has is refused."""
     algo = algorithm_config((container.get("algo") or {}).get("name", "mat"))
     model_name = (container.get("model") or {}).get("name")
     model = algo.model_type if model_name is None else model_config(model_name)
-    return OmegaConf.merge(OmegaConf.structured(Config(algo=algo(), model=model())), container)
+    env = EnvConfig(link=link_config((container.get("env") or {}).get("link") or {}))
+    base = OmegaConf.structured(Config(env=env, algo=algo(), model=model()))
+    return OmegaConf.merge(base, container)
+
+
+def link_config(link) -> LinkConfig:
+    """The schema instance of a link model's config: from its name or a mapping with one."""
+    name = link if isinstance(link, str) else link.get("name", "unit_disc")
+    if name not in LINK_CONFIGS:
+        raise ValueError(f"env.link.name must be one of {sorted(LINK_CONFIGS)}, got {name!r}")
+    return LINK_CONFIGS[name]()
 
 
 def config_from_container(container: dict) -> Config:

@@ -7,6 +7,11 @@ entry of :data:`METRICS`; the evaluation, the training logs (``train/*`` and the
 curves), ``uav-marl-report``, ``uav-marl-sweep-summary`` and the training-metrics figure
 read the entries and their flags, so adding a metric is one entry here (and its test).
 
+The routing metrics (``net/*``, :mod:`uav_marl.envs.network`) need the env's link model:
+:func:`episode_metrics` computes them when it is given one, over every step of the rollout
+at once, and adds them to the ``next`` TensorDict under ``("network", key)`` for their
+entries to read.
+
 The score (0 hovering at the BS, 1 the scripted relay) is not a rollout metric: it is
 derived from ``team_return_mean`` and the references' (:mod:`uav_marl.evaluation.score`).
 """
@@ -20,6 +25,8 @@ import torch
 from tensordict import TensorDictBase
 
 from uav_marl.envs import REWARD_TERMS
+from uav_marl.envs.links import LinkModel
+from uav_marl.envs.network import network_state
 
 EPISODE_REWARD_KEY = ("agents", "episode_reward")  # written by the env's RewardSum transform
 
@@ -46,6 +53,8 @@ class Metric:
         short: its table header (the report's Markdown, the sweep summary); default: the
             label.
         panel: a panel of the training-metrics figure (the ``train/*`` curve).
+        network: computed from the routing metrics (``("network", key)`` of ``next``), so
+            only where the link model is known (:func:`episode_metrics`'s ``link``).
     """
 
     name: str
@@ -57,6 +66,7 @@ class Metric:
     column: str | None = None
     short: str | None = None
     panel: bool = False
+    network: bool = False
 
     def __post_init__(self):
         if self.over not in ("episodes", "steps"):
@@ -78,6 +88,20 @@ class Metric:
 
 def _episode_rewards(nxt: TensorDictBase, done: torch.Tensor) -> torch.Tensor:
     return nxt.get(EPISODE_REWARD_KEY)[done]  # [episodes, n, 1]
+
+
+def _network(key: str, scale: float = 1.0, reachable: bool = False):
+    """``("network", key)`` of every step (times ``scale``); with ``reachable``, of the UAVs
+    that reach the BS only (hop count >= 0)."""
+
+    def compute(nxt: TensorDictBase, done: torch.Tensor) -> torch.Tensor:
+        values = nxt.get(("network", key)).to(torch.float32) * scale
+        return values[nxt.get(("network", "hops")) >= 0] if reachable else values
+
+    return compute
+
+
+MBIT = 1e-6  # bit/s -> Mbit/s
 
 
 def _term(name: str) -> Callable[[TensorDictBase, torch.Tensor], torch.Tensor]:
@@ -137,6 +161,33 @@ METRICS: tuple[Metric, ...] = (
         panel=True,
     ),
     Metric(
+        "net/hops",
+        "hops from a connected UAV to the BS (shortest path)",
+        _network("hops", reachable=True),
+        network=True,
+        summary=True,
+        column="hops",
+        short="hops",
+        panel=True,
+    ),
+    Metric(
+        "net/bottleneck_mbps",
+        "widest-path capacity from a UAV to the BS, Mbit/s (0: cut off)",
+        _network("bottleneck", MBIT),
+        network=True,
+        summary=True,
+    ),
+    Metric(
+        "net/landmark_capacity_mbps",
+        "rate from each landmark to the BS, Mbit/s (its nearest UAV's route)",
+        _network("landmark_capacity", MBIT),
+        network=True,
+        summary=True,
+        column="landmark_mbps",
+        short="landmark Mbit/s",
+        panel=True,
+    ),
+    Metric(
         "team_return_mean",
         "team return",
         lambda nxt, done: _episode_rewards(nxt, done).sum((-2, -1)),
@@ -153,9 +204,12 @@ SUMMARY = tuple(m.name for m in METRICS if m.summary)
 COLUMNS = tuple(m for m in METRICS if m.column is not None)
 
 
-def episode_metrics(data: TensorDictBase) -> dict[str, float | list[float]]:
+def episode_metrics(
+    data: TensorDictBase, link: LinkModel | None = None
+) -> dict[str, float | list[float]]:
     """Every metric of :data:`METRICS` over a rollout ``[B, T]`` (those over episodes only
-    when an episode finished in it, with ``episodes``: how many did).
+    when an episode finished in it, with ``episodes``: how many did; the routing metrics
+    ``net/*`` only with the env's ``link`` model).
 
     ``episode_reward_mean``: the return of finished episodes averaged over episodes and UAVs
     (the paper's Fig. 4); ``team_return_mean``: its sum over UAVs, averaged over episodes (the
@@ -167,9 +221,14 @@ def episode_metrics(data: TensorDictBase) -> dict[str, float | list[float]]:
     nxt = data.get("next")
     done = nxt.get("done").squeeze(-1)
     finished = bool(done.any())
+    if link is not None:
+        nxt = nxt.copy()  # shallow: the rollout keeps its keys
+        net = network_state(nxt.get(("agents", "position")), nxt.get("landmark_position"), link)
+        for key, value in net.items():
+            nxt.set(("network", key), value)
     metrics: dict[str, float | list[float]] = {}
     for metric in METRICS:
-        if metric.over == "episodes" and not finished:
+        if (metric.over == "episodes" and not finished) or (metric.network and link is None):
             continue
         metrics[metric.name] = metric.aggregate(nxt, done)
     if finished:

@@ -1,9 +1,14 @@
 # Table II of the paper: n = 6, m = 2, L_wave = 5, a = 0.5, limit = 13, 100 steps,
 # velocity decay 0.75, dt = 0.1. Terminal speed a*dt/(1-decay) = 0.2 units/s, i.e.
 # 0.02 units per step: about 2 units in a 100-step episode.
+defaults:
+  - link: unit_disc
+  - _self_
+
 n_uavs: 6
 n_landmarks: 2
 l_wave: 5.0
+# link: the link model, a group of its own (env/link=unit_disc, the paper, or env/link=sinr)
 limit: 13.0
 accel: 0.5
 velocity_decay: 0.75
@@ -15,6 +20,9 @@ w_landmark: 1.0
 w_separation: 1.0
 w_connectivity: null  # paper: limit * (n + 1) / 2
 w_base: null          # paper: L_wave
+# Not in the paper: R_cap, each landmark's rate to the BS short of capacity_rate (bit/s)
+w_capacity: 0.0
+capacity_rate: 1.0e8
 # false: each UAV its own reward (the paper's text); true: every UAV the team's mean reward
 # (MPE's cooperative scenarios). Team returns and the score are the same either way.
 shared_reward: false

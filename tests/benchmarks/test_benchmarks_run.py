@@ -16,9 +16,11 @@ def numbers(rows):
     return [float(r.split("|")[2].replace(",", "")) for r in rows]
 
 
-def test_env_benchmark_rows():
-    values = numbers(env_throughput.report(16, 3, repeats=1, steps=3))
-    assert len(values) == 3 and all(v > 0 for v in values)
+@pytest.mark.parametrize("link", ["unit_disc", "sinr"])
+def test_env_benchmark_rows(link):
+    rows = env_throughput.report(16, 3, repeats=1, steps=3, link=link)
+    values = numbers(rows)
+    assert len(values) == 3 and all(v > 0 for v in values) and all(link in r for r in rows)
 
 
 def test_gym_vector_benchmark_rows():

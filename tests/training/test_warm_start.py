@@ -168,7 +168,8 @@ def test_the_teacher_weight_decays_per_iteration_and_bad_settings_are_named():
 def test_without_a_teacher_the_logs_are_those_of_the_code_before_it(algo, tmp_path):
     """``warm_start=none`` and ``algo.teacher_coeff=0`` (the defaults) log what main logged
     before the warm start existed (commit 7050d73, ``tests/data/logs``): every loss, training
-    metric and per-UAV reward of a 3-iteration smoke run."""
+    metric and per-UAV reward of a 3-iteration smoke run (and, under the default unit disc,
+    the link models changed none of them)."""
     golden = json.loads((DATA / "logs" / "smoke_7050d73.json").read_text())[algo]
     run_dir = tmp_path / "run"
     run(
@@ -184,7 +185,8 @@ def test_without_a_teacher_the_logs_are_those_of_the_code_before_it(algo, tmp_pa
         f"hydra.run.dir={run_dir}",
     )
     rows = logged_rows(run_dir)
-    assert set(rows) == set(golden)
+    routing = {name for name in rows if name.startswith("train/net/")}  # came later (issue 21)
+    assert routing and set(rows) - routing == set(golden)
     for name, text in golden.items():
         expected = [r.split(",") for r in text.split()]
         got = [r.split(",") for r in rows[name].split()]

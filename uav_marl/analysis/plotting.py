@@ -21,7 +21,8 @@ import torch  # noqa: E402
 from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
 
 from uav_marl.envs import REWARD_TERMS  # noqa: E402
-from uav_marl.envs.graph import adjacency, connected_to_bs  # noqa: E402
+from uav_marl.envs.graph import connected_to_bs, node_positions, pairwise_distance  # noqa: E402
+from uav_marl.envs.links import LinkModel, make_link  # noqa: E402
 from uav_marl.metrics import METRICS  # noqa: E402
 
 SCALARS = Path("logs") / "scalars"
@@ -107,9 +108,13 @@ def plot_training_metrics(run_dir: str | Path, out: str | Path) -> Path:
     flat[0].set(title="reward terms (unweighted, per UAV and step)", xlabel="iteration")
     flat[0].legend(fontsize="small")
     for ax, metric in zip(flat[1:], panels, strict=False):
-        steps, values = read_scalar(run_dir, f"train/{metric.name}")
-        ax.plot(steps, values, color="C0")
         ax.set(title=metric.label, xlabel="iteration")
+        try:
+            steps, values = read_scalar(run_dir, f"train/{metric.name}")
+        except FileNotFoundError:  # a run logged before the metric existed
+            ax.text(0.5, 0.5, "not logged by this run", ha="center", transform=ax.transAxes)
+            continue
+        ax.plot(steps, values, color="C0")
     for ax in flat[len(panels) + 1 :]:
         ax.axis("off")
     for ax in flat:
@@ -134,22 +139,43 @@ def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Pat
     return written
 
 
+CAPACITY_COLORS = plt.get_cmap("viridis")
+
+
+def episode_link(episode: dict) -> LinkModel:
+    """The link model an episode was flown under (its ``link`` config; the unit disc for an
+    episode recorded before link models)."""
+    return make_link(float(episode["l_wave"]), episode.get("link"))
+
+
+def _capacity_scale(link: LinkModel) -> float:
+    """The colour scale's top, Mbit/s: a link at a tenth of the range without interference."""
+    return float(link.capacity_at(torch.tensor(0.1 * link.range))) / 1e6
+
+
 def _draw_state(ax, episode: dict, t: int) -> None:
     pos, landmarks, visited = (
         episode["position"][t],
         episode["landmark_position"],
         episode["landmark_visited"][t],
     )
-    l_wave, limit = float(episode["l_wave"]), float(episode["limit"])
-    adj = adjacency(torch.as_tensor(pos, dtype=torch.float32), l_wave)
+    limit = float(episode["limit"])
+    link = episode_link(episode)
+    nodes_t = node_positions(torch.as_tensor(pos, dtype=torch.float32))
+    node_dist = pairwise_distance(nodes_t, nodes_t)
+    adj = link.adjacency(node_dist)
+    capacity = link.quality(node_dist, adj).capacity.numpy() / 1e6  # Mbit/s
     connected = np.concatenate([[True], connected_to_bs(adj).numpy()])
     nodes = np.concatenate([np.zeros((1, 2)), pos])
+    top = _capacity_scale(link)
     for i, j in zip(*np.nonzero(np.triu(adj.numpy(), k=1)), strict=True):
-        ax.plot(*nodes[[i, j]].T, color="0.45", lw=1.0, zorder=1)
-    ax.add_patch(plt.Circle((0, 0), l_wave, color="k", fill=False, ls="--", lw=0.6, zorder=0))
+        color = CAPACITY_COLORS(min(capacity[i, j] / top, 1.0))
+        ax.plot(*nodes[[i, j]].T, color=color, lw=1.6, zorder=1)
+    reach = link.range
+    ax.add_patch(plt.Circle((0, 0), reach, color="k", fill=False, ls="--", lw=0.6, zorder=0))
     for k, p in enumerate(pos):
         color = f"C{k % 10}"
-        ax.add_patch(plt.Circle(p, l_wave, color=color, alpha=0.07, zorder=0))
+        ax.add_patch(plt.Circle(p, reach, color=color, alpha=0.07, zorder=0))
         ax.scatter(
             *p,
             s=40,
@@ -180,15 +206,23 @@ def plot_snapshots(episode: dict, out: str | Path, steps: Sequence[int] | None =
 
     Args:
         episode: ``position [T+1, n, 2]`` (index 0 = after reset), ``landmark_position
-            [m, 2]``, ``landmark_visited [T+1, m]``, ``l_wave``, ``limit``.
+            [m, 2]``, ``landmark_visited [T+1, m]``, ``l_wave``, ``limit`` (and ``link``,
+            the link model's config: links are coloured by their capacity under it).
     """
     steps = snapshot_steps(len(episode["position"]) - 1) if steps is None else steps
-    fig, axes = plt.subplots(1, len(steps), figsize=(4 * len(steps), 4.3))
+    fig, axes = plt.subplots(1, len(steps), figsize=(4 * len(steps) + 1, 4.3), layout="constrained")
     for ax, t in zip(np.atleast_1d(axes), steps, strict=True):
         _draw_state(ax, episode, t)
     np.atleast_1d(axes)[0].legend(loc="lower left", fontsize="x-small")
-    fig.suptitle("UAVs (red edge: cut off from the BS), L_wave circles and network links")
-    return save_figure(fig, out)
+    link = episode_link(episode)
+    colors = plt.cm.ScalarMappable(
+        cmap=CAPACITY_COLORS, norm=plt.Normalize(0.0, _capacity_scale(link))
+    )
+    fig.colorbar(colors, ax=list(np.atleast_1d(axes)), shrink=0.9, label="link capacity, Mbit/s")
+    fig.suptitle(
+        f"UAVs (red edge: cut off from the BS), link range circles and links ({link.name})"
+    )
+    return save_figure(fig, out, tight=False)
 
 
 def animate_episode(episode: dict, out: str | Path, fps: int = 10) -> Path:
@@ -207,11 +241,13 @@ def animate_episode(episode: dict, out: str | Path, fps: int = 10) -> Path:
     return out
 
 
-def save_figure(fig, out: str | Path) -> Path:
-    """Write ``fig`` to ``out`` (tight layout, 110 dpi; folders made) and close it."""
+def save_figure(fig, out: str | Path, tight: bool = True) -> Path:
+    """Write ``fig`` to ``out`` (tight layout unless ``tight=False``, e.g. with a colorbar
+    beside several axes; 110 dpi; folders made) and close it."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
+    if tight:
+        fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out

@@ -198,6 +198,13 @@ def iqm_with_ci(
     return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
 
 
+def _mean_of(members, name: str) -> float:
+    """The mean of a registry column over a row's runs (NaN where a run has none: written
+    before the metric existed)."""
+    values = [r.metrics.get(name, math.nan) for r in members]
+    return float(np.mean(values)) if values else math.nan
+
+
 def _fmt(value: float, digits: int = 2) -> str:
     return "n/a" if value is None or math.isnan(value) else f"{value:,.{digits}f}"
 
@@ -265,7 +272,7 @@ def table_rows(runs: list[Run], reps: int = BOOTSTRAP_REPS) -> list[dict]:
                 "score_iqm": score[0],
                 "score_ci_low": score[1],
                 "score_ci_high": score[2],
-                **{m.column: float(np.mean([r.metrics[m.name] for r in members])) for m in MEANS},
+                **{m.column: _mean_of(members, m.name) for m in MEANS},
                 "fps": float(np.nanmean([r.fps for r in members])),
                 "wall_min": float(np.nanmean([r.wall_s for r in members])) / 60,
                 "teacher": taught_label({r.teacher for r in members}),
@@ -290,7 +297,7 @@ def table_rows(runs: list[Run], reps: int = BOOTSTRAP_REPS) -> list[dict]:
                     "score_iqm": 0.0 if name == "stay" else 1.0,
                     "score_ci_low": math.nan,
                     "score_ci_high": math.nan,
-                    **{m.column: ref[m.name] for m in MEANS},
+                    **{m.column: ref.get(m.name, math.nan) for m in MEANS},
                     "fps": math.nan,
                     "wall_min": math.nan,
                     "teacher": "-",

@@ -1,8 +1,10 @@
-"""The ad hoc network graph of the swarm: adjacency, multi-hop reachability, hop counts.
+"""The ad hoc network graph of the swarm: adjacency, multi-hop reachability, routing.
 
-Nodes are ``[BS, u_1, ..., u_n]`` (the base station is node 0). Two nodes are linked when
-their distance is strictly below ``l_wave``; every node links to itself. All functions are
-pure tensor code, batched over any leading dimensions ``*B``.
+Nodes are ``[BS, u_1, ..., u_n]`` (the base station is node 0); every node links to itself.
+Which other nodes are linked is the env's link model's to say (:mod:`uav_marl.envs.links`);
+:func:`adjacency` and :func:`adjacency_from_distances` are the paper's unit-disc rule
+(``distance < l_wave``), kept for callers outside the env. All functions are pure tensor
+code, batched over any leading dimensions ``*B``.
 
 Reachability is computed with boolean matrix products by repeated squaring, so it is exact
 for any swarm size (the paper's integer power ``A^n`` overflows for tens of UAVs, but only
@@ -16,6 +18,7 @@ import math
 import torch
 
 from uav_marl.checks import check_range
+from uav_marl.envs.links import UnitDisc
 
 
 def node_positions(uav_pos: torch.Tensor, bs_pos: torch.Tensor | None = None) -> torch.Tensor:
@@ -54,9 +57,9 @@ def nearest_distance(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
 
 
 def adjacency_from_distances(node_dist: torch.Tensor, l_wave: float) -> torch.Tensor:
-    """``[*B, N, N]`` node distances -> bool adjacency (``< l_wave``, true diagonal)."""
-    eye = torch.eye(node_dist.shape[-1], dtype=torch.bool, device=node_dist.device)
-    return (node_dist < l_wave) | eye
+    """``[*B, N, N]`` node distances -> bool adjacency under the paper's unit disc
+    (:class:`~uav_marl.envs.links.UnitDisc`: ``< l_wave``, true diagonal)."""
+    return UnitDisc(l_wave).adjacency(node_dist)
 
 
 def adjacency(
@@ -130,8 +133,33 @@ def reachability(adj: torch.Tensor, hops: int | None = None) -> torch.Tensor:
     return reach > 0
 
 
+def _semiring_closure(weights: torch.Tensor, combine, reduce) -> torch.Tensor:
+    """All-pairs best paths by repeated squaring over a (combine, reduce) semiring.
+
+    ``weights [*B, N, N]`` with the identity of ``combine`` on the diagonal;
+    ``ceil(log2(N - 1))`` squarings ``w[i, j] <- reduce_k combine(w[i, k], w[k, j])``, each on
+    a ``[*B, N, N, N]`` tensor: paths of up to ``2^s`` links after ``s`` squarings, and no
+    path needs more than ``N - 1``. No Python loop over nodes or environments.
+    """
+    n_nodes = weights.shape[-1]
+    for _ in range(math.ceil(math.log2(n_nodes - 1)) if n_nodes > 2 else 0):
+        weights = reduce(combine(weights.unsqueeze(-1), weights.unsqueeze(-3)), dim=-2)
+    return weights
+
+
+def _min(x: torch.Tensor, dim: int) -> torch.Tensor:
+    return x.amin(dim=dim)
+
+
+def _max(x: torch.Tensor, dim: int) -> torch.Tensor:
+    return x.amax(dim=dim)
+
+
 def hop_counts(adj: torch.Tensor) -> torch.Tensor:
-    """Minimum number of hops from the BS (node 0) to every node.
+    """Minimum number of hops from the BS (node 0) to every node (shortest paths).
+
+    Min-plus repeated squaring of the hop matrix (1 per link, 0 on the diagonal): exact
+    integers in float32 for any swarm size.
 
     Args:
         adj: ``[*B, N, N]`` bool adjacency with a true diagonal.
@@ -139,17 +167,27 @@ def hop_counts(adj: torch.Tensor) -> torch.Tensor:
     Returns:
         ``[*B, N]`` long; 0 for the BS, ``-1`` for nodes that cannot reach the BS.
     """
-    n_nodes = adj.shape[-1]
-    adj_f = adj.to(torch.float32)
-    frontier = torch.zeros(adj.shape[:-1], dtype=torch.bool, device=adj.device)
-    frontier[..., 0] = True
-    hops = torch.full(adj.shape[:-1], -1, dtype=torch.long, device=adj.device)
-    hops[..., 0] = 0
-    # One breadth-first layer per hop; a path never needs more than N - 1 hops.
-    for k in range(1, n_nodes):
-        frontier = (frontier.to(torch.float32).unsqueeze(-2) @ adj_f).squeeze(-2) > 0
-        hops = torch.where(frontier & (hops < 0), torch.full_like(hops, k), hops)
-    return hops
+    eye = torch.eye(adj.shape[-1], dtype=torch.bool, device=adj.device)
+    one, inf = torch.ones((), device=adj.device), torch.full((), math.inf, device=adj.device)
+    hops = torch.where(adj, one, inf).masked_fill(eye, 0.0)
+    hops = _semiring_closure(hops, torch.add, _min)[..., 0, :]
+    return torch.where(torch.isinf(hops), -1, hops).long()
+
+
+def widest_path(capacity: torch.Tensor) -> torch.Tensor:
+    """Bottleneck capacity of the widest path from the BS (node 0) to every node.
+
+    The widest path maximises its narrowest link; max-min repeated squaring of the link
+    capacities. Links are undirected, so it is also the widest path from each node to the BS.
+
+    Args:
+        capacity: ``[*B, N, N]`` link capacities (0 where there is no link, ``+inf`` on the
+            diagonal), e.g. :class:`~uav_marl.envs.links.LinkQuality`'s ``capacity``.
+
+    Returns:
+        ``[*B, N]``: ``+inf`` for the BS, 0 for nodes that cannot reach it.
+    """
+    return _semiring_closure(capacity, torch.minimum, _max)[..., 0, :]
 
 
 def connected_to_bs(adj: torch.Tensor) -> torch.Tensor:

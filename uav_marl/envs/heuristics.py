@@ -88,9 +88,11 @@ class RelayPolicy(_ScriptedPolicy):
     Allocation (recomputed each step from the state, so it needs no memory):
 
     - landmarks are served nearest to the BS first; landmark ``l`` at distance ``D_l`` needs
-      a chain of ``k_l = ceil(D_l / (spacing * l_wave))`` UAVs, placed at ``j / k_l`` of the
+      a chain of ``k_l = ceil(D_l / (spacing * range))`` UAVs, placed at ``j / k_l`` of the
       way for ``j = 1..k_l`` (the last one on the landmark), so consecutive UAVs, and the
-      first one and the BS, are less than ``spacing * l_wave`` apart: linked;
+      first one and the BS, are less than ``spacing * range`` apart: linked (``range``: the
+      env's link model's range without interference, ``l_wave`` under the unit disc;
+      interference may still cut such a link under ``sinr``);
     - the unvisited landmarks are served in that order while their chains fit in the swarm;
       a landmark whose chain would not fit waits until a served one is visited and frees
       its UAVs;
@@ -113,17 +115,19 @@ class RelayPolicy(_ScriptedPolicy):
     ``velocity_decay`` and ``dt`` and settles on its target.
 
     Args:
-        env: the ``UavSwarmEnv`` (or a ``TransformedEnv`` over one): its ``l_wave``,
-            ``accel``, ``velocity_decay``, ``dt`` and ``n_uavs``.
-        spacing: chain spacing as a fraction of ``l_wave``, in (0, 1): links need a distance
-            below ``l_wave``. Default 0.9.
+        env: the ``UavSwarmEnv`` (or a ``TransformedEnv`` over one): its link model's
+            ``range``, ``accel``, ``velocity_decay``, ``dt`` and ``n_uavs``.
+        spacing: chain spacing as a fraction of the link range, in (0, 1): links need a
+            distance below it. Default 0.9.
     """
 
     def __init__(self, env, spacing: float = 0.9):
         super().__init__(env, [POSITION_KEY, VELOCITY_KEY, "landmark_position", "landmark_visited"])
-        check_range("spacing (a fraction of l_wave)", spacing, 0, 1, low_open=True, high_open=True)
+        check_range(
+            "spacing (a fraction of the link range)", spacing, 0, 1, low_open=True, high_open=True
+        )
         swarm = _swarm(env)
-        self.link_length = spacing * swarm.l_wave
+        self.link_length = spacing * swarm.link.range
         self.accel, self.decay, self.dt = swarm.accel, swarm.velocity_decay, swarm.dt
         # Half of what one step of thrust moves the coasting point (without decay: the step).
         coast_gain = 1.0 / (1.0 - self.decay) if self.decay < 1.0 else 1.0

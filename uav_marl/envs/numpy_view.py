@@ -15,7 +15,6 @@ import torch
 from tensordict import TensorDict
 
 from uav_marl.envs.dynamics import N_ACTIONS
-from uav_marl.envs.rewards import REWARD_TERMS
 from uav_marl.envs.swarm import UavSwarmEnv
 
 RESET_OPTIONS = ("landmark_position",)
@@ -119,7 +118,9 @@ class NumpySwarm:
         return SwarmArrays(
             observation=agents["observation"].numpy(),
             reward=np.zeros((b, n), np.float32) if reward is None else reward[..., 0].numpy(),
-            terms={k: agents["reward_terms", k][..., 0].numpy() for k in REWARD_TERMS},
+            terms={
+                k: agents["reward_terms", k][..., 0].numpy() for k in self.env.reward_term_names
+            },
             terminated=td["terminated"][:, 0].numpy(),
             truncated=td["truncated"][:, 0].numpy(),
             coverage=td["coverage"].numpy(),

@@ -1,10 +1,15 @@
 """The paper's four per-UAV reward terms (Section II-A), as pure batched tensor functions.
 
 Conventions (``DESIGN.md``): the BS sits at ``bs_pos`` (origin by default); a UAV is *at the
-BS* when its distance to it is ``<= bs_radius``; the network graph links nodes closer than
-``l_wave``. Every function is batched over leading dimensions ``*B``. One function per term,
+BS* when its distance to it is ``<= bs_radius``; which nodes are linked is the link model's
+to say (:mod:`uav_marl.envs.links`; the paper's unit disc links nodes closer than
+``l_wave``). Every function is batched over leading dimensions ``*B``. One function per term,
 each from the graph quantities the env step computes once (distances, adjacency, at-BS
 flags); :func:`reward_terms` computes them from positions.
+
+Beyond the paper, an optional fifth term, :func:`capacity_reward` (``CAPACITY_TERM``), scores
+the rate each landmark can send to the BS; it is computed only when asked for
+(``capacity_rate``), so the paper's reward costs what it did.
 """
 
 from __future__ import annotations
@@ -13,14 +18,16 @@ import torch
 from tensordict import TensorDict
 
 from uav_marl.envs.graph import (
-    adjacency_from_distances,
     nearest_distance,
     node_positions,
     pairwise_distance,
     transitive_closure,
 )
+from uav_marl.envs.links import LinkModel, UnitDisc
+from uav_marl.envs.network import routes
 
 REWARD_TERMS = ("landmark", "separation", "connectivity", "base")
+CAPACITY_TERM = "capacity"  # the optional fifth term (w_capacity)
 
 
 def landmark_reward(nearest: torch.Tensor, visited: torch.Tensor) -> torch.Tensor:
@@ -45,6 +52,8 @@ def separation_reward(uav_dist: torch.Tensor, at_bs: torch.Tensor, l_wave: float
 
     Args:
         uav_dist: ``[*B, n, n]`` UAV-UAV distances; at_bs: ``[*B, n]`` bool.
+        l_wave: the preferred spacing: the link model's range (``l_wave`` under the unit
+            disc and under ``sinr``'s derived threshold).
 
     Returns:
         ``[*B, n]``.
@@ -77,6 +86,22 @@ def connectivity_reward(adj: torch.Tensor) -> torch.Tensor:
     return -n_zero.to(torch.float32) / (n * (n + 1))
 
 
+def capacity_reward(landmark_capacity: torch.Tensor, rate: float) -> torch.Tensor:
+    """R_cap: minus the mean shortfall of each landmark's rate to the BS from ``rate``.
+
+    ``-mean_l (1 - min(C_l, rate) / rate)``, in ``[-1, 0]``: 0 when every landmark can send
+    ``rate`` bit/s to the BS, -1 when none can send anything.
+
+    Args:
+        landmark_capacity: ``[*B, m]`` bit/s (:func:`~uav_marl.envs.network.routes`).
+        rate: the required rate, bit/s (> 0).
+
+    Returns:
+        ``[*B]`` (shared by all UAVs).
+    """
+    return -(1.0 - landmark_capacity.clamp(max=rate) / rate).mean(dim=-1)
+
+
 def base_reward(at_bs: torch.Tensor) -> torch.Tensor:
     """R_b: -1 for a flying UAV, 0 at the BS.
 
@@ -94,13 +119,15 @@ def reward_term_tensors(
     landmark_pos: torch.Tensor,
     visited: torch.Tensor,
     *,
-    l_wave: float,
+    link: LinkModel,
     bs_radius: float,
     bs_pos: torch.Tensor | None = None,
     nearest: torch.Tensor | None = None,
-) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-    """:func:`reward_terms` as a tuple of tensors in ``REWARD_TERMS`` order, each ``[*B, n]``
-    (plain tensors, so that ``torch.compile`` can fuse the whole step).
+    capacity_rate: float | None = None,
+) -> tuple[torch.Tensor, ...]:
+    """:func:`reward_terms` as a tuple of tensors in ``REWARD_TERMS`` order (then R_cap with
+    ``capacity_rate``), each ``[*B, n]`` (plain tensors, so that ``torch.compile`` can fuse
+    the whole step).
 
     ``nearest`` optionally gives the ``[*B, m]`` distance from each landmark to its nearest
     UAV, when the caller has it already (the env step does, to update ``visited``).
@@ -110,16 +137,24 @@ def reward_term_tensors(
     node_dist = pairwise_distance(nodes, nodes)
     at_bs = node_dist[..., 0, 1:] <= bs_radius
     shared_shape = (*batch, n)
-    if nearest is None:
+    landmark_uav = None
+    if capacity_rate is not None:
+        landmark_uav = pairwise_distance(landmark_pos, uav_pos)  # [*B, m, n]
+        nearest = landmark_uav.amin(dim=-1)
+    elif nearest is None:
         nearest = nearest_distance(landmark_pos, uav_pos)
     landmark = landmark_reward(nearest, visited)
-    connectivity = connectivity_reward(adjacency_from_distances(node_dist, l_wave))
-    return (
+    adj = link.adjacency(node_dist)
+    terms = (
         landmark.unsqueeze(-1).expand(shared_shape),
-        separation_reward(node_dist[..., 1:, 1:], at_bs, l_wave),
-        connectivity.unsqueeze(-1).expand(shared_shape),
+        separation_reward(node_dist[..., 1:, 1:], at_bs, link.range),
+        connectivity_reward(adj).unsqueeze(-1).expand(shared_shape),
         base_reward(at_bs),
     )
+    if capacity_rate is None:
+        return terms
+    capacity = routes(node_dist, landmark_uav, link, adj)["landmark_capacity"]
+    return (*terms, capacity_reward(capacity, capacity_rate).unsqueeze(-1).expand(shared_shape))
 
 
 def reward_terms(
@@ -127,29 +162,45 @@ def reward_terms(
     landmark_pos: torch.Tensor,
     visited: torch.Tensor,
     *,
-    l_wave: float,
+    l_wave: float | None = None,
     bs_radius: float,
     bs_pos: torch.Tensor | None = None,
+    link: LinkModel | None = None,
+    capacity_rate: float | None = None,
 ) -> TensorDict:
-    """The four unweighted reward terms of every UAV.
+    """The unweighted reward terms of every UAV.
 
     Args:
         uav_pos: ``[*B, n, 2]`` UAV positions.
         landmark_pos: ``[*B, m, 2]`` landmark positions.
         visited: ``[*B, m]`` bool, landmarks already visited this episode.
-        l_wave: radio range L_wave.
+        l_wave: radio range L_wave of the paper's unit disc (when no ``link`` is given).
         bs_radius: a UAV within this distance of the BS is at the BS.
         bs_pos: ``[*B, 2]`` BS position, or None for the origin.
+        link: the link model (:mod:`uav_marl.envs.links`); None: ``UnitDisc(l_wave)``.
+        capacity_rate: also R_cap (``"capacity"``) for this required rate, bit/s.
 
     Returns:
         TensorDict of batch size ``[*B, n]`` with ``landmark``, ``separation``,
-        ``connectivity`` and ``base``, each ``[*B, n]`` (shared terms broadcast to every UAV).
+        ``connectivity`` and ``base`` (and ``capacity``), each ``[*B, n]`` (shared terms
+        broadcast to every UAV).
     """
+    if link is None:
+        if l_wave is None:
+            raise ValueError("reward_terms needs l_wave (the unit disc's range) or a link model")
+        link = UnitDisc(l_wave)
     terms = reward_term_tensors(
-        uav_pos, landmark_pos, visited, l_wave=l_wave, bs_radius=bs_radius, bs_pos=bs_pos
+        uav_pos,
+        landmark_pos,
+        visited,
+        link=link,
+        bs_radius=bs_radius,
+        bs_pos=bs_pos,
+        capacity_rate=capacity_rate,
     )
+    names = REWARD_TERMS if capacity_rate is None else (*REWARD_TERMS, CAPACITY_TERM)
     return TensorDict(
-        dict(zip(REWARD_TERMS, terms, strict=True)),
+        dict(zip(names, terms, strict=True)),
         batch_size=uav_pos.shape[:-1],
         device=uav_pos.device,
     )

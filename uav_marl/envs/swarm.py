@@ -23,7 +23,8 @@ from uav_marl.envs.dynamics import (
     others_index,
     within_reach,
 )
-from uav_marl.envs.rewards import REWARD_TERMS, reward_terms
+from uav_marl.envs.links import LinkModel, make_link
+from uav_marl.envs.rewards import CAPACITY_TERM, reward_terms
 from uav_marl.envs.transition import transition
 
 
@@ -48,7 +49,8 @@ class UavSwarmEnv(EnvBase):
     - ``("agents", "reward")`` ``[B, n, 1]``: ``w_l R_l + w_u R_u + w_c R_c + w_b R_b``, each
       UAV's own, or with ``shared_reward=True`` the team's mean of them for every UAV.
     - ``("agents", "reward_terms", k)`` ``[B, n, 1]`` for ``k`` in ``landmark``,
-      ``separation``, ``connectivity``, ``base``: the unweighted terms of the current state.
+      ``separation``, ``connectivity``, ``base`` (and ``capacity`` when ``w_capacity`` is
+      not 0: :attr:`reward_term_names`): the unweighted terms of the current state.
     - State: ``("agents", "position")`` / ``("agents", "velocity")`` ``[B, n, 2]``,
       ``"landmark_position"`` ``[B, m, 2]``, ``"landmark_visited"`` ``[B, m]`` bool.
     - Metrics: ``"connected"`` ``[B]`` bool (every UAV reaches the BS), ``"coverage"`` ``[B]``
@@ -60,6 +62,12 @@ class UavSwarmEnv(EnvBase):
         n_uavs: number of UAVs n (>= 1).
         n_landmarks: number of landmarks m (>= 1).
         l_wave: radio range L_wave (> 0).
+        link: the link model (:mod:`uav_marl.envs.links`): which nodes are linked and how
+            good each link is. A name of ``LINK_MODELS`` (``"unit_disc"``, the paper: linked
+            iff closer than ``l_wave``; ``"sinr"``: path loss, noise and interference), a
+            mapping ``{"name": ..., **keywords}`` (a config's ``env.link``) or a
+            ``LinkModel``; None: ``unit_disc``. R_c, R_u's spacing, the scripted relay, the
+            routing metrics and the figures all ask it (:attr:`link`).
         limit: landmarks are uniform in ``[-limit, limit]^2`` (> 0).
         accel: acceleration magnitude a (> 0).
         velocity_decay: fraction of velocity kept each step, the paper's gamma, in (0, 1].
@@ -73,6 +81,13 @@ class UavSwarmEnv(EnvBase):
         w_landmark, w_separation: weights w_l and w_u.
         w_connectivity: w_c; None gives the paper's ``limit * (n + 1) / 2``.
         w_base: w_b; None gives the paper's ``l_wave``.
+        w_capacity: weight of R_cap (``capacity``, not in the paper): minus the mean
+            shortfall of each landmark's rate to the BS from ``capacity_rate``
+            (:func:`~uav_marl.envs.rewards.capacity_reward`, in [-1, 0]). 0 (the default):
+            the paper's reward, and the term is not computed.
+        capacity_rate: the rate R_cap asks of each landmark, bit/s (> 0). Default 1e8
+            (100 Mbit/s: a link of the default radio budget carries 49 Mbit/s at the full
+            range and about 100 at 0.7 of it).
         shared_reward: False (the paper's text): each UAV gets its own reward (R_l and R_c
             are the same for all, R_u and R_b its own). True (MPE's cooperative scenarios):
             every UAV gets the team's *mean* reward, so the team return (the sum over UAVs)
@@ -103,6 +118,7 @@ class UavSwarmEnv(EnvBase):
         n_uavs: int = 6,
         n_landmarks: int = 2,
         l_wave: float = 5.0,
+        link: str | Mapping | LinkModel | None = None,
         limit: float = 13.0,
         accel: float = 0.5,
         velocity_decay: float = 0.75,
@@ -114,6 +130,8 @@ class UavSwarmEnv(EnvBase):
         w_separation: float = 1.0,
         w_connectivity: float | None = None,
         w_base: float | None = None,
+        w_capacity: float = 0.0,
+        capacity_rate: float = 1e8,
         shared_reward: bool = False,
         agent_id: bool = True,
         normalize_observations: bool = False,
@@ -126,6 +144,7 @@ class UavSwarmEnv(EnvBase):
         self.n_uavs = check_range("n_uavs", n_uavs, 1, integer=True)
         self.n_landmarks = check_range("n_landmarks", n_landmarks, 1, integer=True)
         self.l_wave = check_range("l_wave", l_wave, 0, low_open=True)
+        self.link = make_link(self.l_wave, link)
         self.limit = check_range("limit", limit, 0, low_open=True)
         self.accel = check_range("accel", accel, 0, low_open=True)
         self.velocity_decay = check_range("velocity_decay", velocity_decay, 0, 1, low_open=True)
@@ -142,6 +161,11 @@ class UavSwarmEnv(EnvBase):
             else check_range("w_connectivity", w_connectivity),
             "base": self.l_wave if w_base is None else check_range("w_base", w_base),
         }
+        w_capacity = check_range("w_capacity", w_capacity)
+        self.capacity_rate = check_range("capacity_rate", capacity_rate, 0, low_open=True)
+        if w_capacity != 0:
+            self.weights[CAPACITY_TERM] = w_capacity
+        self._rate = self.capacity_rate if w_capacity != 0 else None  # None: no R_cap
         self.shared_reward = bool(shared_reward)
         self.agent_id = bool(agent_id)
         self.normalize_observations = bool(normalize_observations)
@@ -202,8 +226,15 @@ class UavSwarmEnv(EnvBase):
 
     @property
     def reward_weights(self) -> Mapping[str, float]:
-        """The weights (w_l, w_u, w_c, w_b) in use, keyed like the reward terms."""
+        """The weights (w_l, w_u, w_c, w_b, then w_capacity when not 0) in use, keyed like
+        the reward terms."""
         return dict(self.weights)
+
+    @property
+    def reward_term_names(self) -> tuple[str, ...]:
+        """The reward terms this env computes: ``REWARD_TERMS``, then ``capacity`` when
+        ``w_capacity`` is not 0."""
+        return tuple(self.weights)
 
     # ------------------------------------------------------------------ specs
     def _make_specs(self) -> None:
@@ -211,7 +242,7 @@ class UavSwarmEnv(EnvBase):
         agents = (b, n)
         flag = lambda shape: Categorical(2, shape=shape, dtype=torch.bool, device=self.device)  # noqa: E731
         terms = Composite(
-            {k: Unbounded(shape=(*agents, 1), device=self.device) for k in REWARD_TERMS},
+            {k: Unbounded(shape=(*agents, 1), device=self.device) for k in self.reward_term_names},
             shape=agents,
             device=self.device,
         )
@@ -322,8 +353,9 @@ class UavSwarmEnv(EnvBase):
                 self._pos,
                 self._landmarks,
                 self._visited,
-                l_wave=self.l_wave,
+                link=self.link,
                 bs_radius=self.bs_radius,
+                capacity_rate=self._rate,
             )
         )
         out.update({"done": done, "terminated": done.clone(), "truncated": done.clone()})
@@ -412,13 +444,14 @@ class UavSwarmEnv(EnvBase):
             velocity_decay=self.velocity_decay,
             dt=self.dt,
             visit_radius=self.visit_radius,
-            l_wave=self.l_wave,
+            link=self.link,
             bs_radius=self.bs_radius,
-            weights=tuple(self.weights[k] for k in REWARD_TERMS),
+            weights=tuple(self.weights.values()),
             obs_scale=self._obs_scale,
+            capacity_rate=self._rate,
         )
         self._step_count = self._step_count + 1
-        out = self._observe(dict(zip(REWARD_TERMS, terms, strict=True)), obs)
+        out = self._observe(dict(zip(self.reward_term_names, terms, strict=True)), obs)
         if self.shared_reward:
             reward = reward.mean(-1, keepdim=True).expand_as(reward)
         out.set(("agents", "reward"), reward.unsqueeze(-1).contiguous())

@@ -11,6 +11,7 @@ import torch
 
 from uav_marl.envs.dynamics import integrate, observation
 from uav_marl.envs.graph import nearest_distance
+from uav_marl.envs.links import LinkModel
 from uav_marl.envs.rewards import reward_term_tensors
 
 
@@ -27,10 +28,11 @@ def transition(
     velocity_decay: float,
     dt: float,
     visit_radius: float,
-    l_wave: float,
+    link: LinkModel,
     bs_radius: float,
-    weights: tuple[float, float, float, float],
+    weights: tuple[float, ...],
     obs_scale: tuple[float, float] | None = None,
+    capacity_rate: float | None = None,
 ):
     """Apply one step of actions and score the new state.
 
@@ -40,13 +42,15 @@ def transition(
         others, agent_ids: as :func:`~uav_marl.envs.dynamics.observation` takes them.
         accel, velocity_decay, dt: kinematics (:func:`~uav_marl.envs.dynamics.integrate`).
         visit_radius: a landmark within this distance of a UAV becomes visited.
-        l_wave, bs_radius: as :func:`~uav_marl.envs.rewards.reward_terms` takes them.
-        weights: ``(w_l, w_u, w_c, w_b)``, in ``REWARD_TERMS`` order.
+        link, bs_radius, capacity_rate: as :func:`~uav_marl.envs.rewards.reward_terms`
+            takes them (the link model, :mod:`uav_marl.envs.links`).
+        weights: ``(w_l, w_u, w_c, w_b)``, in ``REWARD_TERMS`` order (then ``w_capacity``
+            with ``capacity_rate``).
         obs_scale: the observation's ``scale`` (:func:`~uav_marl.envs.dynamics.observation`).
 
     Returns:
         ``(pos, vel, visited, terms, reward, obs)`` after the step: ``[B, n, 2]``,
-        ``[B, n, 2]``, ``[B, m]``, the four unweighted terms ``[B, n]`` each, the weighted
+        ``[B, n, 2]``, ``[B, m]``, the unweighted terms ``[B, n]`` each, the weighted
         reward ``[B, n]`` and the observation ``[B, n, obs_dim]``.
     """
     pos, vel = integrate(pos, vel, direction, accel=accel, velocity_decay=velocity_decay, dt=dt)
@@ -54,7 +58,13 @@ def transition(
     nearest = nearest_distance(landmarks, pos)  # [B, m]
     visited = visited | (nearest <= visit_radius)
     terms = reward_term_tensors(
-        pos, landmarks, visited, l_wave=l_wave, bs_radius=bs_radius, nearest=nearest
+        pos,
+        landmarks,
+        visited,
+        link=link,
+        bs_radius=bs_radius,
+        nearest=nearest,
+        capacity_rate=capacity_rate,
     )
     reward = sum(w * term for w, term in zip(weights, terms, strict=True))
     obs = observation(pos, vel, landmarks, visited, others, agent_ids, obs_scale)

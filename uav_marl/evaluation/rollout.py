@@ -37,7 +37,8 @@ def run_episodes(
         env order (the first k of them are what ``episodes=k`` with the same seed gives under
         greedy decoding: the landmarks are drawn row by row), and the trajectory of the first
         episode for the figures (``position [T+1, n, 2]``,
-        ``landmark_position``, ``landmark_visited [T+1, m]``, ``l_wave``, ``limit``).
+        ``landmark_position``, ``landmark_visited [T+1, m]``, ``l_wave``, ``limit``, ``link``:
+        the link model's :meth:`~uav_marl.envs.links.LinkModel.config`).
     """
     torch.manual_seed(seed)
     algo = cfg.algo if isinstance(cfg.algo, AlgorithmConfig) else None  # None: a scripted policy
@@ -48,7 +49,8 @@ def run_episodes(
     with set_exploration_type(mode):
         reset = env.reset()
         data = env.rollout(cfg.env.max_steps, policy, tensordict=reset, auto_reset=False)
-    metrics = episode_metrics(data)
+    swarm = env.base_env
+    metrics = episode_metrics(data, swarm.link)
     nxt = data["next"]  # [episodes, max_steps]: one episode per env, ending at the last step
     metrics["per_episode/team_return"] = nxt["agents", "reward"].sum((1, 2, 3)).tolist()
     metrics["per_episode/coverage_final"] = nxt["coverage"][:, -1].tolist()
@@ -68,5 +70,6 @@ def run_episodes(
         .numpy(),
         "l_wave": cfg.env.l_wave,
         "limit": cfg.env.limit,
+        "link": swarm.link.config(),
     }
     return metrics, episode

@@ -31,6 +31,7 @@ from uav_marl.analysis.time_to_score import OBJECTIVES as TIME_OBJECTIVES
 from uav_marl.analysis.time_to_score import censored, time_to_score
 from uav_marl.builders import make_env, make_loss, resolve_device
 from uav_marl.config import Config
+from uav_marl.envs.links import LinkModel
 from uav_marl.evaluation import teaching_record, write_evaluation
 from uav_marl.objectives import TeacherRegularisedLoss
 from uav_marl.training.checkpoint import CHECKPOINT_NAME, TrainingState
@@ -133,6 +134,7 @@ class Run:
     run_log: RunLog
     checkpoint_file: Path
     frames: int  # per iteration
+    link: LinkModel  # the env's, for the routing metrics (train/net/*)
 
     def record(self, data: TensorDictBase, update: dict, times: dict) -> None:
         """Count the iteration done and log it: its training time and frames (the warm start
@@ -146,7 +148,7 @@ class Run:
             "elapsed_s": state.elapsed_s,
             "total_frames": state.warm_start_frames + state.iteration * self.frames,
         }
-        metrics = iteration_metrics(data, update, self.frames, times)
+        metrics = iteration_metrics(data, update, self.frames, times, self.link)
         if self.learner.objective is not None:  # the teacher term's weight this iteration
             metrics["loss/teacher_coeff"] = self.learner.objective.coeff
         metrics.update(self.curriculum.step(metrics))
@@ -195,7 +197,7 @@ def build_run(cfg: Config, device, checkpoint: dict | None, run_dir: Path) -> Ru
     warn_if_compiled_on_cpu(cfg.compile, learner.gradient, device)
     run = Run(
         learner, collector, state, curriculum, RunLog(cfg, run_dir, state.iteration, device),
-        run_dir / "checkpoints" / CHECKPOINT_NAME, frames,
+        run_dir / "checkpoints" / CHECKPOINT_NAME, frames, env.base_env.link,
     )  # fmt: skip
     if taught is not None:  # saved at once: a kill from here on does not redo the warm start
         run.run_log.write(summary_scalars(taught), 0)

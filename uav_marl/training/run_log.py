@@ -21,6 +21,7 @@ from torchrl.record.loggers import TensorboardLogger, get_logger
 from tqdm.auto import tqdm
 
 from uav_marl.config import Config
+from uav_marl.envs.links import LinkModel
 from uav_marl.evaluation import normalised_score, reference_metrics, run_episodes
 from uav_marl.metrics import COLUMNS, episode_metrics
 from uav_marl.training.checkpoint import write_atomically
@@ -121,7 +122,8 @@ def reference_returns(cfg: Config, device) -> dict[str, float]:
 def periodic_evaluation(actor, cfg: Config, device, references: dict[str, float]) -> dict:
     """``eval/*`` of a greedy evaluation on the fixed evaluation seeds during training (the
     learning curves of ``uav-marl-report``): the score and the registry's columns
-    (:data:`~uav_marl.metrics.COLUMNS`: team return, coverage, connectivity, flying UAVs).
+    (:data:`~uav_marl.metrics.COLUMNS`: team return, coverage, connectivity, flying UAVs,
+    hops and the landmarks' rate to the BS).
     The training's random generators are left as they were."""
     with torch.random.fork_rng(devices=[]), warnings.catch_warnings():
         warnings.simplefilter("ignore")  # a NaN score is explained in the final evaluation
@@ -138,12 +140,15 @@ def periodic_evaluation(actor, cfg: Config, device, references: dict[str, float]
     return {"eval/score": score, **{f"eval/{m.name}": metrics[m.name] for m in COLUMNS}}
 
 
-def iteration_metrics(data, update: dict[str, float], frames: int, times: dict) -> dict:
-    """What one iteration logs: ``train/*`` of the rollout's episodes (and per UAV),
+def iteration_metrics(
+    data, update: dict[str, float], frames: int, times: dict, link: LinkModel | None = None
+) -> dict:
+    """What one iteration logs: ``train/*`` of the rollout's episodes (and per UAV; the
+    routing metrics ``train/net/*`` with the env's ``link`` model),
     ``loss/*`` of the update, ``time/*`` (``times``: ``collect_s``, ``update_s``,
     ``iteration``, and where given ``elapsed_s`` and ``total_frames``, the run's training
     seconds and env frames so far, its warm start included; and the resident memory)."""
-    rollout = episode_metrics(data)
+    rollout = episode_metrics(data, link)
     metrics = {f"train/{k}": v for k, v in rollout.items() if not isinstance(v, list)}
     per_uav = rollout.get("episode_reward_per_uav", [])
     metrics.update({f"train/uav_{i}/episode_reward": r for i, r in enumerate(per_uav)})

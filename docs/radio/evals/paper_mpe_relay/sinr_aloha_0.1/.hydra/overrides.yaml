@@ -1,0 +1,7 @@
+- policy=relay
+- env=mpe
+- env/link=sinr
+- env.link.activity=0.1
+- env.link.carrier_sense=0.0
+- episodes=64
+- gif=false

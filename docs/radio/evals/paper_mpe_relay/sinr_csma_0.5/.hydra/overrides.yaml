@@ -1,0 +1,6 @@
+- policy=relay
+- env=mpe
+- env/link=sinr
+- env.link.activity=0.5
+- episodes=64
+- gif=false

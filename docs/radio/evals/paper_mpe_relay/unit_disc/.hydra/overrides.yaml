@@ -1,0 +1,4 @@
+- policy=relay
+- env=mpe
+- episodes=64
+- gif=false

@@ -1,0 +1,4 @@
+- checkpoint=/work/qexp/runs/quick_unit_disc_s0
+- +overrides.link={name:sinr,activity:0.1,carrier_sense:0.0}
+- episodes=64
+- gif=false

@@ -1,0 +1,3 @@
+- checkpoint=/work/qexp/runs/quick_unit_disc_s0
+- episodes=64
+- gif=false

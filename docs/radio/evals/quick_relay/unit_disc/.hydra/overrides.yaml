@@ -1,0 +1,9 @@
+- policy=relay
+- env=mpe
+- env.n_uavs=3
+- env.n_landmarks=1
+- env.limit=6.0
+- env.visit_radius=1.0
+- env.shared_reward=true
+- episodes=64
+- gif=false
