@@ -25,8 +25,10 @@ def shipped(request):
 
 
 def test_it_is_the_paper_swarm_with_table_two_weights(shipped):
-    checkpoint, _, cfg, _, _ = shipped
+    checkpoint, _, cfg, _, folder = shipped
     assert checkpoint["format_version"] == FORMAT_VERSION
+    # Shipped in the safe format: plain PyTorch opens it with the restricted unpickler.
+    assert torch.load(folder / "checkpoint.pt", weights_only=True)["format_version"] == 4
     env = cfg.env
     assert (env.n_uavs, env.n_landmarks, env.l_wave, env.limit) == (6, 2, 5.0, 13.0)
     assert (env.accel, env.velocity_decay, env.dt, env.max_steps) == (5.0, 0.75, 0.1, 100)

@@ -149,7 +149,7 @@ def test_a_resume_drops_what_was_logged_after_the_checkpoint_in_csv_and_tensorbo
     common += ["experiment.figures=false", "experiment.progress=false"]
     run("uav_marl.cli.train", *common, "experiment.iterations=3", f"hydra.run.dir={run_dir}")
     path = run_dir / "checkpoints" / "checkpoint.pt"
-    wound_back = {**torch.load(path, weights_only=False), "iteration": 2}
+    wound_back = {**torch.load(path, weights_only=True), "iteration": 2}
     wound_back.pop("carried")  # the state after iteration 2 is not known any more
     save_checkpoint(path, wound_back)
     run(

@@ -84,12 +84,12 @@ def test_a_requeued_submitit_job_continues_its_run(tmp_path):
     run("uav_marl.cli.train", "-m", *args)
     (job,) = job_dirs(sweep)
     path = job / "checkpoints" / "checkpoint.pt"
-    checkpoint = torch.load(path, weights_only=False)
+    checkpoint = torch.load(path, weights_only=True)
     assert checkpoint["iteration"] == 3
     torch.save({**checkpoint, "iteration": 2}, path)
     run("uav_marl.cli.train", "-m", *args)
     assert job_dirs(sweep) == [job]
-    assert torch.load(path, weights_only=False)["iteration"] == 3
+    assert torch.load(path, weights_only=True)["iteration"] == 3
     log = (job / "train.log").read_text()
     assert "requeued job: continuing from" in log and "at iteration 2" in log
 

@@ -28,31 +28,52 @@ Format history:
   scripted teacher, None for a run without one), ``warm_start_frames`` and ``elapsed_s``
   (the training's seconds so far), ``stateful`` (the curriculum's stage); a file without
   them reads as an untaught run at 0 s.
+- **4**: holds only tensors and plain containers (``carried["next"]`` is the collector's
+  TensorDict as a nested ``dict`` of tensors), so :func:`load_checkpoint` reads it with
+  ``torch.load(..., weights_only=True)``: a checkpoint cannot run code when it is opened.
+
+Safe loading: every file is read with PyTorch's restricted unpickler (``weights_only=True``),
+which builds tensors and plain containers and nothing else; a file holding any other object
+(a crafted pickle, or a format-3 checkpoint written by training: its carried TensorDict) is
+refused with a message naming it. Formats 1 and 2 hold plain data and load as they are; a
+format-3 file is converted once, explicitly, with ``uav-marl-upgrade-checkpoint FILE``
+(:func:`upgrade_checkpoint_file`), which reads it with the restricted unpickler too, allowing
+only TensorDict's own reconstruction (:data:`FORMAT_3_GLOBALS`), never the unsafe one.
 """
 
 from __future__ import annotations
 
 import os
+import pickle
+import re
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, BinaryIO, Protocol, runtime_checkable
 
 import torch
+import torchrl
 from omegaconf import OmegaConf
+from tensordict import TensorDict, TensorDictBase
+from tensordict._reductions import _make_td
 from tensordict.nn import TensorDictModuleBase
 
 from uav_marl.builders import make_loss
 from uav_marl.config import Config, config_from_container, structured_config
 
 CHECKPOINT_NAME = "checkpoint.pt"
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 # Keys of each format; a file without them is not a uav-marl checkpoint.
 REQUIRED_KEYS = {
     1: ("iteration", "transformer", "value_norm", "optimizer", "rng", "config", "obs_dim"),
     2: ("iteration", "transformer", "value_norm", "optimizer", "rng", "config", "obs_dim"),
     3: ("iteration", "loss", "optimizer", "rng", "config", "obs_dim"),
+    4: ("iteration", "loss", "optimizer", "rng", "config", "obs_dim"),
 }
+# The only objects beyond tensors and plain containers that main ever wrote (format 3's
+# carried TensorDict): what uav-marl-upgrade-checkpoint lets the restricted unpickler build.
+# ``_make_td(cls, state)`` makes an instance of an allowed class and sets its state: data only.
+FORMAT_3_GLOBALS = (_make_td, TensorDict)
 
 
 @runtime_checkable
@@ -133,6 +154,10 @@ def upgrade_checkpoint(checkpoint: dict[str, Any], source: str = "checkpoint") -
     if version == 1:
         checkpoint.pop("run_dir", None)
         config["algo"].setdefault("value_norm_beta", 0.99999)
+    if version <= 3 and isinstance((checkpoint.get("carried") or {}).get("next"), TensorDictBase):
+        # Format 3's carried TensorDict (read by uav-marl-upgrade-checkpoint) as plain data.
+        carried = checkpoint["carried"]
+        checkpoint["carried"] = {**carried, "next": carried["next"].to_dict()}
     if version <= 2:  # MAT alone, its transformer and value normaliser saved apart
         config["algo"]["name"] = "mat"
         config["model"] = {**config.get("model", {}), "name": "mat"}
@@ -164,17 +189,67 @@ def load_loss_state(loss: torch.nn.Module, state: dict[str, torch.Tensor], sourc
         )
 
 
-def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") -> dict[str, Any]:
-    """Load a checkpoint written by :func:`save_checkpoint` (file or run directory), in the
-    current format whatever format wrote it (:func:`upgrade_checkpoint`)."""
-    file = resolve_checkpoint(path)
+def read_checkpoint_file(
+    file: str | Path,
+    map_location: str | torch.device = "cpu",
+    allowed: tuple = (),
+    mmap: bool = False,
+) -> Any:
+    """``torch.load`` with the restricted unpickler (``weights_only=True``): tensors and plain
+    containers, plus the ``allowed`` globals, and nothing else. A file holding anything else
+    is refused with a ``ValueError`` naming it (its objects are never built, so a crafted
+    pickle runs no code); one that cannot be read at all (truncated, not a torch file) too."""
+    file = Path(file)
     try:
-        checkpoint = torch.load(file, map_location=map_location, weights_only=False)
-    except Exception as err:  # truncated, not a torch file, unpicklable
+        with torch.serialization.safe_globals(list(allowed)):
+            return torch.load(file, map_location=map_location, weights_only=True, mmap=mmap)
+    except pickle.UnpicklingError as err:
+        found = re.search(r"GLOBAL ([\w.]+)", str(err))
+        reason = (
+            f"it asks for {found.group(1)}"
+            if found
+            else "an object the restricted unpickler refuses"
+        )
+        raise ValueError(
+            f"refusing to load checkpoint {str(file)!r}: it holds objects other than tensors and "
+            f"plain containers ({reason}), and unpickling those could run code. A checkpoint "
+            "that uav-marl's training wrote before format 4 (its collector state is a "
+            f"TensorDict) is converted once with `uav-marl-upgrade-checkpoint {file}`; do not "
+            "load a file from elsewhere unless you trust where it came from."
+        ) from None
+    except Exception as err:  # truncated, not a torch file
         raise ValueError(
             f"cannot read checkpoint {str(file)!r}: {type(err).__name__}: {err}"
         ) from err
+
+
+def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") -> dict[str, Any]:
+    """Load a checkpoint written by :func:`save_checkpoint` (file or run directory) safely
+    (:func:`read_checkpoint_file`), in the current format whatever format wrote it
+    (:func:`upgrade_checkpoint`; a format-3 file written by training must be converted first,
+    :func:`upgrade_checkpoint_file`)."""
+    file = resolve_checkpoint(path)
+    checkpoint = read_checkpoint_file(file, map_location)
     return upgrade_checkpoint(checkpoint, source=f"checkpoint {str(file)!r}")
+
+
+def upgrade_checkpoint_file(path: str | Path, out: str | Path | None = None) -> Path:
+    """Rewrite a checkpoint of any format main has written in the current, safe one
+    (``uav-marl-upgrade-checkpoint``). It is read with the restricted unpickler, allowing only
+    :data:`FORMAT_3_GLOBALS` (a crafted file is refused as by :func:`load_checkpoint`), and
+    written atomically to ``out`` (default: in place, the original kept as ``<file>.bak``).
+
+    Returns:
+        The file written.
+    """
+    file = resolve_checkpoint(path)
+    checkpoint = read_checkpoint_file(file, allowed=FORMAT_3_GLOBALS)
+    checkpoint = upgrade_checkpoint(checkpoint, source=f"checkpoint {str(file)!r}")
+    target = file if out is None else Path(out)
+    if out is None:
+        backup = file.with_name(file.name + ".bak")
+        backup.write_bytes(file.read_bytes())
+    return save_checkpoint(target, checkpoint)
 
 
 def load_policy(checkpoint: dict, device: torch.device) -> tuple[TensorDictModuleBase, Config]:
@@ -216,6 +291,30 @@ def check_resumable(cfg: Config, checkpoint: dict[str, Any], source: str = "chec
     ]
     if changed:
         raise ValueError(f"cannot resume {source} with a different network: " + "; ".join(changed))
+
+
+def collector_carrier(collector) -> TensorDictBase | None:
+    """The TensorDict a TorchRL ``Collector`` steps next (what exact resume saves), or None
+    without a collector or once it is shut down.
+
+    TorchRL 0.14.1 keeps it in the private ``Collector._carrier`` (made by ``_make_carrier``,
+    deleted by ``shutdown``), with no public accessor; this is the one place that reads it. A
+    TorchRL that renamed it fails here with a ``RuntimeError`` naming its version, not with a
+    resume that silently starts fresh episodes.
+    """
+    if collector is None:
+        return None
+    carrier = getattr(collector, "_carrier", None)
+    if carrier is not None:
+        return carrier
+    if not hasattr(type(collector), "_make_carrier"):
+        raise RuntimeError(
+            f"{type(collector).__name__} (torchrl {torchrl.__version__}) has no _carrier / "
+            "_make_carrier: uav-marl reads the TensorDict a collector steps next from there "
+            "(torchrl 0.14.1) to resume a run exactly; install torchrl 0.14.x, or tell us at "
+            "the issue tracker which attribute holds it now"
+        )
+    return None  # shut down: TorchRL deleted it
 
 
 def run_dir_of(checkpoint_file: Path) -> Path:
@@ -282,11 +381,10 @@ class TrainingState:
             "elapsed_s": self.elapsed_s,
             "stateful": {name: part.state_dict() for name, part in self.stateful.items()},
         }
-        # TorchRL's Collector keeps the TensorDict it steps next in _carrier (no public
-        # accessor in 0.14.1; gone once the collector is shut down).
-        carrier = getattr(self.collector, "_carrier", None)
-        if carrier is not None:
-            state["carried"] = {"env": self.env.base_env.carried_state(), "next": carrier.clone()}
+        carrier = collector_carrier(self.collector)
+        if carrier is not None:  # plain data: a nested dict of tensors (format 4)
+            carried = {"env": self.env.base_env.carried_state(), "next": carrier.to_dict()}
+            state["carried"] = carried
         return state
 
     def load_state_dict(self, state: dict[str, Any], source: str = "checkpoint") -> None:
@@ -302,9 +400,10 @@ class TrainingState:
         for group, own in zip(self.optimizer.param_groups, settings, strict=True):
             group.update(own)
         carried = state.get("carried")
-        if carried is not None and getattr(self.collector, "_carrier", None) is not None:
+        carrier = collector_carrier(self.collector)
+        if carried is not None and carrier is not None:
             self.env.base_env.load_carried_state(carried["env"])
-            self.collector._carrier.update(carried["next"])
+            carrier.update(carried["next"])
         rng = state["rng"]
         self.env.base_env.rng.set_state(rng["env"])
         for part in self._generators():

@@ -10,15 +10,16 @@ import os
 import shutil
 from pathlib import Path
 
-import torch
 import yaml
 from hydra.types import RunMode
 
 from uav_marl.config import Config
 from uav_marl.training.checkpoint import (
     CHECKPOINT_NAME,
+    FORMAT_3_GLOBALS,
     check_resumable,
     load_checkpoint,
+    read_checkpoint_file,
     resolve_checkpoint,
     run_dir_of,
 )
@@ -45,8 +46,10 @@ def resume_point(cfg: Config, run_dir: Path, device) -> tuple[dict | None, Path]
 
 def checkpoint_iteration(file: Path) -> int:
     """The iteration a checkpoint file holds, read without loading its tensors (they are
-    memory-mapped, not read: ``resume=auto`` looks at every run of a folder)."""
-    checkpoint = torch.load(file, map_location="cpu", weights_only=False, mmap=True)
+    memory-mapped, not read: ``resume=auto`` looks at every run of a folder), with the
+    restricted unpickler (a format-3 file's TensorDict allowed: it is found, and loading it
+    then asks for ``uav-marl-upgrade-checkpoint``)."""
+    checkpoint = read_checkpoint_file(file, allowed=FORMAT_3_GLOBALS, mmap=True)
     if not isinstance(checkpoint, dict) or not isinstance(checkpoint.get("iteration"), int):
         raise ValueError(f"{file} is not a uav-marl checkpoint")
     return checkpoint["iteration"]
