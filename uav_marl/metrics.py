@@ -162,7 +162,7 @@ METRICS: tuple[Metric, ...] = (
     ),
     Metric(
         "net/hops",
-        "hops from a connected UAV to the BS (shortest path)",
+        "hops to the BS (connected UAVs, shortest path)",
         _network("hops", reachable=True),
         network=True,
         summary=True,
@@ -172,14 +172,14 @@ METRICS: tuple[Metric, ...] = (
     ),
     Metric(
         "net/bottleneck_mbps",
-        "widest-path capacity from a UAV to the BS, Mbit/s (0: cut off)",
+        "widest path of a UAV to the BS, Mbit/s (0: cut off)",
         _network("bottleneck", MBIT),
         network=True,
         summary=True,
     ),
     Metric(
         "net/landmark_capacity_mbps",
-        "rate from each landmark to the BS, Mbit/s (its nearest UAV's route)",
+        "landmark rate to the BS, Mbit/s",
         _network("landmark_capacity", MBIT),
         network=True,
         summary=True,

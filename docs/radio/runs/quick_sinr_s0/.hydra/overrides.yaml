@@ -1,0 +1,4 @@
+- env/link=sinr
+- experiment.seed=0
+- experiment.torch_threads=1
+- experiment.gif=false

@@ -1,0 +1,4 @@
+- env/link=sinr
+- experiment.seed=1
+- experiment.torch_threads=1
+- experiment.gif=false

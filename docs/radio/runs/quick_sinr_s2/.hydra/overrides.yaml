@@ -1,0 +1,4 @@
+- env/link=sinr
+- experiment.seed=2
+- experiment.torch_threads=1
+- experiment.gif=false
