@@ -17,12 +17,11 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-import torch  # noqa: E402
 from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
 
 from uav_marl.envs import REWARD_TERMS  # noqa: E402
-from uav_marl.envs.graph import connected_to_bs, node_positions, pairwise_distance  # noqa: E402
 from uav_marl.envs.links import LinkModel, make_link  # noqa: E402
+from uav_marl.envs.render import CAPACITY_CMAP, capacity_scale, draw_state  # noqa: E402
 from uav_marl.metrics import METRICS  # noqa: E402
 
 SCALARS = Path("logs") / "scalars"
@@ -139,61 +138,22 @@ def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Pat
     return written
 
 
-CAPACITY_COLORS = plt.get_cmap("viridis")
-
-
 def episode_link(episode: dict) -> LinkModel:
     """The link model an episode was flown under (its ``link`` config; the unit disc for an
     episode recorded before link models)."""
     return make_link(float(episode["l_wave"]), episode.get("link"))
 
 
-def _capacity_scale(link: LinkModel) -> float:
-    """The colour scale's top, Mbit/s: a link at a tenth of the range without interference."""
-    return float(link.capacity_at(torch.tensor(0.1 * link.range))) / 1e6
-
-
 def _draw_state(ax, episode: dict, t: int) -> None:
-    pos, landmarks, visited = (
+    draw_state(
+        ax,
         episode["position"][t],
         episode["landmark_position"],
         episode["landmark_visited"][t],
+        episode_link(episode),
+        float(episode["limit"]),
+        title=f"step {t}",
     )
-    limit = float(episode["limit"])
-    link = episode_link(episode)
-    nodes_t = node_positions(torch.as_tensor(pos, dtype=torch.float32))
-    node_dist = pairwise_distance(nodes_t, nodes_t)
-    adj = link.adjacency(node_dist)
-    capacity = link.quality(node_dist, adj).capacity.numpy() / 1e6  # Mbit/s
-    connected = np.concatenate([[True], connected_to_bs(adj).numpy()])
-    nodes = np.concatenate([np.zeros((1, 2)), pos])
-    top = _capacity_scale(link)
-    for i, j in zip(*np.nonzero(np.triu(adj.numpy(), k=1)), strict=True):
-        color = CAPACITY_COLORS(min(capacity[i, j] / top, 1.0))
-        ax.plot(*nodes[[i, j]].T, color=color, lw=1.6, zorder=1)
-    reach = link.range
-    ax.add_patch(plt.Circle((0, 0), reach, color="k", fill=False, ls="--", lw=0.6, zorder=0))
-    for k, p in enumerate(pos):
-        color = f"C{k % 10}"
-        ax.add_patch(plt.Circle(p, reach, color=color, alpha=0.07, zorder=0))
-        ax.scatter(
-            *p,
-            s=40,
-            color=color,
-            edgecolors="k" if connected[k + 1] else "red",
-            linewidths=0.8 if connected[k + 1] else 2.0,
-            zorder=3,
-        )
-    ax.scatter(0, 0, marker="s", s=80, color="k", zorder=2.5, label="BS")
-    ax.scatter(
-        *landmarks[visited].T, marker="*", s=160, color="tab:green", zorder=2, label="visited"
-    )
-    ax.scatter(
-        *landmarks[~visited].T, marker="*", s=160, color="tab:red", zorder=2, label="not visited"
-    )
-    span = limit + 1.0
-    ax.set(xlim=(-span, span), ylim=(-span, span), aspect="equal", title=f"step {t}")
-    ax.grid(alpha=0.2)
 
 
 def snapshot_steps(max_steps: int, count: int = 4) -> list[int]:
@@ -216,7 +176,7 @@ def plot_snapshots(episode: dict, out: str | Path, steps: Sequence[int] | None =
     np.atleast_1d(axes)[0].legend(loc="lower left", fontsize="x-small")
     link = episode_link(episode)
     colors = plt.cm.ScalarMappable(
-        cmap=CAPACITY_COLORS, norm=plt.Normalize(0.0, _capacity_scale(link))
+        cmap=CAPACITY_CMAP, norm=plt.Normalize(0.0, capacity_scale(link))
     )
     fig.colorbar(colors, ax=list(np.atleast_1d(axes)), shrink=0.9, label="link capacity, Mbit/s")
     fig.suptitle(

@@ -13,6 +13,13 @@ without ``shared_reward``), ``terminated`` always false (the task has no termina
 (``landmark``, ``separation``, ``connectivity``, ``base``) and ``coverage``, ``connected``,
 ``n_flying``. ``reset(options={"landmark_position": [m, 2]})`` sets the landmarks by hand.
 
+``render_mode="rgb_array"`` (``gymnasium.make(ENV_ID, render_mode="rgb_array")``): ``render()``
+returns the current state as a Fig. 6-style ``uint8`` frame ``[400, 400, 3]`` (BS, landmarks,
+links coloured by capacity, cut-off UAVs in red), so ``gymnasium.wrappers.RecordVideo`` films
+episodes; ``"human"`` shows it in a matplotlib window at every reset and step.
+``flat_observation=True`` gives the observation as one vector ``Box(n * obs_dim)`` (the rows
+concatenated), the form stable-baselines3's policies and its ``check_env`` expect.
+
 :class:`UavSwarmVectorEnv` is one ``UavSwarmEnv`` with ``num_envs = N``: each ``step`` is one
 batched tensor call, no subprocesses or Python loop over envs. Its autoreset mode is
 gymnasium's ``NEXT_STEP`` (the default of ``SyncVectorEnv``): the step that ends an episode
@@ -32,15 +39,24 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from uav_marl.envs.dynamics import N_ACTIONS
-from uav_marl.envs.numpy_view import NumpySwarm, SwarmArrays, landmark_option
+from uav_marl.envs.numpy_view import (
+    RENDER_FPS,
+    RENDER_MODES,
+    NumpySwarm,
+    SwarmArrays,
+    check_render_mode,
+    landmark_option,
+)
 
 ENV_ID = "uav_marl/UavSwarm-v0"
 
 
-def joint_spaces(swarm: NumpySwarm) -> tuple[spaces.Box, spaces.MultiDiscrete]:
-    """``(observation_space, action_space)`` of one env of the joint view."""
+def joint_spaces(swarm: NumpySwarm, flat: bool = False) -> tuple[spaces.Box, spaces.MultiDiscrete]:
+    """``(observation_space, action_space)`` of one env of the joint view (``flat``: the
+    observation as one vector of ``n * obs_dim``)."""
     n, d = swarm.n_uavs, swarm.obs_dim
-    observation = spaces.Box(-np.inf, np.inf, shape=(n, d), dtype=np.float32)
+    shape = (n * d,) if flat else (n, d)
+    observation = spaces.Box(-np.inf, np.inf, shape=shape, dtype=np.float32)
     return observation, spaces.MultiDiscrete([N_ACTIONS] * n)
 
 
@@ -53,15 +69,22 @@ class UavSwarmGymEnv(gymnasium.Env):
     """The joint view of one swarm (``num_envs = 1``): see the module docstring.
 
     Args:
+        render_mode: ``"rgb_array"`` (``render()`` returns a frame) or None.
+        flat_observation: the observation as one vector ``[n * obs_dim]`` instead of
+            ``[n, obs_dim]``.
         env_kwargs: keyword arguments of :class:`~uav_marl.envs.UavSwarmEnv` (not
             ``num_envs`` or ``device``).
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": RENDER_FPS}
 
-    def __init__(self, **env_kwargs):
+    def __init__(
+        self, render_mode: str | None = None, flat_observation: bool = False, **env_kwargs
+    ):
+        self.render_mode = check_render_mode(render_mode)
+        self.flat_observation = bool(flat_observation)
         self._swarm = NumpySwarm(1, env_kwargs)
-        self.observation_space, self.action_space = joint_spaces(self._swarm)
+        self.observation_space, self.action_space = joint_spaces(self._swarm, self.flat_observation)
 
     @property
     def swarm(self):
@@ -71,12 +94,36 @@ class UavSwarmGymEnv(gymnasium.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         out = self._swarm.reset(seed=seed, landmark_position=landmark_option(options))
-        return out.observation[0], _first(out.team_info())
+        if self.render_mode == "human":
+            self._swarm.show()
+        return self._observation(out), _first(out.team_info())
+
+    def _observation(self, out: SwarmArrays) -> np.ndarray:
+        obs = out.observation[0]
+        return obs.reshape(-1) if self.flat_observation else obs
+
+    def render(self):
+        """``render_mode="rgb_array"``: the current state as a ``uint8`` frame
+        ``[400, 400, 3]``; ``"human"``: shown in a matplotlib window (every reset and step
+        draws it; returns None); no render mode: None, with gymnasium's warning."""
+        if self.render_mode is None:
+            gymnasium.logger.warn(
+                "render() without a render_mode: make the env with render_mode='rgb_array'"
+            )
+            return None
+        if self.render_mode == "human":
+            return self._swarm.show()
+        return self._swarm.render()
+
+    def close(self):
+        self._swarm.close()
 
     def step(self, action):
         out: SwarmArrays = self._swarm.step(np.asarray(action).reshape(1, -1))
+        if self.render_mode == "human":
+            self._swarm.show()
         return (
-            out.observation[0],
+            self._observation(out),
             float(out.reward[0].mean()),
             bool(out.terminated[0]),
             bool(out.truncated[0]),

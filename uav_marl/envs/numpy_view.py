@@ -65,6 +65,7 @@ class NumpySwarm:
             )
         self.env = UavSwarmEnv(num_envs=num_envs, device="cpu", **env_kwargs)
         self.num_envs, self.n_uavs, self.obs_dim = num_envs, self.env.n_uavs, self.env.obs_dim
+        self._window = self._image = None  # render_mode="human": show()'s matplotlib window
 
     def reset(
         self,
@@ -91,6 +92,47 @@ class NumpySwarm:
         else:
             td = self.env.reset()
         return self._arrays(td, reward=None)
+
+    def render(self, index: int = 0, size: int = 400) -> np.ndarray:
+        """Env ``index``'s current state as a Fig. 6-style frame, ``[size, size, 3]`` ``uint8``
+        (:func:`~uav_marl.envs.render.render_frame`: links coloured by capacity under the env's
+        link model, cut-off UAVs with a red edge)."""
+        from uav_marl.envs.render import render_frame
+
+        state = self.env.carried_state()
+        return render_frame(
+            state["pos"][index].numpy(),
+            state["landmarks"][index].numpy(),
+            state["visited"][index].numpy(),
+            self.env.link,
+            self.env.limit,
+            title=f"step {int(state['step_count'][index])}",
+            size=size,
+        )
+
+    def show(self, index: int = 0) -> None:
+        """``render_mode="human"``: :meth:`render`'s frame in a matplotlib window (one window,
+        redrawn at ``RENDER_FPS``); nothing is shown under a non-interactive backend."""
+        import matplotlib.pyplot as plt
+
+        frame = self.render(index)
+        if self._window is None or not plt.fignum_exists(self._window.number):
+            self._window = plt.figure("uav-marl", figsize=(5, 5))
+            ax = self._window.add_axes((0, 0, 1, 1))
+            ax.axis("off")
+            self._image = ax.imshow(frame)
+        else:
+            self._image.set_data(frame)
+        if plt.get_backend().lower() != "agg":
+            plt.pause(1 / RENDER_FPS)
+
+    def close(self) -> None:
+        """Close :meth:`show`'s window, if one is open."""
+        if self._window is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._window)
+            self._window = None
 
     def step(self, action) -> SwarmArrays:
         """One step of every env with ``action`` ``[B, n]`` integers in ``0..4``."""
@@ -127,6 +169,20 @@ class NumpySwarm:
             connected=td["connected"].numpy(),
             n_flying=td["n_flying"].numpy(),
         )
+
+
+RENDER_MODES = ("rgb_array", "human")
+RENDER_FPS = 10
+
+
+def check_render_mode(render_mode: str | None) -> str | None:
+    """``render_mode`` if the views draw it (None: no rendering), else a ``ValueError``
+    naming the modes there are."""
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise ValueError(
+            f"render_mode must be one of {list(RENDER_MODES)} or None, got {render_mode!r}"
+        )
+    return render_mode
 
 
 def landmark_option(options: dict | None):

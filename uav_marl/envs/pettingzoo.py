@@ -9,8 +9,10 @@ which ``agents`` is empty until the next ``reset``. ``infos[agent]`` holds that 
 unweighted reward terms (``landmark``, ``separation``, ``connectivity``, ``base``) and the
 swarm's ``coverage``, ``connected`` and ``n_flying``, as plain Python numbers.
 ``reset(seed=s)`` seeds the env's generator; ``reset(options={"landmark_position": [m, 2]})``
-sets the landmarks by hand. Every ``observation_space(agent)`` / ``action_space(agent)``
-call returns the same space object.
+sets the landmarks by hand. ``render_mode="rgb_array"``: ``render()`` returns the swarm's
+current state as a Fig. 6-style ``uint8`` frame ``[400, 400, 3]`` (``"human"``: a matplotlib
+window). Every
+``observation_space(agent)`` / ``action_space(agent)`` call returns the same space object.
 """
 
 from __future__ import annotations
@@ -20,7 +22,14 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from uav_marl.envs.dynamics import N_ACTIONS
-from uav_marl.envs.numpy_view import NumpySwarm, SwarmArrays, landmark_option
+from uav_marl.envs.numpy_view import (
+    RENDER_FPS,
+    RENDER_MODES,
+    NumpySwarm,
+    SwarmArrays,
+    check_render_mode,
+    landmark_option,
+)
 
 
 def parallel_env(**env_kwargs) -> UavSwarmParallelEnv:
@@ -32,9 +41,15 @@ def parallel_env(**env_kwargs) -> UavSwarmParallelEnv:
 class UavSwarmParallelEnv(ParallelEnv):
     """The PettingZoo parallel view of one swarm (see the module docstring)."""
 
-    metadata = {"name": "uav_swarm_v0", "render_modes": [], "is_parallelizable": True}
+    metadata = {
+        "name": "uav_swarm_v0",
+        "render_modes": list(RENDER_MODES),
+        "render_fps": RENDER_FPS,
+        "is_parallelizable": True,
+    }
 
-    def __init__(self, **env_kwargs):
+    def __init__(self, render_mode: str | None = None, **env_kwargs):
+        self.render_mode = check_render_mode(render_mode)
         self._swarm = NumpySwarm(1, env_kwargs)
         n, d = self._swarm.n_uavs, self._swarm.obs_dim
         self.possible_agents = [f"uav_{i}" for i in range(n)]
@@ -43,7 +58,6 @@ class UavSwarmParallelEnv(ParallelEnv):
         action = spaces.Discrete(N_ACTIONS)
         self.observation_spaces = dict.fromkeys(self.possible_agents, observation)
         self.action_spaces = dict.fromkeys(self.possible_agents, action)
-        self.render_mode = None
 
     @property
     def swarm(self):
@@ -98,5 +112,14 @@ class UavSwarmParallelEnv(ParallelEnv):
             for i, agent in enumerate(self.possible_agents)
         }
 
+    def render(self):
+        """``render_mode="rgb_array"``: the current state as a ``uint8`` frame; ``"human"``:
+        shown in a matplotlib window (returns None); no render mode: None."""
+        if self.render_mode is None:
+            return None
+        if self.render_mode == "human":
+            return self._swarm.show()
+        return self._swarm.render()
+
     def close(self) -> None:
-        pass
+        self._swarm.close()
