@@ -18,6 +18,7 @@ from pathlib import Path
 import torch
 from omegaconf import OmegaConf
 from torchrl.record.loggers import TensorboardLogger, get_logger
+from torchrl.record.loggers.wandb import WandbLogger
 from tqdm.auto import tqdm
 
 from uav_marl.config import Config
@@ -36,11 +37,14 @@ def make_loggers(cfg: Config, run_dir: Path, resumed_at: int | None = None) -> l
     ``resumed_at``: the checkpoint's iteration when the run resumes. Whatever a killed process
     logged after it is dropped, so every iteration appears once: CSV rows with a later step
     are deleted (:func:`drop_rows_after`), TensorBoard purges its later events
-    (``purge_step``), and W&B continues the same run (its id derives from the run directory).
+    (``purge_step``), and W&B continues the same run (its id derives from the run directory;
+    ``resume="allow"``), rewound to the checkpoint's step when the killed process had logged
+    past it (W&B's ``resume_from="<id>?_step=<k>"``: the later history is replaced).
     """
+    dropped = 0
     if resumed_at is not None:
         for csv_file in (run_dir / "logs").rglob("*.csv"):
-            drop_rows_after(csv_file, resumed_at)
+            dropped += drop_rows_after(csv_file, resumed_at)
     loggers = [get_logger("csv", logger_name=str(run_dir), experiment_name="logs")]
     backend = cfg.logger.backend
     if backend == "csv":
@@ -57,23 +61,34 @@ def make_loggers(cfg: Config, run_dir: Path, resumed_at: int | None = None) -> l
     run_id = "uav-marl-" + hashlib.sha1(str(run_dir.resolve()).encode()).hexdigest()[:16]
     offline = cfg.logger.wandb_mode != "online"
     kwargs = {"project": cfg.logger.project, "offline": offline, "id": run_id}
-    loggers.append(
-        get_logger(
-            "wandb", logger_name=str(run_dir / "logs"), experiment_name="wandb", wandb_kwargs=kwargs
-        )
-    )
+    if dropped:  # W&B holds iterations after the checkpoint: rewind the run to it
+        kwargs.update(resume=None, resume_from=f"{run_id}?_step={resumed_at}")
+    loggers.append(IterationWandbLogger("wandb", save_dir=str(run_dir / "logs"), **kwargs))
     return loggers
 
 
-def drop_rows_after(csv_file: Path, iteration: int) -> None:
+def drop_rows_after(csv_file: Path, iteration: int) -> int:
     """Keep the ``step,value`` rows of a TorchRL CSV log up to ``iteration`` (and no line cut
-    short by a kill), rewritten atomically."""
+    short by a kill), rewritten atomically; returns how many rows were dropped."""
+    lines = csv_file.read_text().splitlines()
     kept = []
-    for line in csv_file.read_text().splitlines():
+    for line in lines:
         step, _, value = line.partition(",")
         if step.isdigit() and value and int(step) <= iteration:
             kept.append(line + "\n")
     write_atomically(csv_file, lambda f: f.write("".join(kept).encode()))
+    return len(lines) - len(kept)
+
+
+class IterationWandbLogger(WandbLogger):
+    """TorchRL's ``WandbLogger`` whose W&B step axis (``_step``) is the training iteration:
+    every ``log_metrics`` call forwards its ``step`` as W&B's global step
+    (``override_global_step``), so a resumed run continues the axis where its checkpoint left
+    it and can be rewound to it (``resume_from``). (TorchRL imports wandb only when a logger
+    is made: the class costs nothing without the extra.)"""
+
+    def log_metrics(self, metrics, step=None, **options):
+        return super().log_metrics(metrics, step=step, override_global_step=True)
 
 
 class PurgingTensorboardLogger(TensorboardLogger):
