@@ -98,6 +98,9 @@ def test_a_format_3_checkpoint_is_upgraded_explicitly(file, tmp_path, capsys):
     out = tmp_path / "elsewhere.pt"  # --out: the input stays as it is
     upgrade_cli.main([str(file), "--out", str(out)])
     assert load_checkpoint(out)["iteration"] == raw["iteration"]
+    actor, cfg = load_policy(load_checkpoint(copy), torch.device("cpu"))  # and it acts
+    metrics, _ = run_episodes(actor, cfg, episodes=2, seed=3, device=torch.device("cpu"))
+    assert metrics["episode_reward_mean"] < 0 and 0 <= metrics["coverage_final"] <= 1
 
 
 @pytest.mark.parametrize("file", PLAIN, ids=lambda f: f.stem)

@@ -3,6 +3,7 @@
 its greedy evaluation reproduces the figures shipped beside it; the taught one says so."""
 
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -69,3 +70,30 @@ def test_the_taught_policy_says_it_was_taught_and_the_pure_rl_one_does_not(shipp
     assert cfg.warm_start.teacher == "relay" and metrics["teacher_coeff"] > 0
     summary = json.loads((folder / "warm_start.json").read_text())
     assert metrics["warm_start"]["frames"] == summary["frames"] == checkpoint["warm_start_frames"]
+
+
+RESUME = {
+    "paper_mpe": ["experiment=paper_mpe"],
+    "paper_mpe_taught": ["experiment=paper_mpe_taught", "algo=mappo", "model.num_cells=128"],
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(RESUME))
+def test_a_shipped_checkpoint_resumes_through_the_safe_path(name, tmp_path):
+    """The README's "continue it": the shipped file (format 4) resumes one more iteration and
+    writes a checkpoint that plain ``torch.load(..., weights_only=True)`` opens."""
+    from tests.helpers import run
+
+    run_dir = tmp_path / name
+    (run_dir / "checkpoints").mkdir(parents=True)
+    shutil.copy(ROOT / name / "checkpoint.pt", run_dir / "checkpoints" / "checkpoint.pt")
+    start = load_checkpoint(run_dir)["iteration"]
+    run(
+        "uav_marl.cli.train", *RESUME[name], f"resume={run_dir}",
+        f"experiment.iterations={start + 1}", "experiment.eval_episodes=0",
+        "experiment.eval_every=0", "experiment.figures=false", "experiment.progress=false",
+        f"hydra.run.dir={run_dir}",
+    )  # fmt: skip
+    written = torch.load(run_dir / "checkpoints" / "checkpoint.pt", weights_only=True)
+    assert written["iteration"] == start + 1 and written["format_version"] == FORMAT_VERSION
