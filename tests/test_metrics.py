@@ -50,8 +50,13 @@ def test_every_metric_is_what_it_says():
     assert metrics["reward_per_step"] == pytest.approx(-1.0)
     for i, k in enumerate(REWARD_TERMS):
         assert metrics[f"term_per_step/{k}"] == pytest.approx(float(i))
-    # The routing metrics need the link model: without one they are left out.
-    assert set(metrics) == {m.name for m in METRICS if not m.network} | {"episodes"}
+    # The routing metrics need the link model, the capacity term w_capacity: left out here.
+    assert set(metrics) == {m.name for m in METRICS if not m.network and not m.requires} | {
+        "episodes"
+    }
+    data = rollout()
+    data["next"]["agents", "reward_terms", "capacity"] = torch.full((2, 3, 2, 1), -0.25)
+    assert episode_metrics(data)["term_per_step/capacity"] == pytest.approx(-0.25)
 
 
 def test_routing_metrics_follow_the_link_model():
@@ -71,7 +76,10 @@ def test_routing_metrics_follow_the_link_model():
     mbps = (cap(3.0) + cap(4.0) + cap(3.0) + 0.0) / 4 / 1e6
     assert metrics["net/bottleneck_mbps"] == pytest.approx(mbps, rel=1e-5)
     assert metrics["net/landmark_capacity_mbps"] == pytest.approx(cap(4.0) / 2 / 1e6, rel=1e-5)
-    assert set(metrics) == {m.name for m in METRICS} | {"episodes"}
+    # The route alone (no access link): env 1's landmark is served by the first UAV.
+    route = (cap(4.0) + cap(3.0)) / 2 / 1e6
+    assert metrics["net/landmark_route_mbps"] == pytest.approx(route, rel=1e-5)
+    assert set(metrics) == {m.name for m in METRICS if not m.requires} | {"episodes"}
     # Interference only removes links: under sinr no landmark gets more.
     loud = episode_metrics(data, Sinr(5.0, activity=1.0, carrier_sense=0.0))
     assert loud["net/landmark_capacity_mbps"] <= metrics["net/landmark_capacity_mbps"]
@@ -81,7 +89,8 @@ def test_metrics_over_episodes_wait_for_an_episode_to_finish():
     metrics = episode_metrics(rollout(done_at_end=False))
     over_episodes = {m.name for m in METRICS if m.over == "episodes"}
     assert over_episodes and not over_episodes & set(metrics) and "episodes" not in metrics
-    assert {m.name for m in METRICS if m.over == "steps" and not m.network} <= set(metrics)
+    steps = {m.name for m in METRICS if m.over == "steps" and not (m.network or m.requires)}
+    assert steps <= set(metrics)
 
 
 def test_a_bad_entry_is_refused():

@@ -27,6 +27,7 @@ from tensordict import TensorDictBase
 from uav_marl.envs import REWARD_TERMS
 from uav_marl.envs.links import LinkModel
 from uav_marl.envs.network import network_state
+from uav_marl.envs.rewards import CAPACITY_TERM
 
 EPISODE_REWARD_KEY = ("agents", "episode_reward")  # written by the env's RewardSum transform
 
@@ -55,6 +56,8 @@ class Metric:
         panel: a panel of the training-metrics figure (the ``train/*`` curve).
         network: computed from the routing metrics (``("network", key)`` of ``next``), so
             only where the link model is known (:func:`episode_metrics`'s ``link``).
+        requires: a key of ``next`` without which the metric is left out (e.g. the
+            ``capacity`` reward term, there when ``w_capacity`` is on); None: always there.
     """
 
     name: str
@@ -67,6 +70,7 @@ class Metric:
     short: str | None = None
     panel: bool = False
     network: bool = False
+    requires: tuple[str, ...] | None = None
 
     def __post_init__(self):
         if self.over not in ("episodes", "steps"):
@@ -138,6 +142,12 @@ METRICS: tuple[Metric, ...] = (
         for term in REWARD_TERMS
     ),
     Metric(
+        f"term_per_step/{CAPACITY_TERM}",
+        f"{CAPACITY_TERM} term (unweighted, per UAV and step; with w_capacity)",
+        _term(CAPACITY_TERM),
+        requires=("agents", "reward_terms", CAPACITY_TERM),
+    ),
+    Metric(
         "reward_per_step",
         "reward per UAV and step",
         lambda nxt, done: nxt.get(("agents", "reward")),
@@ -188,6 +198,12 @@ METRICS: tuple[Metric, ...] = (
         panel=True,
     ),
     Metric(
+        "net/landmark_route_mbps",
+        "route of each landmark's nearest UAV to the BS, Mbit/s",
+        _network("landmark_route", MBIT),
+        network=True,
+    ),
+    Metric(
         "team_return_mean",
         "team return",
         lambda nxt, done: _episode_rewards(nxt, done).sum((-2, -1)),
@@ -229,6 +245,8 @@ def episode_metrics(
     metrics: dict[str, float | list[float]] = {}
     for metric in METRICS:
         if (metric.over == "episodes" and not finished) or (metric.network and link is None):
+            continue
+        if metric.requires is not None and metric.requires not in nxt.keys(True):
             continue
         metrics[metric.name] = metric.aggregate(nxt, done)
     if finished:

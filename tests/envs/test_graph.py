@@ -121,5 +121,6 @@ def test_network_state_of_a_chain_and_its_blocks():
     # Landmark 0: access 1 unit to UAV 2, then its route (4 units at the narrowest);
     # landmark 1: next to the cut-off UAV 3: nothing reaches the BS.
     assert net["landmark_capacity"][0].tolist() == pytest.approx([cap(4.0), 0.0])
+    assert net["landmark_route"][0].tolist() == pytest.approx([cap(4.0), 0.0])
     small = network_state(uav, landmark, link, block=64)  # one row per block
     assert all(torch.equal(small[k], net[k]) for k in net)

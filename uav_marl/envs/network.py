@@ -10,7 +10,9 @@ For positions ``[*B, n, 2]`` and a link model (:mod:`uav_marl.envs.links`), per 
   to it, can send to the BS: the smaller of the access link (landmark to that UAV, the radio
   budget without interference, 0 at or beyond the link range) and that UAV's bottleneck.
   Counting the access link keeps a UAV parked at the BS from "serving" a landmark 13 units
-  away at full rate.
+  away at full rate;
+- ``landmark_route [*B, m]``: that nearest UAV's bottleneck alone (the route without the
+  access link).
 
 Pure tensor code (repeated squaring, :mod:`uav_marl.envs.graph`), no Python loop over
 environments or nodes; large batches are cut into blocks of at most ``block`` elements of
@@ -24,7 +26,7 @@ import torch
 from uav_marl.envs.graph import hop_counts, node_positions, pairwise_distance, widest_path
 from uav_marl.envs.links import LinkModel
 
-NETWORK_KEYS = ("hops", "bottleneck", "landmark_capacity")
+NETWORK_KEYS = ("hops", "bottleneck", "landmark_capacity", "landmark_route")
 
 
 def routes(
@@ -41,17 +43,18 @@ def routes(
         link: the env's link model; adj: its adjacency of ``node_dist``, if computed already.
 
     Returns:
-        ``{"hops": [*B, n] long, "bottleneck": [*B, n], "landmark_capacity": [*B, m]}``.
+        ``{"hops": [*B, n] long, "bottleneck": [*B, n], "landmark_capacity": [*B, m],
+        "landmark_route": [*B, m]}``.
     """
     adj = link.adjacency(node_dist) if adj is None else adj
     bottleneck = widest_path(link.quality(node_dist, adj).capacity)[..., 1:]
     access, nearest = landmark_uav_dist.min(dim=-1)  # [*B, m]: the serving UAV
+    route = bottleneck.gather(-1, nearest)
     return {
         "hops": hop_counts(adj)[..., 1:],
         "bottleneck": bottleneck,
-        "landmark_capacity": torch.minimum(
-            link.capacity_at(access), bottleneck.gather(-1, nearest)
-        ),
+        "landmark_capacity": torch.minimum(link.capacity_at(access), route),
+        "landmark_route": route,
     }
 
 
@@ -77,7 +80,8 @@ def network_state(
             batch are processed in blocks of that size).
 
     Returns:
-        ``{"hops": [*B, n] long, "bottleneck": [*B, n], "landmark_capacity": [*B, m]}``.
+        ``{"hops": [*B, n] long, "bottleneck": [*B, n], "landmark_capacity": [*B, m],
+        "landmark_route": [*B, m]}``.
     """
     batch, (n, m) = uav_pos.shape[:-2], (uav_pos.shape[-2], landmark_pos.shape[-2])
     flat_uav, flat_lm = uav_pos.reshape(-1, n, 2), landmark_pos.reshape(-1, m, 2)
