@@ -1,0 +1,11 @@
+- experiment=paper_mpe_taught
+- algo=mappo
+- model.num_cells=128
+- warm_start.steps=600
+- experiment.iterations=3000
+- experiment.torch_threads=1
+- experiment.seed=0
+- experiment.progress=false
+- experiment.gif=false
+- algo.teacher_decay=1.0
+- experiment.name=paper_mpe_taught_constant
