@@ -309,27 +309,34 @@ class Sinr(LinkModel):
         # sum_k interferer[i, k] P(k -> j), less k = j (P(j -> j) = 0 on snr's diagonal).
         return self.activity * (interferer.to(snr.dtype) @ snr)
 
-    def _sinr(self, node_dist: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def _snr_and_interference(
+        self, node_dist: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """:meth:`received_snr` and :meth:`interference` (None with ``activity = 0``)."""
         snr = self.received_snr(node_dist)
-        if self.activity == 0:
-            return snr, torch.zeros_like(snr)
-        interference = self.interference(node_dist, snr)
-        return snr / (1.0 + interference), interference
+        return snr, None if self.activity == 0 else self.interference(node_dist, snr)
 
-    def adjacency(self, node_dist: torch.Tensor) -> torch.Tensor:
+    def _adjacency_from(
+        self, node_dist: torch.Tensor, interference: torch.Tensor | None
+    ) -> torch.Tensor:
         eye = torch.eye(node_dist.shape[-1], dtype=torch.bool, device=node_dist.device)
-        if self.activity == 0:
+        if interference is None:
             reach = self._range
         else:
-            snr = self.received_snr(node_dist)
-            interference = self.interference(node_dist, snr)
             worse = torch.maximum(interference, interference.transpose(-1, -2))
             reach = self._range * (1.0 + worse).pow(-1.0 / self.path_loss_exponent)
         return (node_dist.clamp(min=self._d0) < reach) | eye
 
+    def adjacency(self, node_dist: torch.Tensor) -> torch.Tensor:
+        if self.activity == 0:  # no interference: the SNRs are not needed
+            return self._adjacency_from(node_dist, None)
+        return self._adjacency_from(node_dist, self._snr_and_interference(node_dist)[1])
+
     def quality(self, node_dist: torch.Tensor, adj: torch.Tensor | None = None) -> LinkQuality:
-        adj = self.adjacency(node_dist) if adj is None else adj
-        return self._quality(self._sinr(node_dist)[0], adj)
+        snr, interference = self._snr_and_interference(node_dist)  # once, for both
+        adj = self._adjacency_from(node_dist, interference) if adj is None else adj
+        sinr = snr if interference is None else snr / (1.0 + interference)
+        return self._quality(sinr, adj)
 
     def config(self) -> dict:
         extra = {
