@@ -209,3 +209,24 @@ def test_the_collectors_carried_state_has_one_accessor():
 
     with pytest.raises(RuntimeError, match=rf"torchrl {torchrl.__version__}.*_carrier"):
         collector_carrier(Renamed())
+
+
+SHIPPED = sorted(
+    p
+    for folder in ("pretrained", "docs")
+    for p in (Path(__file__).resolve().parents[2] / folder).rglob("checkpoint.pt")
+)
+
+
+@pytest.mark.parametrize(
+    "file",
+    SHIPPED,
+    ids=lambda f: f.parents[1].name if f.parent.name == "checkpoints" else f.parent.name,
+)
+def test_every_checkpoint_shipped_beside_the_docs_loads_safely_and_acts(file):
+    """``pretrained/`` and the results' run folders under ``docs/`` hold only the safe
+    format: plain ``weights_only=True`` opens each, and its policy acts."""
+    assert torch.load(file, weights_only=True)["format_version"] == FORMAT_VERSION
+    actor, cfg = load_policy(load_checkpoint(file), torch.device("cpu"))
+    metrics, _ = run_episodes(actor, cfg, episodes=2, seed=3, device=torch.device("cpu"))
+    assert 0 <= metrics["coverage_final"] <= 1 and metrics["episodes"] == 2
