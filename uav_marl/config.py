@@ -169,14 +169,23 @@ class CurriculumConfig:
     (``uav_marl.training.curriculum``; ``curriculum=linear``); the observation scale stays
     ``env.limit`` throughout. ``name: null`` (``curriculum=none``, the default): none."""
 
-    name: Optional[str] = None  # linear | coverage
+    name: Optional[str] = None  # linear | coverage | greedy
     start: float = 0.3  # the landmark range at the start, a fraction of env.limit
     # linear: the range reaches env.limit after this many iterations
     iterations: int = 500
     # coverage: the range grows by `step` (a fraction of env.limit) after every iteration
-    # whose training episodes reach this mean coverage
+    # whose training episodes reach this mean coverage; greedy: after every greedy
+    # evaluation at the current range whose `metric` reaches it
     threshold: float = 0.8
     step: float = 0.1
+    # greedy: a greedy evaluation of `episodes` episodes at the current range every `every`
+    # iterations, on its own seed (never experiment.eval_seed: the held-out seeds stay held
+    # out), judged by `metric`: score (0 hovering, 1 the relay, both at that range) or a
+    # report column (coverage_final, connected_rate, ...). Its seconds count as training.
+    every: int = 10
+    episodes: int = 32
+    seed: int = 777
+    metric: str = "coverage_final"
 
 
 @dataclass

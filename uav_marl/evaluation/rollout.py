@@ -21,6 +21,7 @@ def run_episodes(
     seed: int,
     device: torch.device,
     greedy: bool = True,
+    landmark_range: float | None = None,
 ) -> tuple[dict[str, float | list[float]], dict]:
     """Run ``episodes`` episodes in one batched env seeded with ``seed`` (so every policy
     evaluated with the same seed meets the same landmarks).
@@ -30,6 +31,9 @@ def run_episodes(
             from the env (a scripted policy class such as ``RelayPolicy``).
         greedy: argmax decoding (TorchRL's ``DETERMINISTIC`` exploration) or, if False,
             actions sampled from the policy (seeded by ``seed`` too).
+        landmark_range: draw the landmarks within this half-width (the env's
+            ``landmark_range``, in ``(0, limit]``: a curriculum's stage) instead of ``limit``;
+            observations keep their scale.
 
     Returns:
         ``(metrics, episode)``: :func:`~uav_marl.metrics.episode_metrics` over the episodes plus
@@ -43,6 +47,8 @@ def run_episodes(
     torch.manual_seed(seed)
     algo = cfg.algo if isinstance(cfg.algo, AlgorithmConfig) else None  # None: a scripted policy
     env = make_env(cfg.env, algo, cfg.model, num_envs=episodes, device=device, seed=seed)
+    if landmark_range is not None:
+        env.base_env.landmark_range = landmark_range
     if not isinstance(policy, torch.nn.Module):
         policy = policy(env)
     mode = ExplorationType.DETERMINISTIC if greedy else ExplorationType.RANDOM

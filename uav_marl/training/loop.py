@@ -35,7 +35,7 @@ from uav_marl.envs.links import LinkModel
 from uav_marl.evaluation import teaching_record, write_evaluation
 from uav_marl.objectives import TeacherRegularisedLoss
 from uav_marl.training.checkpoint import CHECKPOINT_NAME, TrainingState
-from uav_marl.training.curriculum import Curriculum
+from uav_marl.training.curriculum import Curriculum, stage_evaluation
 from uav_marl.training.resume import resume_point
 from uav_marl.training.run_log import RunLog, iteration_metrics
 from uav_marl.training.signals import StopAtIterationEnd
@@ -152,6 +152,9 @@ class Run:
         if self.learner.objective is not None:  # the teacher term's weight this iteration
             metrics["loss/teacher_coeff"] = self.learner.objective.coeff
         metrics.update(self.curriculum.step(metrics))
+        if "time/curriculum_eval_s" in metrics:  # a greedy stage evaluation is training time
+            state.elapsed_s += metrics["time/curriculum_eval_s"]
+            metrics["time/elapsed_s"] = state.elapsed_s
         self.run_log.iteration(metrics, state.iteration, self.learner.loss.actor_network)
 
     def close(self) -> None:
@@ -180,7 +183,9 @@ def build_run(cfg: Config, device, checkpoint: dict | None, run_dir: Path) -> Ru
     if cfg.algo.teacher_coeff > 0:  # the teacher's cross-entropy on every PPO batch
         teacher = TeacherLabels(cfg.warm_start.teacher, env, **cfg.warm_start.teacher_kwargs)
     learner = Learner.build(loss, cfg.algo, device, frames, teacher)
-    curriculum = Curriculum(cfg.curriculum, env.base_env)  # before the collector's first reset
+    curriculum = Curriculum(  # before the collector's first reset
+        cfg.curriculum, env.base_env, stage_evaluation(loss.actor_network, cfg, device)
+    )
     start = 0 if checkpoint is None else checkpoint["iteration"]
     collector = Collector(
         env, loss.actor_network, frames_per_batch=frames,

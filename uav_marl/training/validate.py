@@ -67,6 +67,11 @@ def validate(cfg: Config) -> None:
         )
     check_warm_start(cfg)
     Curriculum.check(cfg.curriculum)
+    if cfg.curriculum.name == "greedy" and cfg.curriculum.seed == cfg.experiment.eval_seed:
+        raise ValueError(
+            f"curriculum.seed ({cfg.curriculum.seed}) must differ from experiment.eval_seed: "
+            "the greedy stage evaluation steers training, the evaluation seeds stay held out"
+        )
     if cfg.logger.backend not in LOGGER_BACKENDS:
         raise ValueError(
             f"logger.backend must be one of {LOGGER_BACKENDS}, got {cfg.logger.backend!r}"
