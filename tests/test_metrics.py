@@ -6,11 +6,21 @@ import torch
 from tensordict import TensorDict
 
 from uav_marl.analysis import report, sweep_summary
-from uav_marl.config import Config
+from uav_marl.builders import make_env
+from uav_marl.config import Config, EnvConfig
 from uav_marl.envs import REWARD_TERMS, RelayPolicy
 from uav_marl.envs.links import Sinr, UnitDisc
 from uav_marl.evaluation import scored_metrics
-from uav_marl.metrics import BY_NAME, COLUMNS, METRICS, SUMMARY, Metric, episode_metrics
+from uav_marl.metrics import (
+    BY_NAME,
+    COLUMNS,
+    METRICS,
+    SUMMARY,
+    Metric,
+    _closest_approach,
+    _running_min_per_episode,
+    episode_metrics,
+)
 from uav_marl.training.run_log import periodic_evaluation
 
 
@@ -27,6 +37,21 @@ def rollout(done_at_end: bool = True) -> TensorDict:
             "coverage": torch.tensor([[0.0, 0.5, 0.5], [0.0, 0.0, 1.0]]),
             "connected": torch.tensor([[True, True, False], [True, True, True]]),
             "n_flying": torch.tensor([[0, 1, 2], [2, 2, 2]]),
+            # env 0: UAV 0 closes in on the landmark at (4, 0) (3, 2, 1 away); env 1: the
+            # nearest UAV is 4, 2, 3 away from the landmark at (0, 5).
+            ("agents", "position"): torch.tensor(
+                [
+                    [
+                        [[1.0, 0.0], [-1.0, 0.0]],
+                        [[2.0, 0.0], [-1.0, 0.0]],
+                        [[3.0, 0.0], [0.0, 0.0]],
+                    ],
+                    [[[0.0, 1], [9, 9]], [[0, 3], [9, 9]], [[0, 2], [9, 9]]],
+                ]
+            ),
+            "landmark_position": torch.tensor([[[4.0, 0.0]], [[0.0, 5.0]]])
+            .unsqueeze(1)
+            .expand(2, 3, 1, 2),
             **{
                 ("agents", "reward_terms", k): torch.full((2, 3, 2, 1), float(i))
                 for i, k in enumerate(REWARD_TERMS)
@@ -48,6 +73,7 @@ def test_every_metric_is_what_it_says():
     assert metrics["connected_rate"] == pytest.approx(5 / 6)
     assert metrics["n_flying_mean"] == pytest.approx(9 / 6)
     assert metrics["reward_per_step"] == pytest.approx(-1.0)
+    assert metrics["landmark_approach"] == pytest.approx((1.0 + 2.0) / 2)
     for i, k in enumerate(REWARD_TERMS):
         assert metrics[f"term_per_step/{k}"] == pytest.approx(float(i))
     # The routing metrics need the link model, the capacity term w_capacity: left out here.
@@ -83,6 +109,34 @@ def test_routing_metrics_follow_the_link_model():
     # Interference only removes links: under sinr no landmark gets more.
     loud = episode_metrics(data, Sinr(5.0, activity=1.0, carrier_sense=0.0))
     assert loud["net/landmark_capacity_mbps"] <= metrics["net/landmark_capacity_mbps"]
+
+
+def test_the_closest_approach_restarts_with_every_episode():
+    """The running minimum per episode, against a plain loop over rows and steps, on rollouts
+    with several episodes per row and episodes cut at the rollout's edges."""
+    torch.manual_seed(0)
+    values = torch.rand(5, 40, 3) * 20
+    done = torch.rand(5, 40) < 0.15
+    got = _running_min_per_episode(values, done)
+    for b in range(5):
+        low = torch.full((3,), float("inf"))
+        for t in range(40):
+            low = torch.minimum(low, values[b, t])
+            assert torch.equal(got[b, t], low)
+            if done[b, t]:
+                low = torch.full((3,), float("inf"))
+    # A relay rollout of the paper swarm: every visited landmark was approached within the
+    # visit radius, every other one not; hovering at the BS approaches by the landmarks'
+    # distance only.
+    env = make_env(EnvConfig(accel=5.0, link="unit_disc"), None, None, num_envs=32, device="cpu",
+                   seed=0)  # fmt: skip
+    data = env.rollout(100, RelayPolicy(env))
+    nxt = data["next"]
+    approach = _closest_approach(nxt, nxt["done"].squeeze(-1))  # [32, m]
+    visited = nxt["landmark_visited"][:, -1]
+    assert visited.any() and (~visited).any()
+    assert (approach[visited] <= env.base_env.visit_radius).all()
+    assert (approach[~visited] > env.base_env.visit_radius).all()
 
 
 def test_metrics_over_episodes_wait_for_an_episode_to_finish():

@@ -108,6 +108,28 @@ def _network(key: str, scale: float = 1.0, reachable: bool = False):
 MBIT = 1e-6  # bit/s -> Mbit/s
 
 
+def _running_min_per_episode(values: torch.Tensor, done: torch.Tensor) -> torch.Tensor:
+    """The running minimum along ``T`` of ``values`` ``[B, T, *F]``, restarted after every
+    step where ``done`` ``[B, T]`` is set (a new episode), in one ``cummin``: each episode's
+    values are shifted down by more than their whole range per episode before it, so the
+    earlier episodes never win."""
+    wide = values.to(torch.float64)
+    episode = (done.cumsum(1) - done.long()).to(torch.float64)  # [B, T]: index of the episode
+    episode = episode.view(*episode.shape, *([1] * (values.dim() - 2)))
+    span = float(wide.max() - wide.min()) + 1.0 if wide.numel() else 1.0
+    shifted = wide - span * episode
+    return (shifted.cummin(1).values + span * episode).to(values.dtype)
+
+
+def _closest_approach(nxt: TensorDictBase, done: torch.Tensor) -> torch.Tensor:
+    """``[episodes, m]``: per landmark, the smallest distance of any UAV to it after any step
+    of the episode (0.5 or less when it was visited under the default ``visit_radius``)."""
+    pos = nxt.get(("agents", "position"))  # [B, T, n, 2]
+    landmarks = nxt.get("landmark_position")  # [B, T, m, 2]
+    nearest = (pos.unsqueeze(-2) - landmarks.unsqueeze(-3)).norm(dim=-1).amin(-2)  # [B, T, m]
+    return _running_min_per_episode(nearest, done)[done]
+
+
 def _term(name: str) -> Callable[[TensorDictBase, torch.Tensor], torch.Tensor]:
     return lambda nxt, done: nxt.get(("agents", "reward_terms", name))
 
@@ -151,6 +173,15 @@ METRICS: tuple[Metric, ...] = (
         "reward_per_step",
         "reward per UAV and step",
         lambda nxt, done: nxt.get(("agents", "reward")),
+    ),
+    Metric(
+        "landmark_approach",
+        "closest approach of a UAV to a landmark in an episode (mean over landmarks)",
+        _closest_approach,
+        over="episodes",
+        summary=True,
+        column="approach",
+        short="closest approach",
     ),
     Metric(
         "connected_rate",
