@@ -133,6 +133,10 @@ class ExperimentConfig:
     # Every eval_every iterations a greedy evaluation on the eval seeds, logged under eval/
     # (the learning curves of uav-marl-report); 0: only the final one.
     eval_every: int = 0
+    # Stop the run once a greedy evaluation of eval_every reaches this score (then the final
+    # evaluation as usual): what a time-to-score search needs, no budget spent past the
+    # level it measures. null: run every iteration. Needs eval_every > 0.
+    stop_at_score: Optional[float] = None
     figures: bool = True
     gif: bool = True
     progress: bool = True

@@ -15,6 +15,7 @@ defaults:
 experiment:
   objective: seconds_to_score_1.0
   eval_every: 5
+  stop_at_score: 1.0  # a trial ends once it is there: nothing spent past the level it measures
   gif: false
 
 hydra:

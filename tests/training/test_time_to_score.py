@@ -7,7 +7,11 @@ import math
 import pytest
 
 from benchmarks.time_to_score import report
+from tests.helpers import compose_config, run
 from uav_marl.analysis.time_to_score import censored, plot_score_against_time, time_to_score
+from uav_marl.training.checkpoint import load_checkpoint
+from uav_marl.training.loop import reached_stop_score
+from uav_marl.training.validate import validate
 
 
 def write_log(run_dir, name, rows):
@@ -62,3 +66,41 @@ def test_a_warm_start_that_reaches_a_level_by_itself_counts_at_its_own_cost(tmp_
     assert (times["frames_to_score_1.0"], times["seconds_to_score_1.0"]) == (6000, 50.0)
     out = plot_score_against_time({"taught": tmp_path}, tmp_path / "score.png")
     assert out.is_file() and out.stat().st_size > 1000
+
+
+def test_a_run_stops_only_at_an_evaluation_that_reaches_the_stop_score():
+    assert reached_stop_score({"eval/score": 1.02}, 1.0, 7)
+    assert not reached_stop_score({"eval/score": 0.99}, 1.0, 7)
+    assert not reached_stop_score({"eval/score": float("nan")}, -5.0, 7)  # no scale: never
+    assert not reached_stop_score({}, 1.0, 7)  # no evaluation this iteration
+    assert not reached_stop_score({"eval/score": 5.0}, None, 7)  # off
+    for overrides, message in (
+        (["experiment.stop_at_score=1.0"], "needs experiment.eval_every >= 1"),
+        (["experiment.stop_at_score=inf", "experiment.eval_every=2"], "finite score or null"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            validate(compose_config(*overrides))
+    assert compose_config("search=time_to_score").experiment.stop_at_score == 1.0
+
+
+# A smoke-sized run of a task where the relay beats hovering (quick's swarm), so that its
+# greedy evaluations have a score.
+SCORED = ["experiment=smoke", "env=mpe", "env.n_uavs=3", "env.n_landmarks=1", "env.limit=6",
+          "env.visit_radius=1.0", "env.max_steps=100", "env.shared_reward=true",
+          "collector.steps_per_env=100", "experiment.eval_every=1", "experiment.figures=false",
+          "experiment.gif=false", "experiment.progress=false"]  # fmt: skip
+
+
+@pytest.mark.slow
+def test_a_run_with_a_stop_score_ends_at_the_first_evaluation_that_reaches_it(tmp_path):
+    # Any score passes -1000: the run ends after iteration 1, saved, then evaluated as usual.
+    run("uav_marl.cli.train", *SCORED, "experiment.iterations=4",
+        "experiment.stop_at_score=-1000", f"hydra.run.dir={tmp_path / 'stop'}")  # fmt: skip
+    assert load_checkpoint(tmp_path / "stop")["iteration"] == 1
+    metrics = json.loads((tmp_path / "stop" / "eval_metrics.json").read_text())
+    assert metrics["time_to_score"]["total_frames"] == 800  # 8 envs x 100 steps, once
+    assert "reached experiment.stop_at_score=-1000" in (tmp_path / "stop" / "train.log").read_text()
+    # None reaches 1000: every iteration runs.
+    run("uav_marl.cli.train", *SCORED, "experiment.iterations=2",
+        "experiment.stop_at_score=1000", f"hydra.run.dir={tmp_path / 'full'}")  # fmt: skip
+    assert load_checkpoint(tmp_path / "full")["iteration"] == 2

@@ -136,9 +136,10 @@ class Run:
     frames: int  # per iteration
     link: LinkModel  # the env's, for the routing metrics (train/net/*)
 
-    def record(self, data: TensorDictBase, update: dict, times: dict) -> None:
+    def record(self, data: TensorDictBase, update: dict, times: dict) -> dict:
         """Count the iteration done and log it: its training time and frames (the warm start
-        included), its metrics, the curriculum's next stage."""
+        included), its metrics, the curriculum's next stage; returns its greedy evaluation's
+        ``eval/*`` when one was due (``experiment.eval_every``), else an empty dict."""
         state = self.state
         state.iteration += 1
         state.elapsed_s += times["collect_s"] + times["update_s"]
@@ -155,7 +156,7 @@ class Run:
         if "time/curriculum_eval_s" in metrics:  # a greedy stage evaluation is training time
             state.elapsed_s += metrics["time/curriculum_eval_s"]
             metrics["time/elapsed_s"] = state.elapsed_s
-        self.run_log.iteration(metrics, state.iteration, self.learner.loss.actor_network)
+        return self.run_log.iteration(metrics, state.iteration, self.learner.loss.actor_network)
 
     def close(self) -> None:
         self.run_log.close()
@@ -228,10 +229,12 @@ def train(cfg: Config, run_dir: Path) -> dict:
     try:
         with StopAtIterationEnd() as stop:  # Ctrl-C / SIGTERM: finish the iteration, save, exit
             for data, update, times in iterations(run.collector, run.learner, state.iteration + 1):
-                run.record(data, update, times)
+                evaluation = run.record(data, update, times)
                 if state.iteration % cfg.experiment.checkpoint_every == 0 or stop.signal:
                     state.save(run.checkpoint_file)
                 stop.exit_if_requested(state.iteration, run_dir)
+                if reached_stop_score(evaluation, cfg.experiment.stop_at_score, state.iteration):
+                    break
             state.save(run.checkpoint_file)
     except (NonFiniteUpdate, RuntimeError, ValueError) as err:
         if not isinstance(err, NonFiniteUpdate) and not mentions_non_finite(err):
@@ -247,6 +250,19 @@ def train(cfg: Config, run_dir: Path) -> dict:
     log.info("done: %s", run_dir)
     print(f"done: {run_dir}")
     return results
+
+
+def reached_stop_score(evaluation: dict, stop_at_score: float | None, iteration: int) -> bool:
+    """Whether this iteration's greedy evaluation (``eval/score``; none: an empty dict)
+    reached ``experiment.stop_at_score`` (said in ``train.log``)."""
+    score = evaluation.get("eval/score", float("nan"))
+    if stop_at_score is None or not score >= stop_at_score:  # NaN never reaches it
+        return False
+    log.warning(
+        "iteration %d: greedy score %.3f reached experiment.stop_at_score=%s; stopping",
+        iteration, score, stop_at_score,
+    )  # fmt: skip
+    return True
 
 
 def non_finite_error(err: Exception, iteration: int, checkpoint_file: Path) -> NonFiniteUpdate:

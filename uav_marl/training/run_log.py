@@ -216,7 +216,9 @@ class RunLog:
         for logger in self.loggers:
             logger.log_metrics(metrics, step=iteration)
 
-    def iteration(self, metrics: dict, iteration: int, policy) -> None:
+    def iteration(self, metrics: dict, iteration: int, policy) -> dict:
+        """Log one iteration's ``metrics`` (and its greedy evaluation when one is due);
+        returns that evaluation's ``eval/*``, or an empty dict."""
         self.write(metrics, iteration)
         reward = metrics.get("train/episode_reward_mean", float("nan"))
         self.progress.set_postfix(fps=f"{metrics['time/fps']:.0f}", reward=f"{reward:.1f}")
@@ -231,9 +233,10 @@ class RunLog:
         )
         every = self.cfg.experiment.eval_every
         if every and iteration % every == 0:
-            self.write(
-                periodic_evaluation(policy, self.cfg, self.device, self.references), iteration
-            )
+            evaluation = periodic_evaluation(policy, self.cfg, self.device, self.references)
+            self.write(evaluation, iteration)
+            return evaluation
+        return {}
 
     def close(self) -> None:
         self.progress.close()

@@ -3,6 +3,8 @@ where they are used), and what ``uav-marl-train`` can return to a sweeper."""
 
 from __future__ import annotations
 
+import math
+
 from uav_marl.analysis.time_to_score import OBJECTIVES as TIME_OBJECTIVES
 from uav_marl.checks import check_range
 from uav_marl.config import Config
@@ -42,6 +44,14 @@ def validate(cfg: Config) -> None:
         ("algo.gradient_workers", cfg.algo.gradient_workers, 0),
     ):
         check_range(name, value, minimum, integer=True)
+    stop = cfg.experiment.stop_at_score
+    if stop is not None and not cfg.experiment.eval_every:
+        raise ValueError(
+            f"experiment.stop_at_score={stop} needs experiment.eval_every >= 1 (the greedy "
+            "evaluations that decide it), got eval_every=0"
+        )
+    if stop is not None and not math.isfinite(stop):
+        raise ValueError(f"experiment.stop_at_score must be a finite score or null, got {stop}")
     if cfg.experiment.eval_every and not cfg.experiment.eval_episodes:
         raise ValueError(
             "experiment.eval_every needs experiment.eval_episodes >= 1 (the episodes of each "
