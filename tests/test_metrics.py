@@ -17,8 +17,8 @@ from uav_marl.metrics import (
     METRICS,
     SUMMARY,
     Metric,
-    _closest_approach,
     _running_min_per_episode,
+    closest_approach,
     episode_metrics,
 )
 from uav_marl.training.run_log import periodic_evaluation
@@ -132,7 +132,7 @@ def test_the_closest_approach_restarts_with_every_episode():
                    seed=0)  # fmt: skip
     data = env.rollout(100, RelayPolicy(env))
     nxt = data["next"]
-    approach = _closest_approach(nxt, nxt["done"].squeeze(-1))  # [32, m]
+    approach = closest_approach(nxt, nxt["done"].squeeze(-1))  # [32, m]
     visited = nxt["landmark_visited"][:, -1]
     assert visited.any() and (~visited).any()
     assert (approach[visited] <= env.base_env.visit_radius).all()

@@ -121,7 +121,7 @@ def _running_min_per_episode(values: torch.Tensor, done: torch.Tensor) -> torch.
     return (shifted.cummin(1).values + span * episode).to(values.dtype)
 
 
-def _closest_approach(nxt: TensorDictBase, done: torch.Tensor) -> torch.Tensor:
+def closest_approach(nxt: TensorDictBase, done: torch.Tensor) -> torch.Tensor:
     """``[episodes, m]``: per landmark, the smallest distance of any UAV to it after any step
     of the episode (0.5 or less when it was visited under the default ``visit_radius``)."""
     pos = nxt.get(("agents", "position"))  # [B, T, n, 2]
@@ -177,7 +177,7 @@ METRICS: tuple[Metric, ...] = (
     Metric(
         "landmark_approach",
         "closest approach of a UAV to a landmark in an episode (mean over landmarks)",
-        _closest_approach,
+        closest_approach,
         over="episodes",
         summary=True,
         column="approach",

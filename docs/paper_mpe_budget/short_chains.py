@@ -28,6 +28,7 @@ from uav_marl.builders import make_env
 from uav_marl.config import CONF_DIR, Config, register_configs
 from uav_marl.envs import RelayPolicy
 from uav_marl.evaluation.score import scored_metrics
+from uav_marl.metrics import closest_approach
 from uav_marl.training.checkpoint import load_checkpoint, load_policy
 
 EPISODES, SEED = 256, 12345
@@ -78,7 +79,7 @@ def short_chain_rows(cfg: Config) -> list[str]:
 
 
 @torch.no_grad()
-def closest_approach(run_dir: str) -> str:
+def missed_landmarks(run_dir: str) -> str:
     """Greedy episodes of a checkpoint: the visited share, and for the landmarks never
     visited the quantiles of the nearest UAV's closest approach over the episode."""
     policy, cfg = load_policy(load_checkpoint(run_dir, map_location="cpu"), torch.device("cpu"))
@@ -87,11 +88,9 @@ def closest_approach(run_dir: str) -> str:
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         data = env.rollout(cfg.env.max_steps, policy, tensordict=env.reset(), auto_reset=False)
     nxt = data["next"]
-    pos, landmarks = nxt["agents", "position"], nxt["landmark_position"]  # [B, T, n|m, 2]
-    nearest = (pos.unsqueeze(-2) - landmarks.unsqueeze(-3)).norm(dim=-1).min(-2).values
-    closest = nearest.min(1).values  # [B, m]
+    closest = closest_approach(nxt, nxt["done"].squeeze(-1))  # [B, m]: one episode per env
     visited = nxt["landmark_visited"][:, -1]  # [B, m]
-    from_bs = landmarks[:, 0].norm(dim=-1)  # [B, m]
+    from_bs = nxt["landmark_position"][:, 0].norm(dim=-1)  # [B, m]
     missed = closest[~visited]
     q = [float(x) for x in missed.quantile(torch.tensor([0.1, 0.5, 0.9]))]
     return (
@@ -112,7 +111,7 @@ def main() -> None:
               "10/50/90% | median distance from the BS: visited | missed |")  # fmt: skip
         print("|---|---:|---:|---:|---:|")
         for run_dir in args.checkpoint:
-            print(closest_approach(run_dir))
+            print(missed_landmarks(run_dir))
 
 
 if __name__ == "__main__":

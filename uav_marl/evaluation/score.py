@@ -59,11 +59,17 @@ def table_two_metrics(
 
 
 def reference_metrics(
-    cfg: Config, *, episodes: int, seed: int, device: torch.device
+    cfg: Config,
+    *,
+    episodes: int,
+    seed: int,
+    device: torch.device,
+    landmark_range: float | None = None,
 ) -> dict[str, dict]:
     """:func:`episode_metrics` of the scripted references (``stay``: the score's 0, ``relay``:
-    its 1) on the episodes of ``seed``."""
-    kwargs = dict(episodes=episodes, seed=seed, device=device)
+    its 1) on the episodes of ``seed`` (landmarks within ``landmark_range``: as
+    :func:`~uav_marl.evaluation.rollout.run_episodes`)."""
+    kwargs = dict(episodes=episodes, seed=seed, device=device, landmark_range=landmark_range)
     return {name: run_episodes(SCRIPTED_POLICIES[name], cfg, **kwargs)[0] for name in REFERENCES}
 
 

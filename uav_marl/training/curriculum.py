@@ -22,6 +22,7 @@ continues it; ``curriculum/landmark_range`` logs the range each iteration's rese
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 import warnings
@@ -31,9 +32,8 @@ import torch
 
 from uav_marl.checks import check_range
 from uav_marl.config import Config, CurriculumConfig
-from uav_marl.envs import REFERENCES, SCRIPTED_POLICIES
 from uav_marl.evaluation.rollout import run_episodes
-from uav_marl.evaluation.score import normalised_score
+from uav_marl.evaluation.score import normalised_score, reference_metrics
 from uav_marl.metrics import COLUMNS
 
 MODES = ("linear", "coverage", "greedy")
@@ -47,27 +47,23 @@ def stage_evaluation(policy, cfg: Config, device) -> Callable[[float], dict[str,
     landmarks drawn within ``landmark_range`` (``cfg.curriculum.episodes`` of them, seeded by
     ``cfg.curriculum.seed``), their :func:`~uav_marl.metrics.episode_metrics` and ``score``
     (against the scripted references at the same range and seed, when
-    ``cfg.curriculum.metric`` asks for it). The training's random generators are left as
-    they were."""
+    ``cfg.curriculum.metric`` asks for it; computed once per range, they are fixed). The
+    training's random generators are left as they were."""
     c = cfg.curriculum
+    kwargs = dict(episodes=c.episodes, seed=c.seed, device=device)
+
+    @functools.cache
+    def references(landmark_range: float) -> tuple[float, float]:
+        refs = reference_metrics(cfg, **kwargs, landmark_range=landmark_range)
+        return refs["stay"]["team_return_mean"], refs["relay"]["team_return_mean"]
 
     def evaluate(landmark_range: float) -> dict[str, float]:
-        kwargs = dict(
-            episodes=c.episodes, seed=c.seed, device=device, landmark_range=landmark_range
-        )
         with torch.random.fork_rng(devices=[]), warnings.catch_warnings():
             warnings.simplefilter("ignore")  # a NaN score (logged) never passes the threshold
-            metrics, _ = run_episodes(policy, cfg, **kwargs)
+            metrics, _ = run_episodes(policy, cfg, **kwargs, landmark_range=landmark_range)
             if c.metric == "score":
-                refs = {
-                    name: run_episodes(SCRIPTED_POLICIES[name], cfg, **kwargs)[0]
-                    for name in REFERENCES
-                }
-                metrics["score"] = normalised_score(
-                    metrics["team_return_mean"],
-                    refs["stay"]["team_return_mean"],
-                    refs["relay"]["team_return_mean"],
-                )
+                stay, relay = references(landmark_range)
+                metrics["score"] = normalised_score(metrics["team_return_mean"], stay, relay)
         return metrics
 
     return evaluate
