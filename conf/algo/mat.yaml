@@ -16,3 +16,4 @@ lr: 7.0e-4
 critic_coeff: 1.0
 huber_delta: 10.0
 clip_value_loss: true
+value_clip_epsilon: null  # the value clip's own radius; null: clip_epsilon (the authors')

@@ -14,3 +14,11 @@ env:
 algo:
   epochs: 2
   minibatches: 2
+warm_start:  # scaled down with the rest: experiment=smoke warm_start=relay takes seconds too
+  teacher_frames: 1600
+  rounds: 2
+  round_frames: 160
+  critic_rounds: 1
+  steps: 10
+  minibatch: 160
+  eval_episodes: 2

@@ -160,6 +160,48 @@ def test_value_clipping_takes_the_pessimistic_term():
     assert torch.allclose(loss_value, torch.full_like(loss_value, 0.5 * 2.0**2), rtol=1e-4)
 
 
+def _critic_gradient(error, old_offset, **loss_kwargs):
+    """d(value loss)/d(prediction) per element, the prediction ``error`` below its target and
+    ``-old_offset`` above the prediction recorded at collection (no normaliser)."""
+    env, actor, critic, loss = setup(value_norm=False, huber_delta=10.0, **loss_kwargs)
+    data = collect(env, actor, steps=2).reshape(-1)
+    with torch.no_grad():
+        value = critic(data.clone())["agents", "state_value"]
+    prediction = value.clone().requires_grad_(True)
+    data["value_target"] = value + error
+    data["agents", "state_value_normalised"] = value + old_offset
+    data.set("_mat_encoder_value", prediction)  # what the actor's pass hands loss_critic
+    loss_value, clip_fraction, _ = loss.loss_critic(data)
+    loss_value.sum().backward()
+    return loss_value.detach(), clip_fraction, prediction.grad
+
+
+def test_value_clip_off_is_the_unclipped_loss():
+    # The prediction is 1 away from the recorded one: clipped at any radius below 1, and the
+    # clipped term (further from the target) would win. Off, the loss is the plain Huber.
+    loss_value, clip_fraction, grad = _critic_gradient(2.0, -1.0, clip_value_loss=False)
+    assert clip_fraction is None
+    assert torch.allclose(loss_value, torch.full_like(loss_value, 0.5 * 2.0**2))
+    assert torch.allclose(grad, torch.full_like(grad, -2.0))  # d/dv 0.5 (v - t)^2
+
+
+def test_value_clip_has_its_own_radius():
+    """value_clip_epsilon decouples the value clip from the ratio clip: a prediction 0.3
+    from the recorded one is inside a 0.5 radius (the plain Huber gradient) although outside
+    the ratio's 0.05; at 1.0 away, outside the radius, the gradient vanishes."""
+    inside = dict(clip_epsilon=0.05, value_clip_epsilon=0.5)
+    loss_value, clip_fraction, grad = _critic_gradient(2.0, -0.3, **inside)
+    assert clip_fraction.item() == 0
+    assert torch.allclose(grad, torch.full_like(grad, -2.0), atol=1e-6)
+    loss_value, clip_fraction, grad = _critic_gradient(2.0, -1.0, **inside)
+    assert clip_fraction.item() == 1.0
+    assert torch.allclose(loss_value, torch.full_like(loss_value, 0.5 * 2.5**2), rtol=1e-5)
+    assert torch.count_nonzero(grad) == 0
+    # Coupled (the authors' default): the same 0.3 is outside the ratio's radius, clipped.
+    _, clip_fraction, grad = _critic_gradient(2.0, -0.3, clip_epsilon=0.05)
+    assert clip_fraction.item() == 1.0 and torch.count_nonzero(grad) == 0
+
+
 def test_value_norm_space():
     env, actor, critic, loss = setup()
     data = collect(env, actor)
@@ -178,6 +220,7 @@ def test_value_norm_space():
         ({"lmbda": -0.1}, "lmbda"),
         ({"huber_delta": 0}, "huber_delta"),
         ({"entropy_coeff": -1}, "entropy_coeff"),
+        ({"value_clip_epsilon": 0.0}, "value_clip_epsilon"),
     ],
 )
 def test_bad_hyperparameters(kwargs, name):

@@ -265,3 +265,20 @@ def test_a_taught_run_says_so_in_its_checkpoint_evaluation_and_report(taught_ref
     rows = table_rows(find_runs([eval_run, untaught]), reps=100)
     teachers = {r["teacher"] for r in rows if r["runs"] != "-"}
     assert teachers == {"relay (taught)", "none (pure RL)"}
+
+
+def test_the_smoke_preset_scales_the_warm_start_down_and_no_other_preset_does():
+    """experiment=smoke warm_start=relay is a seconds-long smoke run: its warm start rolls out
+    a few smoke batches (8 envs x 20 steps), not the relay group's 10 rounds of 12,800
+    frames; every other preset keeps the group's values."""
+
+    def frames(ws):
+        return ws.teacher_frames + (ws.rounds + ws.critic_rounds) * ws.round_frames
+
+    smoke = compose_config("experiment=smoke", "warm_start=relay").warm_start
+    batch = 8 * 20
+    assert smoke.teacher == "relay" and frames(smoke) <= 20 * batch
+    assert smoke.steps * (smoke.rounds + smoke.critic_rounds + 1) <= 50
+    full = compose_config("experiment=quick", "warm_start=relay").warm_start
+    assert frames(full) == 102_400 + 10 * 12_800 and full.steps == 300
+    assert compose_config("experiment=paper_mpe_taught").warm_start.round_frames == 12_800

@@ -9,7 +9,7 @@ authors' MPE settings (``notes/mat-reference.md``; ``conf/algo/mat.yaml``).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, Optional
 
 from uav_marl.algorithms.agent_order import RandomAgentOrder
 from uav_marl.algorithms.base import AlgorithmConfig, make_value_norm
@@ -31,6 +31,9 @@ class MATConfig(AlgorithmConfig):
     critic_coeff: float = 1.0  # the authors' value_loss_coef
     huber_delta: float = 10.0
     clip_value_loss: bool = True
+    # The value clip's radius in normalised value space; None: clip_epsilon (the authors
+    # clip the value with the ratio's 0.05).
+    value_clip_epsilon: Optional[float] = None
 
     model_type: ClassVar[type] = MATModelConfig
     network_keys: ClassVar[tuple[str, ...]] = (
@@ -73,6 +76,7 @@ class MATConfig(AlgorithmConfig):
             critic_coeff=self.critic_coeff,
             huber_delta=self.huber_delta,
             clip_value_loss=self.clip_value_loss,
+            value_clip_epsilon=self.value_clip_epsilon,
             gamma=self.gamma,
             lmbda=self.lmbda,
         )

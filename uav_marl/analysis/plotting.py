@@ -94,12 +94,31 @@ def plot_individual_rewards(run_dir: str | Path, n_uavs: int, out: str | Path) -
     return save_figure(fig, out)
 
 
+# The PPO update's own diagnostics (loss/*), drawn in the training metrics and beside a
+# lever study's score curves: how far each update moves the policy (KL, clip fractions),
+# how random it still is (entropy), how well the critic predicts (explained variance).
+PPO_DIAGNOSTICS = {
+    "kl_approx": "approximate KL per update",
+    "clip_fraction": "ratio clip fraction",
+    "value_clip_fraction": "value clip fraction",
+    "entropy": "policy entropy (nats per UAV)",
+    "explained_variance": "critic explained variance",
+    "grad_norm": "gradient norm (before clipping)",
+}
+
+
+def _logged_diagnostics(run_dir: str | Path) -> list[str]:
+    return [d for d in PPO_DIAGNOSTICS if (Path(run_dir) / SCALARS / "loss" / f"{d}.csv").is_file()]
+
+
 def plot_training_metrics(run_dir: str | Path, out: str | Path) -> Path:
     """The reward terms per step, then one panel per metric of the registry with ``panel``
-    (connectivity rate, final coverage, flying UAVs), per iteration."""
+    (connectivity rate, final coverage, flying UAVs), then the PPO diagnostics the run logged
+    (:data:`PPO_DIAGNOSTICS`), per iteration."""
     panels = [m for m in METRICS if m.panel]
+    diagnostics = _logged_diagnostics(run_dir)
     cols = 2
-    rows = -(-(len(panels) + 1) // cols)
+    rows = -(-(len(panels) + len(diagnostics) + 1) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(10, 3.5 * rows), squeeze=False)
     flat = list(axes.flat)
     for term in (*REWARD_TERMS, CAPACITY_TERM):
@@ -118,10 +137,56 @@ def plot_training_metrics(run_dir: str | Path, out: str | Path) -> Path:
             ax.text(0.5, 0.5, "not logged by this run", ha="center", transform=ax.transAxes)
             continue
         ax.plot(steps, values, color="C0")
-    for ax in flat[len(panels) + 1 :]:
+    for ax, name in zip(flat[len(panels) + 1 :], diagnostics, strict=False):
+        steps, values = read_scalar(run_dir, f"loss/{name}")
+        ax.plot(steps, values, color="C2")
+        ax.set(title=PPO_DIAGNOSTICS[name], xlabel="iteration")
+        if name in ("kl_approx", "grad_norm"):
+            ax.set_yscale("log")
+    for ax in flat[len(panels) + len(diagnostics) + 1 :]:
         ax.axis("off")
     for ax in flat:
         ax.grid(alpha=0.3)
+    return save_figure(fig, out)
+
+
+def plot_lever_study(
+    groups: dict[str, Sequence[str | Path]], out: str | Path, *, x: str = "frames"
+) -> Path:
+    """A study of levers at one budget: per lever (a label and its runs, one per seed) the
+    greedy and the sampled score of the periodic evaluations and the PPO diagnostics, against
+    env frames (``x="frames"``, from ``time/total_frames``) or iterations. One colour per
+    lever, one line per run; the diagnostics smoothed over 10 iterations."""
+    names = ["eval/score", "eval/sampled/score"] + [f"loss/{d}" for d in PPO_DIAGNOSTICS]
+    titles = ["greedy score (periodic evaluation)", "sampled score"] + list(
+        PPO_DIAGNOSTICS.values()
+    )
+    fig, axes = plt.subplots(4, 2, figsize=(11, 13), squeeze=False)
+    for colour, (label, runs) in enumerate(groups.items()):
+        for k, run_dir in enumerate(runs):
+            try:
+                frame_steps, frames = read_scalar(run_dir, "time/total_frames")
+            except FileNotFoundError:
+                frame_steps, frames = np.array([]), np.array([])
+            for ax, name in zip(axes.flat, names, strict=True):
+                try:
+                    steps, values = read_scalar(run_dir, name)
+                except FileNotFoundError:
+                    continue
+                if name.startswith("loss/") and len(values) >= 10:
+                    values = np.convolve(values, np.ones(10) / 10, mode="valid")
+                    steps = steps[9:]
+                where = steps
+                if x == "frames" and len(frames):
+                    where = np.interp(steps, frame_steps, frames) / 1e6
+                ax.plot(where, values, color=f"C{colour}", lw=1.2, alpha=0.85,
+                        label=label if k == 0 else None)  # fmt: skip
+    for ax, name, title in zip(axes.flat, names, titles, strict=True):
+        ax.set(title=title, xlabel="env frames (M)" if x == "frames" else "iteration")
+        if name in ("loss/kl_approx", "loss/grad_norm"):
+            ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+    axes.flat[0].legend(fontsize="small")
     return save_figure(fig, out)
 
 

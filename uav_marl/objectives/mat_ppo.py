@@ -55,11 +55,14 @@ class MATPPOLoss(PerIterationValueNormUpdate, ClipPPOLoss):
     Args:
         actor: the :class:`MATActor` (its ``get_dist`` gives the teacher-forced policy).
         critic: the :class:`MATCritic`; its ``value_norm`` (if any) is the one used here.
-        clip_epsilon: PPO ratio clip (also the value clip radius, as in MAT).
+        clip_epsilon: PPO ratio clip (also the value clip radius unless ``value_clip_epsilon``
+            is given, as in the authors' MAT).
         entropy_coeff: entropy bonus weight.
         critic_coeff: value loss weight.
         huber_delta: Huber threshold on normalised value errors.
         clip_value_loss: clip the value prediction around the stored one.
+        value_clip_epsilon: the value clip's own radius (normalised space); None: the ratio
+            clip's ``clip_epsilon``, the authors' coupling. Ignored without ``clip_value_loss``.
         gamma, lmbda: GAE discount and lambda.
         reward_key, done_key, terminated_key: keys in the collected data (the reward is per
             agent ``[*B, T, n, 1]``; done flags at the root ``[*B, T, 1]`` are broadcast over
@@ -79,6 +82,7 @@ class MATPPOLoss(PerIterationValueNormUpdate, ClipPPOLoss):
         critic_coeff: float = 1.0,
         huber_delta: float = 10.0,
         clip_value_loss: bool = True,
+        value_clip_epsilon: float | None = None,
         gamma: float = 0.99,
         lmbda: float = 0.95,
         reward_key: NestedKey = ("agents", "reward"),
@@ -94,6 +98,9 @@ class MATPPOLoss(PerIterationValueNormUpdate, ClipPPOLoss):
             critic_coeff=critic_coeff,
         )
         check_range("huber_delta", huber_delta, 0, low_open=True)
+        if value_clip_epsilon is not None:
+            check_range("value_clip_epsilon", value_clip_epsilon, 0, low_open=True)
+        value_radius = clip_epsilon if value_clip_epsilon is None else value_clip_epsilon
         super().__init__(
             actor,
             critic,
@@ -101,7 +108,7 @@ class MATPPOLoss(PerIterationValueNormUpdate, ClipPPOLoss):
             entropy_coeff=entropy_coeff,
             critic_coeff=critic_coeff,
             normalize_advantage=False,  # done once per iteration over the whole batch
-            clip_value=clip_epsilon if clip_value_loss else None,
+            clip_value=value_radius if clip_value_loss else None,
             functional=False,
         )
         self.huber_delta = huber_delta
