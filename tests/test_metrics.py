@@ -165,7 +165,8 @@ def test_every_consumer_reads_its_columns_from_the_registry():
     curves = periodic_evaluation(
         RelayPolicy, cfg, torch.device("cpu"), {"stay": -100.0, "relay": -50.0}
     )
-    assert set(curves) == {"eval/score"} | {f"eval/{n}" for n in names}
+    sampled = {"eval/sampled/score", "eval/sampled/coverage_final"}
+    assert set(curves) == {"eval/score"} | {f"eval/{n}" for n in names} | sampled
     metrics, _ = scored_metrics(
         RelayPolicy, cfg, episodes=2, seed=0, device=torch.device("cpu"), sampled=False
     )

@@ -37,6 +37,15 @@ def resolve_device(device: str, name: str = "experiment.device") -> torch.device
     return resolved
 
 
+def env_keywords(env_cfg: EnvConfig) -> dict:
+    """The :class:`UavSwarmEnv` keywords of an env config (the config mirrors the
+    constructor; an ``EnvConfig()`` built in Python has no link yet: the paper's unit disc)."""
+    env_kwargs = asdict(env_cfg)
+    if env_kwargs["link"] is MISSING:
+        env_kwargs["link"] = None
+    return env_kwargs
+
+
 def make_env(
     env_cfg: EnvConfig,
     algo_cfg: AlgorithmConfig | None = None,
@@ -54,10 +63,7 @@ def make_env(
     ``compile`` compiles the transformed env's ``step_and_maybe_reset`` (TorchRL's
     ``compile=`` keyword of every env).
     """
-    env_kwargs = asdict(env_cfg)
-    if env_kwargs["link"] is MISSING:  # an EnvConfig() built in Python: the paper's unit disc
-        env_kwargs["link"] = None
-    base = UavSwarmEnv(num_envs=num_envs, device=device, seed=seed, **env_kwargs)
+    base = UavSwarmEnv(num_envs=num_envs, device=device, seed=seed, **env_keywords(env_cfg))
     transforms = [RewardSum(in_keys=[("agents", "reward")], out_keys=[EPISODE_REWARD_KEY])]
     if algo_cfg is not None:
         transforms += algo_cfg.env_transforms(model_cfg, n_agents=base.n_uavs, seed=seed)

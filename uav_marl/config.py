@@ -26,6 +26,7 @@ from uav_marl.algorithms import (
     algorithm_config,
     model_config,
 )
+from uav_marl.planning import PlannerConfig
 
 
 @dataclass
@@ -124,8 +125,9 @@ class ExperimentConfig:
     iterations: int = 5000
     seed: int = 0
     device: str = "auto"  # "auto" picks cuda when present
-    # 0: torch's default, or in a multirun whose jobs share the machine, cores per job
-    # (uav_marl.training.resume.threads_per_job)
+    # 0 (auto): the cores this process may use (CPU affinity, cgroup quota), a multirun job's
+    # share of them, less those other processes keep busy at the start; said in train.log
+    # and reused by a resume (uav_marl.training.threads). N >= 1 pins it.
     torch_threads: int = 0
     checkpoint_every: int = 25
     eval_episodes: int = 8
@@ -220,12 +222,19 @@ class Config:
 @dataclass
 class EvalConfig:
     """``uav-marl-eval``: episodes of a checkpoint (``checkpoint=``, on its own env plus
-    ``overrides``) or of a scripted policy (``policy=stay|random|relay``, on ``env``) on
-    fixed seeds."""
+    ``overrides``) or of a scripted policy (``policy=stay|random|relay|planner``, on ``env``
+    or on a training preset's env, ``preset=``) on fixed seeds."""
 
     checkpoint: Optional[str] = None
     policy: Optional[str] = None
     env: EnvConfig = field(default_factory=EnvConfig)
+    # A training preset (conf/experiment/) whose env a scripted policy is evaluated on
+    # (preset=quick: the env of uav-marl-train experiment=quick); env.* still changes it.
+    preset: Optional[str] = None
+    planner: PlannerConfig = field(default_factory=PlannerConfig)  # policy=planner's keys
+    # Also score against the best-known return of each episode (score_best: the best of
+    # hovering, the relay and the planner with planner.*; cached, uav_marl.planning.yardstick).
+    yardstick: bool = False
     sampled: bool = True  # also evaluate with sampled actions (checkpoints, random)
     episodes: int = 16
     seed: int = 12345

@@ -28,6 +28,7 @@ from uav_marl.envs import REWARD_TERMS
 from uav_marl.envs.links import LinkModel
 from uav_marl.envs.network import network_state
 from uav_marl.envs.rewards import CAPACITY_TERM
+from uav_marl.planning.relay_bound import minimum_uavs
 
 EPISODE_REWARD_KEY = ("agents", "episode_reward")  # written by the env's RewardSum transform
 
@@ -235,6 +236,17 @@ METRICS: tuple[Metric, ...] = (
         network=True,
     ),
     Metric(
+        "excess_uavs",
+        "UAVs away at the end of an episode beyond a spanning tree's need (a UAV per landmark "
+        "plus relays on the tree over the BS and the landmarks)",
+        lambda nxt, done: (nxt.get("n_flying") - nxt.get(("network", "min_uavs")))[done].float(),
+        over="episodes",
+        network=True,
+        summary=True,
+        column="excess",
+        short="excess UAVs",
+    ),
+    Metric(
         "team_return_mean",
         "team return",
         lambda nxt, done: _episode_rewards(nxt, done).sum((-2, -1)),
@@ -273,6 +285,9 @@ def episode_metrics(
         net = network_state(nxt.get(("agents", "position")), nxt.get("landmark_position"), link)
         for key, value in net.items():
             nxt.set(("network", key), value)
+        landmarks = nxt.get("landmark_position")  # [B, T, m, 2]
+        need = minimum_uavs(landmarks.flatten(0, 1), link.range)
+        nxt.set(("network", "min_uavs"), need.view(landmarks.shape[:2]))
     metrics: dict[str, float | list[float]] = {}
     for metric in METRICS:
         if (metric.over == "episodes" and not finished) or (metric.network and link is None):

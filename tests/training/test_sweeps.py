@@ -13,7 +13,7 @@ from uav_marl.analysis.sweep_summary import group_name, job_dirs, summarise
 from uav_marl.config import Config
 from uav_marl.envs import RelayPolicy, StayPolicy
 from uav_marl.evaluation import scored_metrics, table_two_metrics
-from uav_marl.training.resume import threads_per_job
+from uav_marl.training.threads import launcher_share
 
 SMOKE = ("experiment=smoke", "experiment.progress=false", "experiment.gif=false")
 
@@ -49,8 +49,10 @@ def test_joblib_multirun_runs_two_jobs_with_one_thread_each(tmp_path):
     jobs = two_seed_multirun(
         tmp_path / "joblib", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"
     )
-    for job in jobs:
-        assert "1 torch thread(s) per job" in (job / "train.log").read_text()
+    for job in jobs:  # 2 jobs on this 2-core machine: a share of 1 each, workers included
+        said = (job / "train.log").read_text()
+        assert "torch threads 1 (" in said and "a share of 1 per multirun job" in said
+        assert "gradient workers 1," in said
 
 
 @pytest.mark.slow
@@ -66,7 +68,7 @@ def test_ray_multirun_on_a_local_ray_instance(tmp_path):
     needs the [ray] extra (not in [dev]: Ray is heavy), skipped without it."""
     pytest.importorskip("hydra_plugins.hydra_ray_launcher")
     for job in two_seed_multirun(tmp_path / "ray", "hydra/launcher=ray"):
-        assert "1 torch thread(s) per job" in (job / "train.log").read_text()
+        assert "a share of 1 per multirun job" in (job / "train.log").read_text()
 
 
 @pytest.mark.slow
@@ -123,20 +125,21 @@ def test_optuna_reward_weight_search_writes_its_best_weights(tmp_path):
     assert results["best_value"] == pytest.approx(best)
 
 
-def test_threads_per_job_share_the_cores():
-    cores = __import__("os").cpu_count()
+def test_launchers_share_the_cores():
     joblib = "hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher"
-    assert threads_per_job({"_target_": joblib, "n_jobs": -1}) == 1
-    assert threads_per_job({"_target_": joblib, "n_jobs": 1}) is None
-    assert threads_per_job({"_target_": joblib, "n_jobs": 2}) == max(1, cores // 2)
+    assert launcher_share({"_target_": joblib, "n_jobs": -1}, cores=2) == 1
+    assert launcher_share({"_target_": joblib, "n_jobs": 1}, cores=2) is None
+    assert launcher_share({"_target_": joblib, "n_jobs": 2}, cores=2) == 1
+    assert launcher_share({"_target_": joblib, "n_jobs": 2}, cores=8) == 4
+    assert launcher_share({"_target_": joblib, "n_jobs": 3}, cores=2) == 1
     local = "hydra_plugins.hydra_submitit_launcher.submitit_launcher.LocalLauncher"
-    assert threads_per_job({"_target_": local, "cpus_per_task": None}) == 1
-    assert threads_per_job({"_target_": local, "cpus_per_task": 4}) == 4
+    assert launcher_share({"_target_": local, "cpus_per_task": None}, cores=2) == 1
+    assert launcher_share({"_target_": local, "cpus_per_task": 4}, cores=8) == 4
     ray = "hydra_plugins.hydra_ray_launcher.ray_launcher.RayLauncher"
-    assert threads_per_job({"_target_": ray, "ray": {"init": {}, "remote": {}}}) == 1
-    assert threads_per_job({"_target_": ray, "ray": {"remote": {"num_cpus": 2}}}) == 2
+    assert launcher_share({"_target_": ray, "ray": {"init": {}, "remote": {}}}, cores=2) == 1
+    assert launcher_share({"_target_": ray, "ray": {"remote": {"num_cpus": 2}}}, cores=4) == 2
     basic = "hydra._internal.core_plugins.basic_launcher.BasicLauncher"
-    assert threads_per_job({"_target_": basic}) is None
+    assert launcher_share({"_target_": basic}, cores=2) is None
 
 
 def test_sweep_summary_groups_jobs_by_overrides_and_pools_seeds(tmp_path):

@@ -127,10 +127,34 @@ def test_scripted_policies_are_evaluated_without_a_checkpoint(tmp_path):
 
 
 @pytest.mark.slow
+def test_the_planner_and_a_presets_env_are_evaluated_like_a_scripted_policy(tmp_path):
+    """policy=planner on the env of uav-marl-train experiment=quick (preset=quick, one key
+    changed on the command line): scored like any policy, and on no episode below the relay
+    it starts from (the relay's per-episode returns are in the same file)."""
+    common = ["preset=quick", "env.limit=5", "episodes=3", "gif=false", "figures=false"]
+    relay_dir, plan_dir = tmp_path / "relay", tmp_path / "planner"
+    run("uav_marl.cli.evaluate", "policy=relay", *common, f"hydra.run.dir={relay_dir}")
+    run(
+        "uav_marl.cli.evaluate", "policy=planner", "planner.population=32",
+        "planner.iterations=4", *common, f"hydra.run.dir={plan_dir}",
+    )  # fmt: skip
+    relay = json.loads((relay_dir / "eval_metrics.json").read_text())
+    plan = json.loads((plan_dir / "eval_metrics.json").read_text())
+    assert relay["score"] == 1.0 and plan["policy"] == "planner"
+    assert len(plan["episode_reward_per_uav"]) == 3  # quick's 3 UAVs
+    returns = zip(plan["per_episode/team_return"], relay["per_episode/team_return"], strict=True)
+    assert all(p >= r - 1e-3 for p, r in returns)
+    assert plan["score"] >= 1.0 and "excess_uavs" in plan
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "overrides,message",
     [
-        (["policy=teleport"], "policy must be one of ['random', 'relay', 'stay']"),
+        (["policy=teleport"], "policy must be one of ['random', 'relay', 'stay', 'planner']"),
+        (["policy=relay", "preset=nowhere"], "preset='nowhere' is not a training preset"),
+        (["checkpoint={run}", "preset=quick"], "preset=quick is for policy="),
+        (["policy=planner", "planner.elites=0"], "planner.elites must be"),
         (["policy=relay", "checkpoint=somewhere"], "either policy= (a scripted policy) or"),
         ([], "pass checkpoint=<run dir or checkpoint.pt>, or policy="),
         (["checkpoint={run}", "env.l_wave=4"], "change env keys with +overrides.<key>"),

@@ -19,11 +19,13 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from uav_marl.builders import resolve_device
+from uav_marl.builders import env_keywords, resolve_device
 from uav_marl.checks import check_range
 from uav_marl.config import CONF_DIR, Config, EvalConfig, register_configs
 from uav_marl.envs import SCRIPTED_POLICIES, RandomPolicy
 from uav_marl.evaluation import teaching_record, write_evaluation
+from uav_marl.planning import PlannerPolicy
+from uav_marl.planning.yardstick import best_returns
 from uav_marl.training.checkpoint import load_checkpoint, load_policy
 
 register_configs()
@@ -35,6 +37,25 @@ def _env_overrides_on_the_command_line() -> list[str]:
     return [o for o in HydraConfig.get().overrides.task if o.lstrip("+~").startswith("env")]
 
 
+POLICIES = [*sorted(SCRIPTED_POLICIES), "planner"]
+
+
+def preset_env(name: str):
+    """The env of the training preset ``preset=<name>`` (``uav-marl-train
+    experiment=<name>``) with the command line's env overrides (``env.<key>=``,
+    ``env/link=``) on top, composed as ``uav-marl-train`` would (Hydra's compose inside the
+    running app)."""
+    from hydra import compose
+    from hydra.errors import MissingConfigException
+
+    overrides = [f"experiment={name}", *_env_overrides_on_the_command_line()]
+    try:
+        composed = compose("config", overrides=overrides)
+    except MissingConfigException as error:
+        raise ValueError(f"preset={name!r} is not a training preset of conf/experiment/") from error
+    return OmegaConf.to_object(composed).env
+
+
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="eval")
 def main(dict_cfg: DictConfig) -> dict:
     from hydra.core.hydra_config import HydraConfig
@@ -43,17 +64,23 @@ def main(dict_cfg: DictConfig) -> dict:
     check_range("episodes", eval_cfg.episodes, 1, integer=True)
     device = resolve_device(eval_cfg.device, name="device")
     if eval_cfg.policy is not None:
-        if eval_cfg.policy not in SCRIPTED_POLICIES:
+        if eval_cfg.policy not in POLICIES:
             raise ValueError(
-                f"policy must be one of {sorted(SCRIPTED_POLICIES)} (a scripted policy), "
+                f"policy must be one of {POLICIES} (a scripted policy or the planner), "
                 f"got {eval_cfg.policy!r}; for a trained one pass checkpoint=<run dir> instead"
             )
         if eval_cfg.checkpoint is not None:
             raise ValueError("pass either policy= (a scripted policy) or checkpoint=, not both")
         if eval_cfg.overrides:
             raise ValueError("overrides.* is for checkpoints; set env.<key>=... for policy=")
-        cfg = Config(env=eval_cfg.env)
-        policy = SCRIPTED_POLICIES[eval_cfg.policy]
+        cfg = Config(env=preset_env(eval_cfg.preset) if eval_cfg.preset else eval_cfg.env)
+        if eval_cfg.policy == "planner":
+            eval_cfg.planner.check()
+            policy = partial(
+                PlannerPolicy, env_kwargs=env_keywords(cfg.env), config=eval_cfg.planner
+            )
+        else:
+            policy = SCRIPTED_POLICIES[eval_cfg.policy]
         if eval_cfg.policy == "random":
             policy = partial(RandomPolicy, seed=eval_cfg.seed)
         label = eval_cfg.policy
@@ -62,6 +89,11 @@ def main(dict_cfg: DictConfig) -> dict:
         if eval_cfg.checkpoint is None:
             raise ValueError(
                 "pass checkpoint=<run dir or checkpoint.pt>, or policy=stay|random|relay"
+            )
+        if eval_cfg.preset is not None:
+            raise ValueError(
+                f"preset={eval_cfg.preset} is for policy=: a checkpoint is evaluated on its own "
+                "env (change keys with +overrides.<key>=...)"
             )
         env_overrides = _env_overrides_on_the_command_line()
         if env_overrides:
@@ -80,6 +112,14 @@ def main(dict_cfg: DictConfig) -> dict:
         label = "checkpoint"
         record = teaching_record(cfg, checkpoint.get("warm_start"))
     out_dir = Path(HydraConfig.get().runtime.output_dir)
+    yardstick = None
+    if eval_cfg.yardstick:
+        eval_cfg.planner.check()
+        yardstick = best_returns(
+            cfg.env, episodes=eval_cfg.episodes, seed=eval_cfg.seed, config=eval_cfg.planner
+        )
+        said = "read from" if yardstick["cached"] else "planned and cached in"
+        print(f"yardstick: best-known returns {said} {yardstick['file']}")
     metrics = write_evaluation(
         policy,
         cfg,
@@ -92,6 +132,7 @@ def main(dict_cfg: DictConfig) -> dict:
         sampled=eval_cfg.sampled and eval_cfg.policy in (None, "random"),  # stay/relay: fixed
         label=label,
         record=record,
+        yardstick=yardstick,
     )
     print(json.dumps({k: v for k, v in metrics.items() if not isinstance(v, list)}, indent=2))
     print(f"wrote {out_dir}")

@@ -4,8 +4,8 @@ Hydra app over ``conf/`` (groups ``env``, ``algo``, ``model``, ``collector``, ``
 ``experiment``, ``warm_start``, ``curriculum``, ``search``), e.g. ``uav-marl-train
 experiment=paper env.n_uavs=8 env.w_connectivity=20``, ``uav-marl-train algo=mappo`` (``mat``,
 the default, ``mappo``, ``ippo``: ``uav_marl.algorithms``) or a sweep ``uav-marl-train -m
-env.l_wave=4,5,6``. This module is the entry point only: the multirun's threads, a requeued
-or ``resume=auto`` run, then :func:`uav_marl.training.train`.
+env.l_wave=4,5,6``. This module is the entry point only: a multirun job's share of the cores,
+a requeued or ``resume=auto`` run, then :func:`uav_marl.training.train`.
 """
 
 from __future__ import annotations
@@ -20,9 +20,11 @@ from omegaconf import DictConfig, OmegaConf
 
 from uav_marl.analysis.time_to_score import OBJECTIVES as TIME_OBJECTIVES
 from uav_marl.config import CONF_DIR, Config, register_configs
+from uav_marl.cpus import usable_cores
 from uav_marl.training.checkpoint import resolve_checkpoint, run_dir_of
 from uav_marl.training.loop import train
-from uav_marl.training.resume import auto_resume, log_into, requeued_checkpoint, threads_per_job
+from uav_marl.training.resume import auto_resume, log_into, requeued_checkpoint
+from uav_marl.training.threads import launcher_share
 
 log = logging.getLogger("uav_marl.train")
 
@@ -35,11 +37,9 @@ def main(dict_cfg: DictConfig) -> float:
     sweeper such as Optuna maximises; NaN without an evaluation)."""
     cfg: Config = OmegaConf.to_object(dict_cfg)
     hydra_cfg = HydraConfig.get()
-    if cfg.experiment.torch_threads == 0 and hydra_cfg.mode == RunMode.MULTIRUN:
-        threads = threads_per_job(hydra_cfg.launcher)
-        if threads is not None:
-            cfg.experiment.torch_threads = threads
-            log.info("multirun: %d torch thread(s) per job (experiment.torch_threads)", threads)
+    share = None
+    if hydra_cfg.mode == RunMode.MULTIRUN:  # jobs that share the machine share its cores
+        share = launcher_share(hydra_cfg.launcher, usable_cores())
     run_dir = Path(hydra_cfg.runtime.output_dir)
     if cfg.resume is None and hydra_cfg.mode == RunMode.MULTIRUN:
         requeued = requeued_checkpoint(hydra_cfg.launcher, run_dir)
@@ -50,7 +50,7 @@ def main(dict_cfg: DictConfig) -> float:
         cfg.resume = auto_resume(cfg, hydra_cfg, run_dir)
     if cfg.resume is not None:  # train.log goes on in the resumed run's directory
         log_into(run_dir_of(resolve_checkpoint(cfg.resume)), leaving=run_dir)
-    results = train(cfg, run_dir)
+    results = train(cfg, run_dir, thread_share=share)
     key = cfg.experiment.objective
     if key in TIME_OBJECTIVES:  # never reached: twice the run's budget (lower is better)
         key = f"{key}_censored"

@@ -11,7 +11,7 @@ import torch
 
 from uav_marl.analysis import plotting
 from uav_marl.config import Config
-from uav_marl.evaluation.score import scored_metrics, table_two_metrics
+from uav_marl.evaluation.score import normalised_score, scored_metrics, table_two_metrics
 
 
 def teaching_record(cfg: Config, warm_start: dict | None = None) -> dict:
@@ -38,16 +38,29 @@ def write_evaluation(
     sampled: bool = True,
     label: str = "checkpoint",
     record: dict | None = None,
+    yardstick: dict | None = None,
 ) -> dict:
     """Run :func:`scored_metrics` (plus :func:`table_two_metrics`) and write
     ``eval_metrics.json`` and the Fig. 6 snapshots / GIF of the first greedy episode. ``label``
-    names the policy in the JSON; ``record`` adds entries to it (:func:`teaching_record`)."""
+    names the policy in the JSON; ``record`` adds entries to it (:func:`teaching_record`).
+    ``yardstick``: the best-known returns of these episodes
+    (:func:`uav_marl.planning.yardstick.best_returns`), which add ``score_best`` (and
+    ``sampled/score_best``), ``best/team_return_mean`` and ``planner/team_return_mean``."""
     metrics, episode = scored_metrics(
         policy, cfg, episodes=episodes, seed=seed, device=device, sampled=sampled
     )
     metrics.update(
         table_two_metrics(policy, cfg, metrics, episodes=episodes, seed=seed, device=device)
     )
+    if yardstick is not None:
+        best = sum(yardstick["best"]) / len(yardstick["best"])
+        stay = metrics["stay/team_return_mean"]
+        metrics["best/team_return_mean"] = best
+        metrics["planner/team_return_mean"] = sum(yardstick["planner"]) / episodes
+        metrics["score_best"] = normalised_score(metrics["team_return_mean"], stay, best)
+        if "sampled/team_return_mean" in metrics:
+            sampled_return = metrics["sampled/team_return_mean"]
+            metrics["sampled/score_best"] = normalised_score(sampled_return, stay, best)
     metrics = {"policy": label, "episodes": episodes, "seed": seed, **(record or {}), **metrics}
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "eval_metrics.json").write_text(json.dumps(metrics, indent=2))

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -31,6 +32,7 @@ from uav_marl.analysis.time_to_score import OBJECTIVES as TIME_OBJECTIVES
 from uav_marl.analysis.time_to_score import censored, time_to_score
 from uav_marl.builders import make_env, make_loss, resolve_device
 from uav_marl.config import Config
+from uav_marl.cpus import CpuLoad, usable_cores
 from uav_marl.envs.links import LinkModel
 from uav_marl.evaluation import teaching_record, write_evaluation
 from uav_marl.objectives import TeacherRegularisedLoss
@@ -39,6 +41,7 @@ from uav_marl.training.curriculum import Curriculum, stage_evaluation
 from uav_marl.training.resume import resume_point
 from uav_marl.training.run_log import RunLog, iteration_metrics
 from uav_marl.training.signals import StopAtIterationEnd
+from uav_marl.training.threads import START_WINDOW_S, choose_threads
 from uav_marl.training.update import (
     NonFiniteUpdate,
     PPOLoss,
@@ -213,15 +216,44 @@ def build_run(cfg: Config, device, checkpoint: dict | None, run_dir: Path) -> Ru
     return run
 
 
-def train(cfg: Config, run_dir: Path) -> dict:
-    """Run (or resume) one training run of ``cfg.algo``; returns the final evaluation."""
+def set_threads(cfg: Config, device, checkpoint, share: int | None, load: CpuLoad) -> None:
+    """Choose and set the torch threads (:func:`~uav_marl.training.threads.choose_threads`),
+    say so in ``train.log`` and record the count in ``cfg`` (so in the checkpoint: a resume
+    reuses it)."""
+    auto = cfg.experiment.torch_threads == 0 and checkpoint is None
+    resumed = checkpoint["config"]["experiment"].get("torch_threads") if checkpoint else None
+    cores = usable_cores()
+    choice = choose_threads(
+        cfg.experiment.torch_threads,
+        cores=cores,
+        share=share,
+        other_load=load.other(START_WINDOW_S if auto else 0.0),
+        resumed=resumed,
+    )
+    torch.set_num_threads(choice.threads)
+    cfg.experiment.torch_threads = choice.threads
+    workers = cfg.algo.gradient_workers or (choice.threads if device.type == "cpu" else 1)
+    policy = os.environ.get("OMP_WAIT_POLICY", "unset")
+    log.info("torch threads %d (%s), gradient workers %d, OMP_WAIT_POLICY %s",
+             choice.threads, choice.reason, workers, policy)  # fmt: skip
+    if device.type == "cpu" and workers > choice.threads:
+        log.warning("algo.gradient_workers=%d runs more busy threads than the %d torch "
+                    "thread(s) of this job: algo.gradient_workers=0 follows them", workers,
+                    choice.threads)  # fmt: skip
+
+
+def train(cfg: Config, run_dir: Path, thread_share: int | None = None) -> dict:
+    """Run (or resume) one training run of ``cfg.algo``; returns the final evaluation.
+
+    ``thread_share``: the cores a multirun launcher gives this job (None: one job at a time);
+    see :mod:`uav_marl.training.threads`."""
+    load = CpuLoad()  # other processes' load from here to the thread choice
     validate(cfg)
     device = resolve_device(cfg.experiment.device)
-    if cfg.experiment.torch_threads:
-        torch.set_num_threads(cfg.experiment.torch_threads)
     checkpoint, run_dir = resume_point(cfg, run_dir, device)
     run_dir.mkdir(parents=True, exist_ok=True)
     print(f"run directory: {run_dir}")
+    set_threads(cfg, device, checkpoint, thread_share, load)
     torch.manual_seed(cfg.experiment.seed)
 
     run = build_run(cfg, device, checkpoint, run_dir)

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import atexit
 import logging
-import os
 import shutil
 from pathlib import Path
 
@@ -80,29 +79,6 @@ def find_unfinished_run(root: Path, experiment_name: str, override_dirname: str)
         if same and iteration < config["experiment"]["iterations"]:
             found.append((file.stat().st_mtime, file))
     return max(found)[1] if found else None
-
-
-def threads_per_job(launcher) -> int | None:
-    """Torch threads for one job of a multirun whose jobs share this machine's cores, or None
-    (keep torch's default) when one job runs at a time.
-
-    ``launcher`` is the Hydra launcher config: joblib runs ``n_jobs`` jobs at once (-1: one per
-    core), so each gets ``cores // n_jobs`` threads; submitit (local or Slurm) gives each job
-    ``cpus_per_task`` cores (1 when unset: Slurm's default, and submitit_local starts every job
-    at once); Ray reserves ``ray.remote.num_cpus`` per job (Ray's default: 1).
-    """
-    target = str(launcher.get("_target_", "")) if launcher is not None else ""
-    cores = os.cpu_count() or 1
-    if target.endswith("JoblibLauncher"):
-        n_jobs = launcher.get("n_jobs", -1)
-        n_jobs = cores if n_jobs is None or n_jobs < 1 else n_jobs
-        return max(1, cores // n_jobs) if n_jobs > 1 else None
-    if "submitit_launcher" in target:
-        return launcher.get("cpus_per_task") or 1
-    if target.endswith("RayLauncher"):
-        remote = (launcher.get("ray") or {}).get("remote") or {}
-        return int(remote.get("num_cpus") or 1)
-    return None
 
 
 def requeued_checkpoint(launcher, run_dir: Path) -> Path | None:

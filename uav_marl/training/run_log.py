@@ -22,10 +22,12 @@ from torchrl.record.loggers.wandb import WandbLogger
 from tqdm.auto import tqdm
 
 from uav_marl.config import Config
+from uav_marl.cpus import usable_cores
 from uav_marl.envs.links import LinkModel
 from uav_marl.evaluation import normalised_score, reference_metrics, run_episodes
 from uav_marl.metrics import COLUMNS, episode_metrics
 from uav_marl.training.checkpoint import write_atomically
+from uav_marl.training.threads import SpeedWatch
 
 log = logging.getLogger("uav_marl.train")
 
@@ -138,21 +140,28 @@ def periodic_evaluation(actor, cfg: Config, device, references: dict[str, float]
     """``eval/*`` of a greedy evaluation on the fixed evaluation seeds during training (the
     learning curves of ``uav-marl-report``): the score and the registry's columns
     (:data:`~uav_marl.metrics.COLUMNS`: team return, coverage, connectivity, flying UAVs,
-    hops and the landmarks' rate to the BS).
+    hops and the landmarks' rate to the BS); then the same episodes with sampled actions,
+    their score and coverage under ``eval/sampled/`` (a greedy policy behind its sampled one
+    says the policy is still far from deterministic where it matters).
     The training's random generators are left as they were."""
+    out = {}
     with torch.random.fork_rng(devices=[]), warnings.catch_warnings():
         warnings.simplefilter("ignore")  # a NaN score is explained in the final evaluation
-        metrics, _ = run_episodes(
-            actor,
-            cfg,
-            episodes=cfg.experiment.eval_episodes,
-            seed=cfg.experiment.eval_seed,
-            device=device,
-        )
-        score = normalised_score(
-            metrics["team_return_mean"], references["stay"], references["relay"]
-        )
-    return {"eval/score": score, **{f"eval/{m.name}": metrics[m.name] for m in COLUMNS}}
+        for greedy, prefix in ((True, "eval/"), (False, "eval/sampled/")):
+            metrics, _ = run_episodes(
+                actor,
+                cfg,
+                episodes=cfg.experiment.eval_episodes,
+                seed=cfg.experiment.eval_seed,
+                device=device,
+                greedy=greedy,
+            )
+            out[f"{prefix}score"] = normalised_score(
+                metrics["team_return_mean"], references["stay"], references["relay"]
+            )
+            names = [m.name for m in COLUMNS] if greedy else ["coverage_final"]
+            out.update({f"{prefix}{name}": metrics[name] for name in names})
+    return out
 
 
 def iteration_metrics(
@@ -204,6 +213,7 @@ class RunLog:
         if start == 0:
             for logger in self.loggers:
                 logger.log_hparams(flat_hparams(cfg))
+        self.speed_watch = SpeedWatch(torch.get_num_threads(), usable_cores())
         self.progress = tqdm(
             total=cfg.experiment.iterations,
             initial=start,
@@ -220,6 +230,7 @@ class RunLog:
         """Log one iteration's ``metrics`` (and its greedy evaluation when one is due);
         returns that evaluation's ``eval/*``, or an empty dict."""
         self.write(metrics, iteration)
+        self.speed_watch.observe(metrics["time/fps"])
         reward = metrics.get("train/episode_reward_mean", float("nan"))
         self.progress.set_postfix(fps=f"{metrics['time/fps']:.0f}", reward=f"{reward:.1f}")
         self.progress.update()

@@ -1,0 +1,100 @@
+"""The cross-entropy planner over open-loop action sequences (uav_marl.planning.cem)."""
+
+import itertools
+
+import pytest
+import torch
+
+from tests.helpers import compose_config
+from uav_marl.builders import env_keywords
+from uav_marl.planning import PlannerConfig, plan_episodes, sequence_returns
+from uav_marl.planning.cem import relay_sequences
+
+
+def quick_kwargs(**changes) -> dict:
+    kwargs = env_keywords(compose_config("experiment=quick").env)
+    kwargs.update({"max_steps": 40, **changes})
+    return kwargs
+
+
+def layouts(episodes: int, m: int, limit: float, seed: int = 3) -> torch.Tensor:
+    gen = torch.Generator().manual_seed(seed)
+    return (torch.rand(episodes, m, 2, generator=gen) * 2 - 1) * limit
+
+
+SMALL = PlannerConfig(population=48, elites=6, iterations=6)
+
+
+def test_started_from_the_relay_it_never_returns_less_on_any_episode():
+    kwargs = quick_kwargs()
+    landmarks = layouts(6, 1, 6.0)
+    result = plan_episodes(kwargs, landmarks, SMALL)
+    _, relay = relay_sequences(kwargs, landmarks, 40)
+    assert torch.equal(result.init_returns, relay)
+    assert (result.returns >= relay).all()
+    assert (result.returns > relay).any()  # and it finds better plans than the relay's
+    assert result.curve.shape == (7, 6) and (result.curve.diff(dim=0) >= 0).all()
+    assert result.candidates == 6 * 6 * 48
+
+
+def test_from_a_uniform_start_it_beats_hovering_on_quick():
+    kwargs = quick_kwargs()
+    landmarks = layouts(4, 1, 6.0)
+    config = PlannerConfig(population=128, elites=12, iterations=30, init="uniform")
+    result = plan_episodes(kwargs, landmarks, config)
+    hover = sequence_returns(kwargs, landmarks, torch.zeros(4, 40, 3, dtype=torch.long))
+    assert result.init_returns.isnan().all()
+    assert (result.returns > hover).all(), (result.returns, hover)
+
+
+def test_the_same_seed_gives_the_same_sequences():
+    kwargs, landmarks = quick_kwargs(), layouts(3, 1, 6.0)
+    first = plan_episodes(kwargs, landmarks, SMALL)
+    again = plan_episodes(kwargs, landmarks, SMALL)
+    other = plan_episodes(kwargs, landmarks, PlannerConfig(**{**SMALL.__dict__, "seed": 1}))
+    assert torch.equal(first.actions, again.actions) and torch.equal(first.curve, again.curve)
+    assert not torch.equal(first.actions, other.actions)
+
+
+def test_replaying_the_best_sequence_in_a_fresh_env_reproduces_its_return_exactly():
+    kwargs = quick_kwargs(n_uavs=4, n_landmarks=2)
+    landmarks = layouts(5, 2, 6.0)
+    result = plan_episodes(kwargs, landmarks, SMALL)
+    replayed = sequence_returns(kwargs, landmarks, result.actions)
+    assert torch.equal(replayed, result.returns)
+
+
+def test_on_one_uav_it_is_within_one_percent_of_a_brute_force_over_out_and_back_plans():
+    """One UAV, one landmark within the link range: every plan 'fly along one axis for k
+    steps, then back for j steps, then hover' is tried; the planner does at least as well
+    as the best of them, to 1%."""
+    steps = 30
+    kwargs = quick_kwargs(n_uavs=1, n_landmarks=1, max_steps=steps, l_wave=4.0)
+    landmark = torch.tensor([[[2.5, 0.0]]])
+    back = {1: 2, 2: 1, 3: 4, 4: 3}  # MPE order: 1 +x, 2 -x, 3 +y, 4 -y
+    plans = []
+    for direction, out, home in itertools.product((1, 2, 3, 4), range(steps + 1), range(steps)):
+        if out + home <= steps:
+            seq = [direction] * out + [back[direction]] * home + [0] * (steps - out - home)
+            plans.append(seq)
+    family = torch.tensor(plans).unsqueeze(-1)  # [P, T, 1]
+    brute = sequence_returns(kwargs, landmark.expand(len(plans), 1, 2), family).max()
+    result = plan_episodes(kwargs, landmark, PlannerConfig(population=128, iterations=40))
+    assert result.returns.item() >= brute.item() - 0.01 * abs(brute.item())
+
+
+@pytest.mark.parametrize(
+    "changes,name",
+    [
+        ({"population": 1}, "planner.population"),
+        ({"elites": 0}, "planner.elites"),
+        ({"elites": 300}, "planner.elites"),
+        ({"smoothing": 1.0}, "planner.smoothing"),
+        ({"init": "mappo"}, "planner.init"),
+        ({"init_confidence": 1.5}, "planner.init_confidence"),
+        ({"iterations": 0, "init": "uniform"}, "planner.iterations"),
+    ],
+)
+def test_bad_keys_are_refused_by_name(changes, name):
+    with pytest.raises(ValueError, match=name.replace(".", r"\.")):
+        plan_episodes(quick_kwargs(), layouts(1, 1, 6.0), PlannerConfig(**changes))

@@ -1,0 +1,96 @@
+"""The best-known return of each evaluation episode, and the score against it.
+
+``score_best = (R - R_stay) / (R_best - R_stay)``: R a policy's mean team return on the
+evaluation episodes, R_stay hovering's, R_best the mean over the episodes of the best of
+hovering, the scripted relay and the planner on each (:func:`best_returns`). 1 is the best
+plan found, so a policy's ``score_best`` says how much of what the reward allows (as far as
+it is known) it gets; the relay's score, beside it, stays the project's scale. It is the relay's
+:func:`~uav_marl.evaluation.score.normalised_score` with R_best in place of R_relay.
+
+Planning the episodes of an evaluation takes minutes, so the per-episode returns are cached
+in a JSON file per env setting, evaluation seed, episode count and planner setting (the key
+hashes every env and planner key: a change of any recomputes it), under
+``$UAV_MARL_CACHE`` or ``~/.cache/uav_marl``, ``yardstick/<key>.json``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import asdict
+from pathlib import Path
+
+import torch
+
+from uav_marl.builders import env_keywords, make_env
+from uav_marl.planning.cem import PlannerConfig, plan_episodes, relay_sequences, sequence_returns
+
+CACHE_VERSION = 1
+
+
+def cache_dir() -> Path:
+    return Path(os.environ.get("UAV_MARL_CACHE", Path.home() / ".cache" / "uav_marl")) / "yardstick"
+
+
+def evaluation_layouts(env_cfg, *, episodes: int, seed: int) -> torch.Tensor:
+    """The landmarks ``[episodes, m, 2]`` an evaluation of ``episodes`` episodes on ``seed``
+    meets (the first reset of its env: :func:`~uav_marl.evaluation.run_episodes`)."""
+    env = make_env(env_cfg, num_envs=episodes, device=torch.device("cpu"), seed=seed)
+    return env.reset()["landmark_position"]
+
+
+def cache_key(env_kwargs: dict, config: PlannerConfig, episodes: int, seed: int) -> str:
+    spec = {
+        "version": CACHE_VERSION,
+        "env": env_kwargs,
+        "planner": asdict(config),
+        "episodes": episodes,
+        "seed": seed,
+    }
+    text = json.dumps(spec, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def best_returns(
+    env_cfg,
+    *,
+    episodes: int,
+    seed: int,
+    config: PlannerConfig | None = None,
+    cache: Path | None = None,
+) -> dict:
+    """Per-episode team returns of hovering, the relay, the planner and the best of them,
+    ``[episodes]`` lists, on the evaluation episodes of ``seed`` (cached; see the module docstring).
+
+    Returns ``{"stay", "relay", "planner", "best": [...], "cached": bool, "file": str,
+    "planner_config": {...}}``."""
+    config = config or PlannerConfig()
+    config.check()
+    kwargs = env_keywords(env_cfg)
+    key = cache_key(kwargs, config, episodes, seed)
+    file = (cache or cache_dir()) / f"{key}.json"
+    if file.is_file():
+        found = json.loads(file.read_text())
+        return {**found, "cached": True, "file": str(file)}
+    landmarks = evaluation_layouts(env_cfg, episodes=episodes, seed=seed)
+    result = plan_episodes(kwargs, landmarks, config)
+    steps = kwargs["max_steps"]
+    if config.init == "relay":
+        relay = result.init_returns
+    else:
+        relay = relay_sequences(kwargs, landmarks, steps)[1]
+    hover = torch.zeros(episodes, steps, kwargs["n_uavs"], dtype=torch.long)
+    stay = sequence_returns(kwargs, landmarks, hover)
+    out = {
+        "stay": stay.tolist(),
+        "relay": relay.tolist(),
+        "planner": result.returns.tolist(),
+        "best": torch.maximum(torch.maximum(relay, result.returns), stay).tolist(),
+        "planner_config": asdict(config),
+    }
+    file.parent.mkdir(parents=True, exist_ok=True)
+    tmp = file.with_suffix(".tmp")
+    tmp.write_text(json.dumps(out))
+    tmp.replace(file)
+    return {**out, "cached": False, "file": str(file)}
