@@ -173,3 +173,27 @@ def test_every_consumer_reads_its_columns_from_the_registry():
     for ref in ("stay", "relay"):
         assert {f"{ref}/{name}" for name in SUMMARY} <= set(metrics)
     assert all(BY_NAME[name].summary for name in SUMMARY)
+
+
+def test_excess_uavs_counts_the_uavs_away_beyond_the_spanning_trees_need():
+    """Landmarks at (7, 0) and (0, 3), L_wave 5: the tree BS-(0, 3), BS-(7, 0) needs a UAV at
+    each open landmark and one relay on the 7-long edge, 3 UAVs. Hovering visits none and
+    flies none (-3); the scripted relay visits both and flies home, where nothing is left to
+    reach (0)."""
+    from uav_marl.envs import StayPolicy, UavSwarmEnv
+
+    layout = torch.tensor([[7.0, 0.0], [0.0, 3.0]])
+    for policy, excess in ((StayPolicy, -3.0), (RelayPolicy, 0.0)):
+        env = UavSwarmEnv(num_envs=2, n_uavs=6, n_landmarks=2, accel=5.0, shared_reward=True)
+        reset = env.reset_with_landmarks(layout)
+        data = env.rollout(100, policy(env), tensordict=reset, auto_reset=False)
+        rewards = data["next", "agents", "reward"]
+        data["next", "agents", "episode_reward"] = rewards.cumsum(1)  # the RewardSum's key
+        metrics = episode_metrics(data, env.link)
+        assert metrics["excess_uavs"] == pytest.approx(excess), policy.__name__
+    # Never more than the swarm: 2 UAVs cannot serve the 3 this layout needs.
+    env = UavSwarmEnv(num_envs=1, n_uavs=2, n_landmarks=2, accel=5.0, max_steps=5)
+    data = env.rollout(5, StayPolicy(env), tensordict=env.reset_with_landmarks(layout),
+                       auto_reset=False)  # fmt: skip
+    data["next", "agents", "episode_reward"] = data["next", "agents", "reward"].cumsum(1)
+    assert episode_metrics(data, env.link)["excess_uavs"] == pytest.approx(-2.0)

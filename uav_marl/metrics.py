@@ -237,8 +237,8 @@ METRICS: tuple[Metric, ...] = (
     ),
     Metric(
         "excess_uavs",
-        "UAVs away at the end of an episode beyond a spanning tree's need (a UAV per landmark "
-        "plus relays on the tree over the BS and the landmarks)",
+        "UAVs away at the end of an episode beyond what reaching the open landmarks needs (a "
+        "UAV at each, relays on the spanning tree over them and the BS; at most the swarm)",
         lambda nxt, done: (nxt.get("n_flying") - nxt.get(("network", "min_uavs")))[done].float(),
         over="episodes",
         network=True,
@@ -286,7 +286,10 @@ def episode_metrics(
         for key, value in net.items():
             nxt.set(("network", key), value)
         landmarks = nxt.get("landmark_position")  # [B, T, m, 2]
-        need = minimum_uavs(landmarks.flatten(0, 1), link.range)
+        n = nxt.get(("agents", "position")).shape[-2]
+        visited = nxt.get("landmark_visited", None)  # [B, T, m]
+        open_ = None if visited is None else ~visited.flatten(0, 1)
+        need = minimum_uavs(landmarks.flatten(0, 1), link.range, open_=open_).clamp(max=n)
         nxt.set(("network", "min_uavs"), need.view(landmarks.shape[:2]))
     metrics: dict[str, float | list[float]] = {}
     for metric in METRICS:

@@ -62,3 +62,11 @@ def test_the_tree_is_networkx_minimum_spanning_tree_on_random_layouts():
 def test_a_bad_link_range_is_refused():
     with pytest.raises(ValueError, match="l_wave"):
         spanning_tree_relays(torch.zeros(1, 1, 2), 0.0)
+
+
+def test_visited_landmarks_leave_the_tree():
+    landmarks = torch.tensor([[[7.0, 0.0], [12.0, 0.0], [26.0, 0.0]]] * 3)
+    open_ = torch.tensor([[True, True, True], [False, True, True], [False, False, False]])
+    # All open: 4 relays + 3; (7, 0) visited: BS-(12, 0) 12 and 14 -> 2 + 2 relays + 2; none.
+    assert spanning_tree_relays(landmarks, 5.0, open_).tolist() == [4, 4, 0]
+    assert minimum_uavs(landmarks, 5.0, open_=open_).tolist() == [7, 6, 0]

@@ -10,11 +10,15 @@ yardstick, not a policy to deploy.
 
 from __future__ import annotations
 
+import logging
+
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from uav_marl.planning.cem import ACTION_KEY, PlannerConfig, PlanResult, plan_episodes
+
+log = logging.getLogger("uav_marl.planning")
 
 
 class PlannerPolicy(TensorDictModuleBase):
@@ -47,7 +51,16 @@ class PlannerPolicy(TensorDictModuleBase):
         steps = self.env_kwargs.get("max_steps", 100)
         fresh = self._layout is None or not torch.equal(layout, self._layout)
         if fresh or self._t >= steps:
-            self.result = plan_episodes(self.env_kwargs, layout, self.config, device=self.device)
+            every = max(1, self.config.iterations // 10)
+
+            def progress(iteration: int, best: torch.Tensor) -> None:
+                if iteration % every == 0 or iteration == self.config.iterations:
+                    log.warning("planner: iteration %d of %d, mean best team return %.1f",
+                                iteration, self.config.iterations, best.mean().item())  # fmt: skip
+
+            self.result = plan_episodes(
+                self.env_kwargs, layout, self.config, device=self.device, progress=progress
+            )
             self._layout, self._t = layout.clone(), 0
         tensordict.set(ACTION_KEY, self.result.actions[:, self._t])
         self._t += 1

@@ -1,7 +1,7 @@
 """How many UAVs the network needs: relays on a spanning tree over the BS and the landmarks.
 
 The paper's condition 4 asks for as few UAVs flying as the network needs. Every landmark
-needs a UAV at it, linked to the BS through relays whose links are shorter than ``L_wave``
+still to be reached needs a UAV at it, linked to the BS through relays whose links are shorter than ``L_wave``
 (the unit disc's strict ``distance < L_wave``). The fewest relays is the Steiner tree
 problem with minimum Steiner points and bounded edge length, NP-hard; the classic
 construction (Lin & Xue 1999, "Steiner tree problem with minimum number of Steiner points
@@ -12,6 +12,10 @@ exactly ``k R`` needs ``k`` relays: ``floor(|e| / R)`` each. That count is an *u
 on the fewest relays (a Steiner point may serve several edges): a policy can fly fewer UAVs
 than it only by placing relays better than the tree does.
 
+A visited landmark stays visited and R_l no longer asks for it (``uav_marl.envs.rewards``), so
+the metric built on it (``excess_uavs`` in :mod:`uav_marl.metrics`) counts the open landmarks
+only: a swarm that visited every landmark and flew home needs nothing more.
+
 Batched over episodes: Prim's algorithm with one step per terminal (``m`` steps on
 ``[E, m + 1]`` tensors), no loop over episodes.
 """
@@ -21,38 +25,52 @@ from __future__ import annotations
 import torch
 
 
-def spanning_tree_relays(landmarks: torch.Tensor, l_wave: float) -> torch.Tensor:
+def spanning_tree_relays(
+    landmarks: torch.Tensor, l_wave: float, open_: torch.Tensor | None = None
+) -> torch.Tensor:
     """Relays ``[E]`` (int64) on the minimum spanning tree over the BS (the origin) and the
-    landmarks ``[E, m, 2]``: ``sum over the tree's edges of floor(|e| / l_wave)``."""
+    landmarks ``[E, m, 2]`` (those of ``open_ [E, m]`` only, when given):
+    ``sum over the tree's edges of floor(|e| / l_wave)``."""
     if l_wave <= 0:
         raise ValueError(f"l_wave must be > 0, got {l_wave}")
-    edges = tree_edge_lengths(landmarks)  # [E, m]
+    edges = tree_edge_lengths(landmarks, open_)  # [E, m]
     return torch.floor(edges / l_wave).long().sum(-1)
 
 
-def tree_edge_lengths(landmarks: torch.Tensor) -> torch.Tensor:
-    """The ``m`` edge lengths ``[E, m]`` of the minimum spanning tree over the BS (node 0,
-    the origin) and the landmarks ``[E, m, 2]`` (Prim's algorithm from the BS)."""
+def tree_edge_lengths(landmarks: torch.Tensor, open_: torch.Tensor | None = None) -> torch.Tensor:
+    """The edge lengths ``[E, m]`` of the minimum spanning tree over the BS (node 0, the
+    origin) and the landmarks ``[E, m, 2]`` (Prim's algorithm from the BS); with ``open_``
+    ``[E, m]`` the tree spans the open landmarks only and the missing edges are 0."""
     e, m, _ = landmarks.shape
     nodes = torch.cat([landmarks.new_zeros(e, 1, 2), landmarks], 1)  # [E, m + 1, 2]
     dist = torch.cdist(nodes, nodes)  # [E, m + 1, m + 1]
     in_tree = torch.zeros(e, m + 1, dtype=torch.bool, device=landmarks.device)
     in_tree[:, 0] = True
+    if open_ is not None:
+        in_tree[:, 1:] = ~open_  # never joined, never a way in
     reach = dist[:, 0].clone()  # [E, m + 1]: distance of each node to the tree
     lengths = []
     for _ in range(m):
         candidate = reach.masked_fill(in_tree, torch.inf)
         length, node = candidate.min(-1)  # [E]
-        lengths.append(length)
+        lengths.append(torch.where(torch.isinf(length), 0.0, length))
         in_tree.scatter_(1, node[:, None], True)
         reach = torch.minimum(reach, dist.gather(1, node.view(e, 1, 1).expand(-1, 1, m + 1))[:, 0])
     return torch.stack(lengths, -1)
 
 
-def minimum_uavs(landmarks: torch.Tensor, l_wave: float, visit_radius: float = 0.0) -> torch.Tensor:
-    """UAVs away from the BS ``[E]`` that the spanning-tree construction needs: one at each
-    landmark farther than ``visit_radius`` from the BS (nearer ones are visited at reset, as
-    the env does) plus :func:`spanning_tree_relays` (an upper bound on the fewest, see the
-    module docstring)."""
+def minimum_uavs(
+    landmarks: torch.Tensor,
+    l_wave: float,
+    visit_radius: float = 0.0,
+    open_: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """UAVs away from the BS ``[E]`` that the spanning-tree construction needs to reach the
+    landmarks: one at each landmark farther than ``visit_radius`` from the BS (nearer ones
+    are visited at reset, as the env does) plus :func:`spanning_tree_relays` (an upper bound
+    on the fewest, see the module docstring); with ``open_ [E, m]``, for the open (unvisited)
+    landmarks only."""
     far = landmarks.norm(dim=-1) > visit_radius  # [E, m]
-    return far.long().sum(-1) + spanning_tree_relays(landmarks, l_wave)
+    if open_ is not None:
+        far = far & open_
+    return far.long().sum(-1) + spanning_tree_relays(landmarks, l_wave, far)
