@@ -2,8 +2,8 @@
 
 The paper's condition 4 asks for as few UAVs flying as the network needs. Every landmark
 still to be reached needs a UAV at it, linked to the BS through relays whose links are
-shorter than ``L_wave`` (the unit disc's strict ``distance < L_wave``). The fewest relays is the Steiner tree
-problem with minimum Steiner points and bounded edge length, NP-hard; the classic
+shorter than ``L_wave`` (the unit disc's strict ``distance < L_wave``). The fewest relays is
+the Steiner tree problem with minimum Steiner points and bounded edge length, NP-hard; the classic
 construction (Lin & Xue 1999, "Steiner tree problem with minimum number of Steiner points
 and bounded edge-length") takes the minimum spanning tree over the terminals (BS and
 landmarks) and spaces ``ceil(|e| / R) - 1`` relays evenly on each edge ``e``, a
