@@ -1,0 +1,5 @@
+- policy=planner
+- preset=paper_mpe
+- episodes=16
+- planner.iterations=150
+- gif=false
