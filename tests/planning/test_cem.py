@@ -37,6 +37,7 @@ def test_started_from_the_relay_it_never_returns_less_on_any_episode():
     assert result.candidates == 6 * 6 * 48
 
 
+@pytest.mark.slow
 def test_from_a_uniform_start_it_beats_hovering_on_quick():
     kwargs = quick_kwargs()
     landmarks = layouts(4, 1, 6.0)
@@ -64,6 +65,7 @@ def test_replaying_the_best_sequence_in_a_fresh_env_reproduces_its_return_exactl
     assert torch.equal(replayed, result.returns)
 
 
+@pytest.mark.slow
 def test_on_one_uav_it_is_within_one_percent_of_a_brute_force_over_out_and_back_plans():
     """One UAV, one landmark within the link range: every plan 'fly along one axis for k
     steps, then back for j steps, then hover' is tried; the planner does at least as well

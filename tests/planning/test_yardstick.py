@@ -20,6 +20,7 @@ def small_config():
     return compose_config("experiment=quick")  # 3 UAVs, 1 landmark, 100 steps
 
 
+@pytest.mark.slow
 def test_best_returns_are_the_best_of_hovering_the_relay_and_the_planner_and_cached(tmp_path):
     cfg = small_config()
     first = best_returns(cfg.env, episodes=4, seed=3, config=PLANNER, cache=tmp_path)

@@ -71,6 +71,7 @@ def test_a_bad_value_is_refused_naming_the_key():
         choose_threads(-2, cores=2)
 
 
+@pytest.mark.slow
 def test_a_restricted_cpu_affinity_is_respected():
     """A process pinned to one core (taskset, a cpuset, a Slurm allocation) gets 1 thread."""
     first = min(os.sched_getaffinity(0))
@@ -94,6 +95,7 @@ def test_cgroup_quota_bounds_the_cores(tmp_path):
     assert cgroup_quota_cores(tmp_path / "absent") is None
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not os.path.exists("/proc/stat"), reason="reads /proc/stat (Linux)")
 def test_cpu_load_sees_a_busy_process_and_not_its_own_work():
     first = min(os.sched_getaffinity(0))
@@ -193,17 +195,20 @@ def spinner():
         spin.wait()
 
 
+@pytest.mark.slow
 def test_the_console_scripts_set_the_wait_policy_before_torch_is_imported():
     with spinner():  # a shared machine: the policy is set, before torch loads
         assert python(CHECK_POLICY, clean_env()) == "PASSIVE True True True"
 
 
+@pytest.mark.slow
 def test_on_a_quiet_machine_the_console_scripts_keep_openmps_default_spin():
     if (CpuLoad().other(0.3) or 0.0) > 0.3:
         pytest.skip("the machine is busy with other work: the test needs it quiet")
     assert python(CHECK_POLICY, clean_env()) == "None False True True"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key,value", [("OMP_WAIT_POLICY", "ACTIVE"), ("GOMP_SPINCOUNT", "1000")])
 def test_a_wait_policy_already_in_the_environment_is_left_alone(key, value):
     expected = "ACTIVE" if key == "OMP_WAIT_POLICY" else "None"
