@@ -169,21 +169,21 @@ def main(argv=None) -> None:
     )
     args = parser.parse_args(argv)
     if args.wait_policies:
-        print(machine())
-        print("| case | frames/s | of quiet | | |")
-        print("|---|---:|---:|---|---|")
-        with tempfile.TemporaryDirectory() as tmp:
-            for row in wait_policy_rows(args.experiment, args.iterations, Path(tmp)):
-                print(row, flush=True)
-        return
-    print(machine())
-    print("| case | frames/s (job) or wall s (sweep) | of quiet / speed-up | wall s | threads |")
-    print("|---|---:|---:|---:|---|")
-    with tempfile.TemporaryDirectory() as tmp:
-        for row in job_rows(args.experiment, args.iterations, Path(tmp)):
-            print(row, flush=True)
+        header = "| case | frames/s | of quiet | | |\n|---|---:|---:|---|---|"
+        studies = [(wait_policy_rows, args.iterations)]
+    else:
+        header = (
+            "| case | frames/s (job) or wall s (sweep) | of quiet / speed-up | wall s | threads |"
+            "\n|---|---:|---:|---:|---|"
+        )
+        studies = [(job_rows, args.iterations)]
         if not args.no_sweep:
-            for row in sweep_rows(args.experiment, args.sweep_iterations, Path(tmp)):
+            studies.append((sweep_rows, args.sweep_iterations))
+    print(machine())
+    print(header)
+    with tempfile.TemporaryDirectory() as tmp:
+        for study, iterations in studies:
+            for row in study(args.experiment, iterations, Path(tmp)):
                 print(row, flush=True)
 
 

@@ -77,3 +77,25 @@ def test_scaling_figure_rejects_a_file_without_a_table(tmp_path):
     path.write_text("no table here\n")
     with pytest.raises(ValueError, match="no benchmark table rows"):
         plot_table.read_table(path)
+
+
+def test_planner_benchmark_rows():
+    from benchmarks import planner
+    from uav_marl.planning import PlannerConfig
+
+    rows = planner.report("smoke", 2, PlannerConfig(population=8, elites=2, iterations=3))
+    assert len(rows) == 4  # iterations 0 and 3, candidates/s, env steps/s
+    assert rows[0].startswith("| smoke, 2 episodes, iteration 0 |")
+    first, last = (float(r.split("|")[2].replace(",", "")) for r in rows[:2])
+    assert last >= first  # the best return never falls
+    assert float(rows[2].split("|")[2].replace(",", "")) > 0
+
+
+@pytest.mark.slow
+def test_shared_machine_benchmark_rows(tmp_path):
+    from benchmarks import shared_machine
+
+    rows = shared_machine.job_rows("smoke", 3, tmp_path)
+    assert len(rows) == 4 and all(r.startswith("| one job, ") for r in rows)
+    assert all(float(r.split("|")[2].replace(",", "")) > 0 for r in rows)
+    assert "torch threads" in rows[0]

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The MAT lever study of issue 28: one run per lever and seed, two at a time with one torch
+# thread each (what 2 cores hold), each 300 iterations of experiment=paper_mpe (1.92M frames;
+# a frame budget, so other work on the machine changes the wall time, not the result).
+# Usage: bash docs/mat_paper_mpe/levers.sh RUNS_DIR "name overrides..." ["name overrides..."]
+set -euo pipefail
+out=$1; shift
+train() {
+  local name=${1%% *} args=${1#* }
+  # shellcheck disable=SC2086
+  uav-marl-train experiment=paper_mpe experiment.iterations=300 experiment.eval_every=25 \
+    experiment.torch_threads=1 algo.gradient_workers=1 experiment.progress=false \
+    experiment.gif=false "hydra.run.dir=$out/$name" $args > "$out/$name.out" 2>&1
+}
+mkdir -p "$out"
+while (($#)); do
+  train "$1" & first=$!
+  if (($# > 1)); then train "$2" & second=$!; wait "$second"; shift; fi
+  wait "$first"; shift
+done
+# The runs of docs/mat_paper_mpe/study.md (2026-12-18):
+#   base_s0 "experiment.seed=0"; base_s1 "experiment.seed=1"
+#   clip0.2_s0 "algo.clip_epsilon=0.2 experiment.seed=0"; clip0.2_s1 (seed 1)
+#   vclip_off_s0 "algo.clip_value_loss=false experiment.seed=0"
+#   lr2e-3_s0 "algo.lr=2e-3 experiment.seed=0"
+#   epochs10x1_s0 "algo.epochs=10 algo.minibatches=1 experiment.seed=0"
+#   embd128_s0 "model.n_embd=128 experiment.seed=0" (stopped at 31 iterations: 2.2x the cost)

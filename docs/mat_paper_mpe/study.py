@@ -1,0 +1,96 @@
+"""The MAT lever study on the paper's swarm (issue 28): one row per lever, the figure.
+
+``python docs/mat_paper_mpe/study.py RUNS_DIR [--out docs/mat_paper_mpe]`` reads the run
+directories ``RUNS_DIR/<lever>_s<seed>`` that ``docs/mat_paper_mpe/levers.sh`` trains (MAT,
+``experiment=paper_mpe``, pure RL, 300 iterations = 1.92M frames, 1 torch thread, greedy
+evaluations of 32 episodes of the held-out seed 12345 every 25 iterations, the last one on
+64), and writes ``study.md`` (the table) and ``study.png`` (``plot_lever_study``: greedy and
+sampled score curves against frames beside the PPO diagnostics).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from uav_marl.analysis.plotting import plot_lever_study, read_scalar
+
+LEVERS = {
+    "base": "today's MAT (`paper_mpe` preset: clip 0.05, value clip 0.05, lr 7e-4, 5 x 4)",
+    "clip0.2": "`algo.clip_epsilon=0.2` (ratio and value clip 0.2, MAPPO's)",
+    "clip0.1": "`algo.clip_epsilon=0.1`",
+    "vclip_off": "`algo.clip_value_loss=false` (ratio clip 0.05, no value clip)",
+    "clip0.2_vclip0.05": "`algo.clip_epsilon=0.2 algo.value_clip_epsilon=0.05`",
+    "lr2e-3": "`algo.lr=2e-3`",
+    "epochs10x1": "`algo.epochs=10 algo.minibatches=1` (the authors' MPE schedule)",
+    "embd128": "`model.n_embd=128`",
+}
+
+
+def at(run: Path, name: str, iteration: int) -> float:
+    try:
+        steps, values = read_scalar(run, name)
+    except FileNotFoundError:
+        return float("nan")
+    hit = values[steps == iteration]
+    return float(hit[-1]) if len(hit) else float("nan")
+
+
+def tail_mean(run: Path, name: str, last: int = 50) -> float:
+    try:
+        _, values = read_scalar(run, name)
+    except FileNotFoundError:
+        return float("nan")
+    return float(np.mean(values[-last:]))
+
+
+def fmt(values: list[float], digits: int = 2) -> str:
+    values = [v for v in values if v == v]
+    if not values:
+        return "n/a"
+    return " / ".join(f"{v:.{digits}f}" for v in values)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("runs", type=Path)
+    parser.add_argument("--out", type=Path, default=Path(__file__).parent)
+    args = parser.parse_args()
+    groups: dict[str, list[Path]] = defaultdict(list)
+    for run in sorted(args.runs.iterdir()):
+        if (run / "eval_metrics.json").is_file() and "_s" in run.name:
+            groups[run.name.rsplit("_s", 1)[0]].append(run)
+    order = [k for k in LEVERS if k in groups] + [k for k in groups if k not in LEVERS]
+    rows = [
+        "| lever | seeds | greedy score at 0.96M / 1.92M frames | sampled at 1.92M | coverage "
+        "| KL | clip frac. | value clip frac. | entropy | expl. var. | frames/s |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name in order:
+        runs = groups[name]
+        final = [json.loads((r / "eval_metrics.json").read_text()) for r in runs]
+        rows.append(
+            f"| {LEVERS.get(name, name)} | {len(runs)} "
+            f"| {fmt([at(r, 'eval/score', 150) for r in runs])} ; "
+            f"{fmt([m['score'] for m in final])} "
+            f"| {fmt([m.get('sampled/score', float('nan')) for m in final])} "
+            f"| {fmt([m['coverage_final'] for m in final])} "
+            f"| {fmt([tail_mean(r, 'loss/kl_approx') for r in runs], 4)} "
+            f"| {fmt([tail_mean(r, 'loss/clip_fraction') for r in runs])} "
+            f"| {fmt([tail_mean(r, 'loss/value_clip_fraction') for r in runs])} "
+            f"| {fmt([tail_mean(r, 'loss/entropy') for r in runs])} "
+            f"| {fmt([tail_mean(r, 'loss/explained_variance') for r in runs], 3)} "
+            f"| {fmt([tail_mean(r, 'time/fps') for r in runs], 0)} |"
+        )
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "study.md").write_text("\n".join(rows) + "\n")
+    plot_lever_study({name: groups[name] for name in order}, args.out / "study.png")
+    print("\n".join(rows))
+
+
+if __name__ == "__main__":
+    main()
