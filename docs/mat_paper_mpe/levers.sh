@@ -18,10 +18,12 @@ while (($#)); do
   if (($# > 1)); then train "$2" & second=$!; wait "$second"; shift; fi
   wait "$first"; shift
 done
-# The runs of docs/mat_paper_mpe/study.md (2026-12-18):
+# The runs of docs/mat_paper_mpe/study.md (2026-12-18; run through an equivalent two-slot
+# queue, the same overrides):
 #   base_s0 "experiment.seed=0"; base_s1 "experiment.seed=1"
-#   clip0.2_s0 "algo.clip_epsilon=0.2 experiment.seed=0"; clip0.2_s1 (seed 1)
+#   clip0.2_s0 "algo.clip_epsilon=0.2 experiment.seed=0"
 #   vclip_off_s0 "algo.clip_value_loss=false experiment.seed=0"
 #   lr2e-3_s0 "algo.lr=2e-3 experiment.seed=0"
 #   epochs10x1_s0 "algo.epochs=10 algo.minibatches=1 experiment.seed=0"
+#   ent0.001_s0 "algo.entropy_coeff=0.001 experiment.seed=0"
 #   embd128_s0 "model.n_embd=128 experiment.seed=0" (stopped at 31 iterations: 2.2x the cost)

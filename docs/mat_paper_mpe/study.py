@@ -2,9 +2,10 @@
 
 ``python docs/mat_paper_mpe/study.py RUNS_DIR [--out docs/mat_paper_mpe]`` reads the run
 directories ``RUNS_DIR/<lever>_s<seed>`` that ``docs/mat_paper_mpe/levers.sh`` trains (MAT,
-``experiment=paper_mpe``, pure RL, 300 iterations = 1.92M frames, 1 torch thread, greedy
-evaluations of 32 episodes of the held-out seed 12345 every 25 iterations, the last one on
-64), and writes ``study.md`` (the table) and ``study.png`` (``plot_lever_study``: greedy and
+``experiment=paper_mpe``, pure RL, 300 iterations = 1.92M frames, 1 torch thread, greedy and
+sampled evaluations of 32 episodes of the held-out seed 12345 every 25 iterations and at the
+end), and writes ``study.md`` (the table: the diagnostics are means over the last 50
+iterations) and ``study.png`` (``plot_lever_study``: greedy and
 sampled score curves against frames beside the PPO diagnostics).
 """
 
@@ -27,6 +28,7 @@ LEVERS = {
     "clip0.2_vclip0.05": "`algo.clip_epsilon=0.2 algo.value_clip_epsilon=0.05`",
     "lr2e-3": "`algo.lr=2e-3`",
     "epochs10x1": "`algo.epochs=10 algo.minibatches=1` (the authors' MPE schedule)",
+    "ent0.001": "`algo.entropy_coeff=0.001`",
     "embd128": "`model.n_embd=128`",
 }
 
@@ -67,8 +69,8 @@ def main() -> None:
     order = [k for k in LEVERS if k in groups] + [k for k in groups if k not in LEVERS]
     rows = [
         "| lever | seeds | greedy score at 0.96M / 1.92M frames | sampled at 1.92M | coverage "
-        "| KL | clip frac. | value clip frac. | entropy | expl. var. | frames/s |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| KL | clip frac. | value clip frac. | entropy | expl. var. |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for name in order:
         runs = groups[name]
@@ -83,8 +85,7 @@ def main() -> None:
             f"| {fmt([tail_mean(r, 'loss/clip_fraction') for r in runs])} "
             f"| {fmt([tail_mean(r, 'loss/value_clip_fraction') for r in runs])} "
             f"| {fmt([tail_mean(r, 'loss/entropy') for r in runs])} "
-            f"| {fmt([tail_mean(r, 'loss/explained_variance') for r in runs], 3)} "
-            f"| {fmt([tail_mean(r, 'time/fps') for r in runs], 0)} |"
+            f"| {fmt([tail_mean(r, 'loss/explained_variance') for r in runs], 3)} |"
         )
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "study.md").write_text("\n".join(rows) + "\n")
