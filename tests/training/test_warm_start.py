@@ -185,9 +185,10 @@ def test_without_a_teacher_the_logs_are_those_of_the_code_before_it(algo, tmp_pa
         f"hydra.run.dir={run_dir}",
     )
     rows = logged_rows(run_dir)
-    # Metrics that came later: routing (issue 21), the closest approach to a landmark (19).
+    # Metrics that came later: routing (issue 21), the closest approach to a landmark (19),
+    # the UAVs beyond a spanning tree's need (30).
     later = {name for name in rows if name.startswith("train/net/")}
-    later |= {"train/landmark_approach.csv"}
+    later |= {"train/landmark_approach.csv", "train/excess_uavs.csv"}
     assert later <= set(rows) and set(rows) - later == set(golden)
     for name, text in golden.items():
         expected = [r.split(",") for r in text.split()]
