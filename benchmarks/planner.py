@@ -17,8 +17,9 @@ import time
 import torch
 
 from benchmarks.common import machine
-from uav_marl.builders import env_keywords, make_env
+from uav_marl.builders import env_keywords
 from uav_marl.planning import PlannerConfig, plan_episodes, sequence_returns
+from uav_marl.planning.yardstick import evaluation_layouts
 
 
 def preset_env_kwargs(preset: str) -> dict:
@@ -33,15 +34,9 @@ def preset_env_kwargs(preset: str) -> dict:
     return env_keywords(cfg.env), cfg.env
 
 
-def evaluation_layouts(env_cfg, episodes: int, seed: int) -> torch.Tensor:
-    """The landmarks of ``episodes`` episodes of the evaluation seed (``run_episodes``'s env)."""
-    env = make_env(env_cfg, num_envs=episodes, device=torch.device("cpu"), seed=seed)
-    return env.reset()["landmark_position"]
-
-
 def report(preset: str, episodes: int, config: PlannerConfig, seed: int = 12345) -> list[str]:
     kwargs, env_cfg = preset_env_kwargs(preset)
-    landmarks = evaluation_layouts(env_cfg, episodes, seed)
+    landmarks = evaluation_layouts(env_cfg, episodes=episodes, seed=seed)
     steps = kwargs["max_steps"]
     hover = sequence_returns(
         kwargs, landmarks, torch.zeros(episodes, steps, kwargs["n_uavs"], dtype=torch.long)

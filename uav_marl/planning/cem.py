@@ -91,8 +91,13 @@ def sequence_returns(
 ) -> torch.Tensor:
     """Team returns ``[B]`` of open-loop sequences ``actions [B, T, n]`` flown from the BS
     with the landmarks ``[B, m, 2]``: one batched env of ``B`` swarms, ``T`` steps."""
+    return _rollout_returns(_env(env_kwargs, actions.shape[0], device), landmarks, actions)
+
+
+def _rollout_returns(env: UavSwarmEnv, landmarks: torch.Tensor, actions: torch.Tensor):
+    """:func:`sequence_returns` in a given env of ``B`` swarms (reset here)."""
     b, steps, _ = actions.shape
-    env = _env(env_kwargs, b, device)
+    device = env.device
     td = env.reset_with_landmarks(landmarks)
     total = torch.zeros(b, device=device)
     for t in range(steps):
@@ -156,15 +161,16 @@ def plan_episodes(
         best_return = torch.full((episodes,), -torch.inf, device=device)
         init_return = torch.full((episodes,), torch.nan, device=device)
     layouts = landmarks.repeat_interleave(pop, 0)  # [E * P, m, 2], episode-major
+    env = _env(env_kwargs, episodes * pop, device)  # built once, reset every iteration
     curve = [best_return.clone()]
     for iteration in range(config.iterations):
         flat = probs.reshape(-1, N_ACTIONS)
         drawn = torch.multinomial(flat, pop - 1, replacement=True, generator=gen)
         drawn = drawn.reshape(episodes, steps, n, pop - 1).permute(0, 3, 1, 2)
         candidates = torch.cat([best.unsqueeze(1), drawn], 1)  # [E, P, T, n]
-        returns = sequence_returns(
-            env_kwargs, layouts, candidates.reshape(-1, steps, n), device=device
-        ).reshape(episodes, pop)
+        returns = _rollout_returns(env, layouts, candidates.reshape(-1, steps, n)).reshape(
+            episodes, pop
+        )
         if config.init == "uniform" and iteration == 0:
             returns[:, 0] = -torch.inf  # the placeholder best is not a plan yet
         top = returns.topk(k, dim=1).indices  # [E, k]
