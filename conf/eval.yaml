@@ -4,6 +4,7 @@
 defaults:
   - base_eval_config
   - env: paper
+  - planner: cem  # policy=planner and yardstick=true: planner.<key>=...
   - _self_
 
 hydra:

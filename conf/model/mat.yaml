@@ -8,3 +8,6 @@ n_embd: 64
 n_head: 1
 n_block: 1
 random_order: false
+autoregressive: true  # false: no agent sees the actions decoded before its own
+critic: encoder  # encoder: the encoder's per-agent values (the authors'); mlp: a centralised MLP
+critic_cells: 128  # the mlp critic's width (2 hidden layers)

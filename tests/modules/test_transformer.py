@@ -41,6 +41,24 @@ def test_sampled_log_prob_equals_teacher_forced_log_prob(transformer):
     assert log_prob.std() > 0.05  # a non-trivial policy, not a uniform one
 
 
+def test_without_autoregression_no_agent_sees_earlier_actions():
+    """``autoregressive=False``: changing any agent's action moves nobody's logits, and the
+    agent-after-agent sampling still gives the teacher-forced log-probs."""
+    mat = make_transformer(n_embd=32, n_head=2, n_block=2, autoregressive=False)
+    obs = torch.randn(16, 4, 7)
+    _, rep = mat.encode(obs)
+    action = torch.randint(0, 5, (16, 4))
+    logits = mat.decode(rep, action)
+    changed = (action + torch.randint(1, 5, action.shape)) % 5
+    assert torch.allclose(mat.decode(rep, changed), logits, atol=1e-6)
+    sampled, log_prob = mat.sample(rep)
+    forced = torch.log_softmax(mat.decode(rep, sampled), -1)
+    assert torch.allclose(log_prob, forced.gather(-1, sampled.unsqueeze(-1)).squeeze(-1), atol=1e-5)
+    greedy, _ = mat.sample(rep, deterministic=True)
+    assert torch.equal(greedy, logits.argmax(-1))  # each agent's own argmax
+    assert (logits[:, 1:] - logits[:, :1]).abs().max() > 1e-3  # agents still differ (by obs)
+
+
 def test_deterministic_decoding_is_greedy_given_earlier_choices(transformer):
     obs = torch.randn(32, 4, 7)
     _, rep = transformer.encode(obs)

@@ -273,3 +273,57 @@ def test_critic_loss_reuses_the_actor_pass_without_changing_it():
     shared = loss(flat)["loss_critic"]  # encoder values taken from the actor's pass
     separate, _, _ = loss.loss_critic(flat.clone())  # the critic runs on its own
     assert torch.allclose(shared, separate.mean(), rtol=1e-4, atol=1e-6)
+
+
+def separate_critic_loss():
+    """MAT as ``algo=mat model.critic=mlp`` builds it, on a small swarm."""
+    from tests.helpers import compose_config
+    from uav_marl.builders import make_loss
+
+    cfg = compose_config("experiment=quick", "model.critic=mlp", "model.critic_cells=32")
+    env = UavSwarmEnv(num_envs=6, n_uavs=3, n_landmarks=2, accel=5.0, max_steps=8, seed=0)
+    loss = make_loss(cfg.algo, cfg.model, obs_dim=env.obs_dim, n_agents=3, device="cpu")
+    return env, loss
+
+
+def test_a_separate_critic_trains_apart_from_the_transformer():
+    """model.critic=mlp: no value head on the encoder; the value loss reaches the critic's
+    parameters only and the policy loss the transformer's only; every value reads every
+    UAV's observation (centralised); the advantage comes from the critic's own pass."""
+    env, loss = separate_critic_loss()
+    transformer = loss.actor_network.transformer
+    assert transformer.value_head is None
+    data = collect(env, loss.actor_network)
+    assert ("agents", "encoder_value") not in data.keys(True)  # nothing recorded to reuse
+    loss.compute_advantage(data)
+    value = loss.critic_network(data.select(("agents", "observation")).clone())
+    assert torch.allclose(data["agents", "state_value"], value["agents", "state_value"])
+    loss.update_value_norm(data)
+    out = loss(data.reshape(-1))
+    critic_params = list(loss.critic_network.parameters())
+    actor_params = list(transformer.parameters())
+    for term, gets, spared in (
+        ("loss_critic", critic_params, actor_params),
+        ("loss_objective", actor_params, critic_params),
+    ):
+        grads = torch.autograd.grad(out[term], gets + spared, retain_graph=True, allow_unused=True)
+        got, left = grads[: len(gets)], grads[len(gets) :]
+        assert any(g is not None and g.abs().sum() > 0 for g in got), term
+        assert all(g is None or g.abs().sum() == 0 for g in left), term
+    td = env.reset()
+    perturbed = td.clone()
+    perturbed["agents", "observation"][:, 2] += torch.randn_like(td["agents", "observation"][:, 2])
+    moved = (
+        loss.critic_network(perturbed)["agents", "state_value"]
+        - loss.critic_network(td.clone())["agents", "state_value"]
+    )
+    assert moved[:, :2].abs().min() > 0  # agents 0 and 1 see agent 2
+
+
+def test_a_separate_critic_is_refused_with_a_bad_name():
+    from tests.helpers import compose_config
+    from uav_marl.builders import make_loss
+
+    cfg = compose_config("experiment=quick", "model.critic=attention")
+    with pytest.raises(ValueError, match=r"model.critic must be one of \('encoder', 'mlp'\)"):
+        make_loss(cfg.algo, cfg.model, obs_dim=10, n_agents=3, device="cpu")

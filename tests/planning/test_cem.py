@@ -100,3 +100,26 @@ def test_on_one_uav_it_is_within_one_percent_of_a_brute_force_over_out_and_back_
 def test_bad_keys_are_refused_by_name(changes, name):
     with pytest.raises(ValueError, match=name.replace(".", r"\.")):
         plan_episodes(quick_kwargs(), layouts(1, 1, 6.0), PlannerConfig(**changes))
+
+
+def test_a_plan_is_cached_by_its_keys_and_layouts(tmp_path):
+    """The same env keys, planner keys and layouts give the cached plan without planning
+    (its progress is never called); a changed planner key or layout plans anew."""
+    from uav_marl.planning.plan_cache import cached_plan
+
+    env_kwargs, landmarks = quick_kwargs(), layouts(3, 1, 4.0)
+    config = PlannerConfig(population=16, elites=4, iterations=2)
+    calls = []
+    first, cached = cached_plan(env_kwargs, landmarks, config, cache=tmp_path,
+                                progress=lambda i, best: calls.append(i))  # fmt: skip
+    assert not cached and calls == [1, 2]
+    again, cached = cached_plan(env_kwargs, landmarks, config, cache=tmp_path,
+                                progress=lambda i, best: calls.append(i))  # fmt: skip
+    assert cached and calls == [1, 2]
+    assert torch.equal(again.actions, first.actions) and again.actions.dtype == torch.long
+    assert torch.equal(again.returns, first.returns) and torch.equal(again.curve, first.curve)
+    _, cached = cached_plan(env_kwargs, landmarks, PlannerConfig(population=16, elites=4,
+                            iterations=2, seed=1), cache=tmp_path)  # fmt: skip
+    assert not cached
+    _, cached = cached_plan(env_kwargs, landmarks + 0.5, config, cache=tmp_path)
+    assert not cached

@@ -14,10 +14,19 @@ from typing import ClassVar, Optional
 from uav_marl.algorithms.agent_order import RandomAgentOrder
 from uav_marl.algorithms.base import AlgorithmConfig, make_value_norm
 from uav_marl.algorithms.models import MATModelConfig
-from uav_marl.modules import MATActor, MATCritic, MultiAgentTransformer
+from uav_marl.checks import check_range
+from uav_marl.modules import (
+    MATActor,
+    MATCritic,
+    MultiAgentTransformer,
+    SeparateCritic,
+    multi_agent_mlp,
+)
 from uav_marl.objectives import MATPPOLoss
 
 ORDER_KEY = "agent_order"  # the env's per-episode decoding order (model.random_order)
+ENCODER_VALUE_KEY = ("agents", "encoder_value")  # the encoder's values recorded while acting
+CRITICS = ("encoder", "mlp")  # model.critic
 
 
 @dataclass
@@ -42,6 +51,9 @@ class MATConfig(AlgorithmConfig):
         "model.n_head",
         "model.n_block",
         "model.random_order",
+        "model.autoregressive",
+        "model.critic",
+        "model.critic_cells",
     )
 
     def env_transforms(self, model, *, n_agents, seed):
@@ -56,6 +68,10 @@ class MATConfig(AlgorithmConfig):
         :class:`MATPPOLoss`. ``compile`` compiles the transformer's ``forward``, the
         teacher-forced pass of every PPO step (sampling and the critic stay eager)."""
         self.check_model(model)
+        if model.critic not in CRITICS:
+            raise ValueError(f"model.critic must be one of {CRITICS}, got {model.critic!r}")
+        check_range("model.critic_cells", model.critic_cells, 1, integer=True)
+        shared_critic = model.critic == "encoder"
         transformer = MultiAgentTransformer(
             obs_dim,
             n_actions,
@@ -63,14 +79,28 @@ class MATConfig(AlgorithmConfig):
             n_embd=model.n_embd,
             n_head=model.n_head,
             n_block=model.n_block,
+            autoregressive=model.autoregressive,
+            value_head=shared_critic,
         ).to(device)
         if compile:
             transformer.compile()  # parameters and state_dict keys stay those of the module
         norm = make_value_norm(self, device)
-        actor = MATActor(transformer, order_key=ORDER_KEY if model.random_order else None)
+        actor = MATActor(
+            transformer,
+            order_key=ORDER_KEY if model.random_order else None,
+            encoder_value_key=ENCODER_VALUE_KEY if shared_critic else None,
+        )
+        if shared_critic:
+            critic = MATCritic(transformer, value_norm=norm)
+        else:  # MAPPO's centralised critic: every UAV's value reads every observation
+            network = multi_agent_mlp(
+                obs_dim, 1, n_agents, centralised=True, num_cells=model.critic_cells,
+                device=device,
+            )  # fmt: skip
+            critic = SeparateCritic(network, value_norm=norm)
         return MATPPOLoss(
             actor,
-            MATCritic(transformer, value_norm=norm),
+            critic,
             clip_epsilon=self.clip_epsilon,
             entropy_coeff=self.entropy_coeff,
             critic_coeff=self.critic_coeff,

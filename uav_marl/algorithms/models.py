@@ -19,6 +19,14 @@ class MATModelConfig:
     n_head: int = 1
     n_block: int = 1
     random_order: bool = False  # a fresh random decoding order per episode
+    # False: every agent's decoder input is the start token, so its action does not depend
+    # on the actions of the agents decoded before it (an ablation of the autoregression).
+    autoregressive: bool = True
+    # The critic: "encoder" (the authors': a value head on the shared encoder, per agent) or
+    # "mlp" (a network of its own, MAPPO's centralised MLP critic of 2 x critic_cells: the
+    # value loss no longer shapes the policy's encoder).
+    critic: str = "encoder"
+    critic_cells: int = 128
 
 
 @dataclass

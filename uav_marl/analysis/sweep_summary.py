@@ -28,10 +28,14 @@ POOLED = ("experiment.seed",)
 
 
 def cosmetic_keys() -> tuple[str, ...]:
-    """The keys ``conf/config.yaml`` excludes from Hydra's job folder names (speed and output
-    keys): a job differs from another by what it learns, never by these."""
-    cfg = OmegaConf.load(Path(CONF_DIR) / "config.yaml")
-    return tuple(cfg.hydra.job.config.override_dirname.exclude_keys)
+    """The keys ``conf/config.yaml`` (training) and ``conf/plan.yaml`` (planning) exclude from
+    Hydra's job folder names (speed and output keys): a job differs from another by what it
+    learns or plans, never by these."""
+    keys: list[str] = []
+    for name in ("config.yaml", "plan.yaml"):
+        cfg = OmegaConf.load(Path(CONF_DIR) / name)
+        keys += cfg.hydra.job.config.override_dirname.exclude_keys
+    return tuple(dict.fromkeys(keys))
 
 
 COSMETIC = cosmetic_keys()
@@ -90,9 +94,10 @@ def summarise(sweep_dir: str | Path) -> str:
     lines = [
         f"# Sweep summary: `{sweep_dir}`",
         "",
-        "Final greedy evaluation of each job (mean ± standard deviation over the seeds of a "
-        "group); `score` is 0 for hovering at the BS and 1 for the scripted relay, under the "
-        "run's own weights and under Table II's.",
+        "Final evaluation of each job: the greedy policy of a training, the best sequences "
+        "of `uav-marl-plan` (mean ± standard deviation over the seeds of a group); `score` is "
+        "0 for hovering at the BS and 1 for the scripted relay, under the job's own weights "
+        "and under Table II's.",
         "",
         "| " + " | ".join(header) + " |",
         "|" + "---|" * len(header),

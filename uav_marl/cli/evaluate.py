@@ -56,11 +56,10 @@ def preset_env(name: str):
     return OmegaConf.to_object(composed).env
 
 
-@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="eval")
-def main(dict_cfg: DictConfig) -> dict:
-    from hydra.core.hydra_config import HydraConfig
-
-    eval_cfg: EvalConfig = OmegaConf.to_object(dict_cfg)
+def evaluate(eval_cfg: EvalConfig, out_dir: Path) -> dict:
+    """The evaluation ``eval_cfg`` asks for, written to ``out_dir`` (``eval_metrics.json``,
+    figures); returns its metrics. Runs inside a Hydra app (``uav-marl-eval``,
+    ``uav-marl-plan``): ``preset=`` and the env overrides are read from the running app."""
     check_range("episodes", eval_cfg.episodes, 1, integer=True)
     device = resolve_device(eval_cfg.device, name="device")
     if eval_cfg.policy is not None:
@@ -111,7 +110,6 @@ def main(dict_cfg: DictConfig) -> dict:
             setattr(cfg.env, key, value)
         label = "checkpoint"
         record = teaching_record(cfg, checkpoint.get("warm_start"))
-    out_dir = Path(HydraConfig.get().runtime.output_dir)
     yardstick = None
     if eval_cfg.yardstick:
         eval_cfg.planner.check()
@@ -137,6 +135,18 @@ def main(dict_cfg: DictConfig) -> dict:
     print(json.dumps({k: v for k, v in metrics.items() if not isinstance(v, list)}, indent=2))
     print(f"wrote {out_dir}")
     return metrics
+
+
+def output_dir() -> Path:
+    """The running Hydra job's output directory."""
+    from hydra.core.hydra_config import HydraConfig
+
+    return Path(HydraConfig.get().runtime.output_dir)
+
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="eval")
+def main(dict_cfg: DictConfig) -> dict:
+    return evaluate(OmegaConf.to_object(dict_cfg), output_dir())
 
 
 if __name__ == "__main__":

@@ -6,13 +6,14 @@ import warnings
 from uav_marl.modules.mat_actor import MATActor, MATCritic
 from uav_marl.modules.mlp import multi_agent_mlp
 from uav_marl.modules.transformer import MultiAgentTransformer
-from uav_marl.modules.value_head import DenormalisedValue
+from uav_marl.modules.value_head import DenormalisedValue, SeparateCritic
 
 __all__ = [
     "DenormalisedValue",
     "MATActor",
     "MATCritic",
     "MultiAgentTransformer",
+    "SeparateCritic",
     "multi_agent_mlp",
 ]
 

@@ -64,8 +64,8 @@ class MATActor(_MATModule):
 
     Reads ``observation_key`` ``[*B, n, O]`` (and ``order_key`` when set), writes
     ``action_key`` ``[*B, n]`` (long), ``log_prob_key`` ``[*B, n]`` and
-    ``encoder_value_key`` ``[*B, n, 1]``. Samples under TorchRL's default (random)
-    exploration and decodes by argmax under
+    ``encoder_value_key`` ``[*B, n, 1]`` (when the transformer has a value head). Samples
+    under TorchRL's default (random) exploration and decodes by argmax under
     ``set_exploration_type(ExplorationType.DETERMINISTIC)`` (or ``MODE``).
 
     Args:
@@ -116,10 +116,10 @@ class MATActor(_MATModule):
         )
         if order is not None:
             action, log_prob = _unpermute(action, order), _unpermute(log_prob, order)
-            value = _unpermute(value, order)
+            value = None if value is None else _unpermute(value, order)
         tensordict.set(self.action_key, action)
         tensordict.set(self.log_prob_key, log_prob)
-        if self.encoder_value_key is not None:
+        if self.encoder_value_key is not None and value is not None:
             tensordict.set(self.encoder_value_key, value)
         return tensordict
 
@@ -129,8 +129,9 @@ class MATActor(_MATModule):
         Returns:
             ``Categorical`` with ``logits [*B, n, A]`` in agent order. The same pass runs the
             encoder, so the distribution carries the raw (normalised-space) values
-            ``[*B, n, 1]`` as ``dist.encoder_value``: ``MATPPOLoss`` reuses them for the
-            critic loss instead of running the encoder a second time.
+            ``[*B, n, 1]`` as ``dist.encoder_value`` (None without a value head):
+            ``MATPPOLoss`` reuses them for the critic loss instead of running the encoder a
+            second time.
         """
         obs = tensordict.get(self.observation_key)
         action = tensordict.get(self.action_key)
@@ -139,7 +140,8 @@ class MATActor(_MATModule):
             obs, action = _permute(obs, order), _permute(action, order)
         logits, value = self.transformer(obs, action)
         if order is not None:
-            logits, value = _unpermute(logits, order), _unpermute(value, order)
+            logits = _unpermute(logits, order)
+            value = None if value is None else _unpermute(value, order)
         dist = Categorical(logits=logits)
         dist.encoder_value = value
         return dist

@@ -154,6 +154,11 @@ class MultiAgentTransformer(nn.Module):
         n_embd: embedding width D (authors: 64).
         n_head: attention heads (authors: 1).
         n_block: encoder and decoder blocks each (authors: 1).
+        autoregressive: False feeds the start token at every decoder position, so agent
+            ``i``'s action distribution depends on the observations only, not on the actions
+            of agents ``< i`` (an ablation of the autoregression; the authors': True).
+        value_head: build the encoder's per-agent value head (the authors' critic); False
+            when a separate critic is used (:meth:`encode` then returns no value).
     """
 
     def __init__(
@@ -165,6 +170,8 @@ class MultiAgentTransformer(nn.Module):
         n_embd: int = 64,
         n_head: int = 1,
         n_block: int = 1,
+        autoregressive: bool = True,
+        value_head: bool = True,
     ):
         super().__init__()
         for name, value in (
@@ -178,13 +185,14 @@ class MultiAgentTransformer(nn.Module):
             check_range(name, value, 1, integer=True)
         self.obs_dim, self.n_actions, self.n_agents = obs_dim, n_actions, n_agents
         self.n_embd, self.n_head = n_embd, n_head
+        self.autoregressive = bool(autoregressive)
         # Encoder.
         self.obs_embedding = nn.Sequential(
             nn.LayerNorm(obs_dim), _linear(obs_dim, n_embd, _GELU_GAIN), nn.GELU()
         )
         self.encoder_ln = nn.LayerNorm(n_embd)
         self.encoder_blocks = nn.ModuleList(_EncodeBlock(n_embd, n_head) for _ in range(n_block))
-        self.value_head = _head(n_embd, 1)
+        self.value_head = _head(n_embd, 1) if value_head else None
         # Decoder.
         self.action_embedding = nn.Sequential(
             _linear(n_actions + 1, n_embd, _GELU_GAIN, bias=False), nn.GELU()
@@ -206,22 +214,32 @@ class MultiAgentTransformer(nn.Module):
             )
 
     # -------------------------------------------------------------- encoder
-    def encode(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """``obs [*B, n, O]`` -> ``(value [*B, n, 1], obs_rep [*B, n, D])``."""
+    def encode(self, obs: torch.Tensor) -> tuple[torch.Tensor | None, torch.Tensor]:
+        """``obs [*B, n, O]`` -> ``(value [*B, n, 1], obs_rep [*B, n, D])`` (value None
+        without a value head)."""
         self._check_obs(obs)
         flat, batch = self._flat(obs, 2)
         x = self.encoder_ln(self.obs_embedding(flat))
         for block in self.encoder_blocks:
             x = block(x)
-        return self.value_head(x).view(*batch, self.n_agents, 1), x.view(*batch, self.n_agents, -1)
+        rep = x.view(*batch, self.n_agents, -1)
+        if self.value_head is None:
+            return None, rep
+        return self.value_head(x).view(*batch, self.n_agents, 1), rep
 
     # -------------------------------------------------------------- decoder
     def shifted_actions(self, action: torch.Tensor) -> torch.Tensor:
         """``action [*B, n]`` -> decoder input ``[*B, n, A + 1]``.
 
         Position 0 is the start token (a 1 in slot 0); position ``i >= 1`` is
-        ``[0, onehot(a_{i-1})]``.
+        ``[0, onehot(a_{i-1})]`` (the start token too without ``autoregressive``).
         """
+        if not self.autoregressive:
+            start = torch.zeros(
+                (*action.shape, self.n_actions + 1), dtype=torch.float32, device=action.device
+            )
+            start[..., 0] = 1.0
+            return start
         one_hot = F.one_hot(action[..., :-1].long(), self.n_actions).to(torch.float32)
         start = one_hot.new_zeros((*action.shape[:-1], 1, self.n_actions + 1))
         start[..., 0, 0] = 1.0
@@ -245,8 +263,11 @@ class MultiAgentTransformer(nn.Module):
             x = block(x, rep)
         return self.logit_head(x).view(*batch, self.n_agents, self.n_actions)
 
-    def forward(self, obs: torch.Tensor, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """``obs [*B, n, O]``, ``action [*B, n]`` -> ``(logits [*B, n, A], value [*B, n, 1])``."""
+    def forward(
+        self, obs: torch.Tensor, action: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """``obs [*B, n, O]``, ``action [*B, n]`` -> ``(logits [*B, n, A], value [*B, n, 1])``
+        (value None without a value head)."""
         value, rep = self.encode(obs)
         return self.decode(rep, action), value
 
@@ -294,5 +315,6 @@ class MultiAgentTransformer(nn.Module):
                 a = torch.multinomial(logp.exp(), 1, generator=generator).squeeze(-1)
             actions[:, i] = a
             log_probs[:, i] = logp.gather(-1, a.unsqueeze(-1)).squeeze(-1)
-            token = F.pad(F.one_hot(a, self.n_actions).to(rep.dtype), (1, 0)).unsqueeze(1)
+            if self.autoregressive:
+                token = F.pad(F.one_hot(a, self.n_actions).to(rep.dtype), (1, 0)).unsqueeze(1)
         return actions.view(*batch, n), log_probs.view(*batch, n)

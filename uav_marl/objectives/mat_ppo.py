@@ -35,6 +35,7 @@ from torchrl.objectives.value.functional import vec_generalized_advantage_estima
 
 from uav_marl.checks import check_range
 from uav_marl.modules.mat_actor import MATActor, MATCritic
+from uav_marl.modules.value_head import SeparateCritic
 from uav_marl.objectives.ppo_schedule import (
     PerIterationValueNormUpdate,
     check_ppo_arguments,
@@ -54,7 +55,9 @@ class MATPPOLoss(PerIterationValueNormUpdate, ClipPPOLoss):
 
     Args:
         actor: the :class:`MATActor` (its ``get_dist`` gives the teacher-forced policy).
-        critic: the :class:`MATCritic`; its ``value_norm`` (if any) is the one used here.
+        critic: the :class:`MATCritic` (the encoder's values), or a critic of its own with the
+            same keys and ``value_norm`` (:class:`~uav_marl.modules.SeparateCritic`); its
+            ``value_norm`` (if any) is the one used here.
         clip_epsilon: PPO ratio clip (also the value clip radius unless ``value_clip_epsilon``
             is given, as in the authors' MAT).
         entropy_coeff: entropy bonus weight.
@@ -75,7 +78,7 @@ class MATPPOLoss(PerIterationValueNormUpdate, ClipPPOLoss):
     def __init__(
         self,
         actor: MATActor,
-        critic: MATCritic,
+        critic: MATCritic | SeparateCritic,
         *,
         clip_epsilon: float = 0.05,
         entropy_coeff: float = 0.01,
@@ -154,9 +157,13 @@ class MATPPOLoss(PerIterationValueNormUpdate, ClipPPOLoss):
         recorded = getattr(self.actor_network, "encoder_value_key", None)
         if recorded_values and recorded is not None and recorded in data.keys(True):
             raw_value = data.get(recorded)
-        else:  # the critic's own encoder pass, before it denormalises
+            value = critic.from_encoder(raw_value)
+        elif isinstance(critic, MATCritic):  # the critic's own encoder pass, before it denormalises
             raw_value, _ = critic.transformer.encode(data.get(critic.observation_key))
-        value = critic.from_encoder(raw_value)
+            value = critic.from_encoder(raw_value)
+        else:  # a critic of its own (model.critic=mlp): reward units, normalised back
+            value = critic(data.select(*critic.in_keys)).get(keys.value)
+            raw_value = self._to_normalised(value)
         next_value = self._next_values(data, value)
         reward = data.get(("next", *_as_tuple(keys.reward)))
 
@@ -214,7 +221,8 @@ class MATPPOLoss(PerIterationValueNormUpdate, ClipPPOLoss):
         # loss_critic (ClipPPOLoss.forward hands both the same shallow copy of the batch).
         out = super()._log_weight(tensordict, adv_shape)
         value = getattr(out[1], "encoder_value", None)
-        if value is not None and self.critic_network.transformer is self.actor_network.transformer:
+        shared = getattr(self.critic_network, "transformer", None) is self.actor_network.transformer
+        if value is not None and shared:
             tensordict.set(_ENCODER_VALUE, value)
         return out
 

@@ -2,8 +2,9 @@
 
 ``uav-marl-eval policy=planner`` evaluates it like ``stay``, ``random`` and ``relay``. At the
 first step of a batch of episodes (a landmark layout it has not planned) it runs
-:func:`~uav_marl.planning.cem.plan_episodes` on those layouts with the env's own keys, then
-replays the best sequences step by step. It reads the landmarks from the state, which no
+:func:`~uav_marl.planning.cem.plan_episodes` on those layouts with the env's own keys (or
+reads the same plan from :mod:`~uav_marl.planning.plan_cache`), then replays the best
+sequences step by step. It reads the landmarks from the state, which no
 learned policy's observation gives it so exactly, and plans with the env's dynamics: a
 yardstick, not a policy to deploy.
 """
@@ -16,7 +17,8 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
-from uav_marl.planning.cem import ACTION_KEY, PlannerConfig, PlanResult, plan_episodes
+from uav_marl.planning.cem import ACTION_KEY, PlannerConfig, PlanResult
+from uav_marl.planning.plan_cache import cached_plan
 
 log = logging.getLogger("uav_marl.planning")
 
@@ -58,9 +60,12 @@ class PlannerPolicy(TensorDictModuleBase):
                     log.warning("planner: iteration %d of %d, mean best team return %.1f",
                                 iteration, self.config.iterations, best.mean().item())  # fmt: skip
 
-            self.result = plan_episodes(
+            self.result, cached = cached_plan(
                 self.env_kwargs, layout, self.config, device=self.device, progress=progress
             )
+            if cached:
+                log.warning("planner: the plans of these %d episodes were read from the plan "
+                            "cache (uav_marl.planning.plan_cache)", layout.shape[0])  # fmt: skip
             self._layout, self._t = layout.clone(), 0
         tensordict.set(ACTION_KEY, self.result.actions[:, self._t])
         self._t += 1

@@ -10,27 +10,29 @@ it is known) it gets; the relay's score, beside it, stays the project's scale. I
 Planning the episodes of an evaluation takes minutes, so the per-episode returns are cached
 in a JSON file per env setting, evaluation seed, episode count and planner setting (the key
 hashes every env and planner key: a change of any recomputes it), under
-``$UAV_MARL_CACHE`` or ``~/.cache/uav_marl``, ``yardstick/<key>.json``.
+``$UAV_MARL_CACHE`` or ``~/.cache/uav_marl``, ``yardstick/<key>.json``; the plans themselves
+go to the plan cache (:mod:`~uav_marl.planning.plan_cache`), which ``policy=planner`` reads, so
+evaluating the planner and scoring against it plan the episodes once.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import os
 from dataclasses import asdict
 from pathlib import Path
 
 import torch
 
 from uav_marl.builders import env_keywords, make_env
-from uav_marl.planning.cem import PlannerConfig, plan_episodes, relay_sequences, sequence_returns
+from uav_marl.planning.cem import PlannerConfig, relay_sequences, sequence_returns
+from uav_marl.planning.plan_cache import cache_root, cached_plan
 
 CACHE_VERSION = 1
 
 
 def cache_dir() -> Path:
-    return Path(os.environ.get("UAV_MARL_CACHE", Path.home() / ".cache" / "uav_marl")) / "yardstick"
+    return cache_root() / "yardstick"
 
 
 def evaluation_layouts(env_cfg, *, episodes: int, seed: int) -> torch.Tensor:
@@ -74,7 +76,8 @@ def best_returns(
         found = json.loads(file.read_text())
         return {**found, "cached": True, "file": str(file)}
     landmarks = evaluation_layouts(env_cfg, episodes=episodes, seed=seed)
-    result = plan_episodes(kwargs, landmarks, config)
+    plans = None if cache is None else Path(cache) / "plans"
+    result, _ = cached_plan(kwargs, landmarks, config, cache=plans)  # shared with policy=planner
     steps = kwargs["max_steps"]
     if config.init == "relay":
         relay = result.init_returns

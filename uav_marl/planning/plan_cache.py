@@ -1,0 +1,89 @@
+"""Plans cached by what determines them: the env's keys, the planner's keys and the layouts.
+
+The planner is deterministic under its seed, so a plan of the same landmark layouts with the
+same env and planner keys is the same plan. :func:`cached_plan` stores each
+:class:`~uav_marl.planning.cem.PlanResult` under ``$UAV_MARL_CACHE`` (default
+``~/.cache/uav_marl``) ``/plans/<key>.pt``, the key hashing every env key, every planner key,
+the layouts' values and the device type; ``uav-marl-eval policy=planner`` and the yardstick
+(``yardstick=true``) then plan a set of evaluation episodes once between them. The file holds
+plain tensors and numbers only (read with ``weights_only=True``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import asdict
+from pathlib import Path
+
+import torch
+
+from uav_marl.planning.cem import PlannerConfig, PlanResult, plan_episodes
+
+PLAN_CACHE_VERSION = 1
+
+
+def cache_root() -> Path:
+    """``$UAV_MARL_CACHE``, else ``~/.cache/uav_marl``."""
+    return Path(os.environ.get("UAV_MARL_CACHE", Path.home() / ".cache" / "uav_marl"))
+
+
+def plan_key(env_kwargs: dict, landmarks: torch.Tensor, config: PlannerConfig, device) -> str:
+    """A hash of every env key, every planner key, the layouts ``[E, m, 2]`` and the device
+    type (float sums may differ between devices)."""
+    layout = landmarks.detach().to("cpu", torch.float32).contiguous().numpy().tobytes()
+    spec = json.dumps(
+        {
+            "version": PLAN_CACHE_VERSION,
+            "env": env_kwargs,
+            "planner": asdict(config),
+            "device": torch.device(device).type,
+        },
+        sort_keys=True,
+        default=str,
+    )
+    return hashlib.sha256(spec.encode() + layout).hexdigest()[:24]
+
+
+def cached_plan(
+    env_kwargs: dict,
+    landmarks: torch.Tensor,
+    config: PlannerConfig | None = None,
+    *,
+    device="cpu",
+    progress=None,
+    cache: Path | None = None,
+) -> tuple[PlanResult, bool]:
+    """``(plan_episodes(...), cached)``: the plan of ``landmarks [E, m, 2]`` from the cache
+    when it was made before with the same keys (``progress`` is then not called), else planned
+    and stored. ``cache``: the folder of the plan files (default ``cache_root() / "plans"``)."""
+    config = config or PlannerConfig()
+    config.check()
+    landmarks = torch.as_tensor(landmarks, dtype=torch.float32)
+    key = plan_key(env_kwargs, landmarks, config, device)
+    file = (cache or cache_root() / "plans") / f"{key}.pt"
+    if file.is_file():
+        found = torch.load(file, map_location=device, weights_only=True)
+        result = PlanResult(
+            actions=found["actions"].long(),
+            returns=found["returns"],
+            init_returns=found["init_returns"],
+            curve=found["curve"],
+            candidates=int(found["candidates"]),
+            config=asdict(config),
+        )
+        return result, True
+    result = plan_episodes(env_kwargs, landmarks, config, device=device, progress=progress)
+    state = {
+        "actions": result.actions.to(torch.int8).cpu(),
+        "returns": result.returns.cpu(),
+        "init_returns": result.init_returns.cpu(),
+        "curve": result.curve.cpu(),
+        "candidates": result.candidates,
+    }
+    file.parent.mkdir(parents=True, exist_ok=True)
+    tmp = file.with_suffix(".tmp")
+    torch.save(state, tmp)
+    tmp.replace(file)
+    return result, False
