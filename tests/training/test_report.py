@@ -99,3 +99,43 @@ def test_pooled_keys_join_runs_in_one_row(tmp_path):
     assert {r.group for r in pooled} == {""}
     rows = [r for r in table_rows(pooled, reps=200) if r["runs"] != "-"]
     assert len(rows) == 1 and rows[0]["runs"] == 2
+
+
+def test_the_yardstick_scores_every_run_against_the_best_known_returns(tmp_path):
+    """``--yardstick``: score_best = (R - R_stay) / (R_best - R_stay) with the best-known
+    returns of the run's own evaluation episodes; a run scored at evaluation keeps its figure;
+    the planner's reference row is never above 1 and the relay's below the planner's."""
+    from uav_marl.analysis.report import add_yardstick
+    from uav_marl.config import config_from_container
+    from uav_marl.planning import PlannerConfig
+    from uav_marl.planning.yardstick import best_returns
+
+    env = {"n_uavs": 3, "n_landmarks": 1, "limit": 4.0, "accel": 5.0, "max_steps": 30}
+    planner = PlannerConfig(population=16, elites=4, iterations=3)
+
+    def fake_run(name, team_return, extra=None):
+        run_dir = tmp_path / name
+        (run_dir / ".hydra").mkdir(parents=True)
+        cfg = {"experiment": {"name": "quick", "seed": 0}, "algo": {"name": "mat"}, "env": env}
+        (run_dir / ".hydra" / "config.yaml").write_text(json.dumps(cfg))
+        (run_dir / ".hydra" / "overrides.yaml").write_text("[]")
+        metrics = {"team_return_mean": team_return, "score": 0.5, "episodes": 3, "seed": 7}
+        (run_dir / "eval_metrics.json").write_text(json.dumps({**metrics, **(extra or {})}))
+        return run_dir
+
+    runs = find_runs([fake_run("a", -300.0), fake_run("b", -250.0, {"score_best": 0.25})])
+    known = add_yardstick(runs, planner)
+    truth = best_returns(config_from_container({"env": env}).env, episodes=3, seed=7,
+                         config=planner)  # fmt: skip
+    assert truth["cached"]  # planned once, by add_yardstick
+    stay, best = np.mean(truth["stay"]), np.mean(truth["best"])
+    assert runs[0].metrics["score_best"] == pytest.approx((-300.0 - stay) / (best - stay))
+    assert runs[1].metrics["score_best"] == 0.25
+    rows = {r["algorithm"]: r for r in table_rows(runs, reps=200, yardstick=known)}
+    planner_row, relay_row = rows["planner (yardstick)"], rows["relay (scripted)"]
+    assert planner_row["score_best_iqm"] <= 1.0 + 1e-9
+    assert relay_row["score_best_iqm"] <= planner_row["score_best_iqm"] + 1e-9
+    assert planner_row["score_iqm"] >= 1.0 - 1e-9  # from the relay, never below it
+    assert rows["mat"]["score_best_iqm"] == pytest.approx(
+        np.mean([runs[0].metrics["score_best"], 0.25])  # IQM of two: their mean
+    )

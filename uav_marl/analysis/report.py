@@ -14,6 +14,12 @@ so a report is reproducible; with few runs the intervals are wide, and the table
 their width. ``report.png``: IQM learning curves against frames with 95% CI bands, one line
 per algorithm and task, from the ``eval/`` curves a run logs with ``experiment.eval_every``
 (else from its training rollouts, labelled so).
+
+``score_best`` (``(R - R_stay) / (R_best - R_stay)``, R_best the best of hovering, the relay and
+the planner on each evaluation episode: :mod:`uav_marl.planning.yardstick`) is taken from a
+run's ``eval_metrics.json`` where its evaluation had ``yardstick=true``; ``--yardstick`` (the
+``yardstick`` argument) computes it for every other run from its own evaluation's episodes
+and seed (planned once per env setting, cached), and adds the planner as a reference row.
 """
 
 from __future__ import annotations
@@ -58,6 +64,7 @@ class Run:
     references: dict = field(default_factory=dict)
     teacher: str | None = None  # the scripted teacher of a taught run; None: pure RL
     times: dict = field(default_factory=dict)  # uav_marl.analysis.time_to_score.time_to_score
+    env: dict = field(default_factory=dict)  # the run's env config (for the yardstick)
 
 
 def algorithm_name(cfg: dict) -> str:
@@ -153,6 +160,7 @@ def load_run(run_dir: Path, pool: tuple[str, ...] = ()) -> Run | None:
         references=references,
         teacher=metrics.get("teacher", (cfg.get("warm_start") or {}).get("teacher")),
         times=times,
+        env=cfg.get("env") or {},
     )
 
 
@@ -198,6 +206,44 @@ def iqm_with_ci(
     return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
 
 
+def add_yardstick(runs: list[Run], planner=None) -> dict[str, dict]:
+    """Give every run without one a ``score_best`` (and ``best/team_return_mean``) from the
+    best-known returns of its evaluation episodes (:func:`~uav_marl.planning.yardstick.
+    best_returns`, once per env setting, episode count and seed, cached); returns per task
+    the yardstick's mean returns (``stay``, ``relay``, ``planner``, ``best``) of its first
+    run's episodes, for the reference rows."""
+    from uav_marl.config import config_from_container
+    from uav_marl.evaluation.score import normalised_score
+    from uav_marl.planning.yardstick import best_returns
+
+    found: dict[str, dict] = {}
+    by_task: dict[str, dict] = {}
+    for run in runs:
+        env_cfg = config_from_container({"env": run.env}).env
+        episodes, seed = int(run.metrics["episodes"]), int(run.metrics["seed"])
+        key = json.dumps([run.env, episodes, seed], sort_keys=True, default=str)
+        if key not in found:
+            yardstick = best_returns(env_cfg, episodes=episodes, seed=seed, config=planner)
+            found[key] = {
+                k: float(np.mean(yardstick[k])) for k in ("stay", "relay", "planner", "best")
+            }
+        means = found[key]
+        by_task.setdefault(run.task, means)
+        if "score_best" not in run.metrics:
+            stay = run.metrics.get("stay/team_return_mean", means["stay"])
+            run.metrics["best/team_return_mean"] = means["best"]
+            run.metrics["score_best"] = normalised_score(
+                run.metrics["team_return_mean"], stay, means["best"]
+            )
+    return by_task
+
+
+def _iqm_of(members, name: str, reps: int) -> tuple[float, float, float]:
+    """IQM and CI of a per-run figure, NaN unless every run of the row has it."""
+    values = np.array([[r.metrics.get(name, math.nan)] for r in members], dtype=np.float64)
+    return (math.nan,) * 3 if np.isnan(values).any() else iqm_with_ci(values, reps=reps)
+
+
 def _mean_of(members, name: str) -> float:
     """The mean of a registry column over a row's runs (NaN where a run has none: written
     before the metric existed)."""
@@ -221,6 +267,9 @@ ROW_FIELDS = (
     "score_iqm",
     "score_ci_low",
     "score_ci_high",
+    "score_best_iqm",
+    "score_best_ci_low",
+    "score_best_ci_high",
     *(m.column for m in MEANS),
     "fps",
     "wall_min",
@@ -243,8 +292,14 @@ def median_time(members: list, key: str) -> tuple[float, int]:
     return (float(np.median(reached)) if reached else math.nan), len(reached)
 
 
-def table_rows(runs: list[Run], reps: int = BOOTSTRAP_REPS) -> list[dict]:
-    """One row per (task, algorithm, overrides) and one per scripted reference and task."""
+def table_rows(
+    runs: list[Run], reps: int = BOOTSTRAP_REPS, yardstick: dict[str, dict] | None = None
+) -> list[dict]:
+    """One row per (task, algorithm, overrides) and one per scripted reference and task
+    (and the planner's, per task of ``yardstick``: :func:`add_yardstick`'s means)."""
+    from uav_marl.evaluation.score import normalised_score
+
+    yardstick = yardstick or {}
     groups: dict[tuple[str, str, str], list[Run]] = {}
     for run in runs:
         groups.setdefault((run.task, run.algorithm, run.group), []).append(run)
@@ -257,8 +312,8 @@ def table_rows(runs: list[Run], reps: int = BOOTSTRAP_REPS) -> list[dict]:
                 times[key], times[f"reached_{level}"] = median_time(members, key)
         returns = np.array([[r.metrics["team_return_mean"]] for r in members])
         ret = iqm_with_ci(returns, reps=reps)
-        scores = np.array([[r.metrics.get("score", math.nan)] for r in members])
-        score = (math.nan,) * 3 if np.isnan(scores).any() else iqm_with_ci(scores, reps=reps)
+        score = _iqm_of(members, "score", reps)
+        best = _iqm_of(members, "score_best", reps)
         rows.append(
             {
                 "task": task,
@@ -272,6 +327,9 @@ def table_rows(runs: list[Run], reps: int = BOOTSTRAP_REPS) -> list[dict]:
                 "score_iqm": score[0],
                 "score_ci_low": score[1],
                 "score_ci_high": score[2],
+                "score_best_iqm": best[0],
+                "score_best_ci_low": best[1],
+                "score_best_ci_high": best[2],
                 **{m.column: _mean_of(members, m.name) for m in MEANS},
                 "fps": float(np.nanmean([r.fps for r in members])),
                 "wall_min": float(np.nanmean([r.wall_s for r in members])) / 60,
@@ -281,22 +339,40 @@ def table_rows(runs: list[Run], reps: int = BOOTSTRAP_REPS) -> list[dict]:
         )
     for task in dict.fromkeys(r.task for r in runs):
         first = next(r for r in runs if r.task == task)
-        for name, ref in first.references.items():
+        known = yardstick.get(task)
+        references = dict(first.references)
+        if known is not None:  # the planner's own figures beyond its return are not kept
+            for name in ("stay", "relay"):
+                references[name] = references.get(name) or {"team_return_mean": known[name]}
+            references["planner"] = {"team_return_mean": known["planner"]}
+        for name, ref in references.items():
             if not ref:
                 continue
+            ref_score = {"stay": 0.0, "relay": 1.0}.get(name, math.nan)
+            ref_best = math.nan
+            if known is not None:
+                ref_best = normalised_score(ref["team_return_mean"], known["stay"], known["best"])
+                if name == "planner":
+                    ret = ref["team_return_mean"]
+                    ref_score = normalised_score(ret, known["stay"], known["relay"])
             rows.append(
                 {
                     "task": task,
-                    "algorithm": f"{name} (scripted)",
+                    "algorithm": "planner (yardstick)"
+                    if name == "planner"
+                    else f"{name} (scripted)",
                     "overrides": "",
                     "runs": "-",
                     "return_iqm": ref["team_return_mean"],
                     "return_ci_low": math.nan,
                     "return_ci_high": math.nan,
                     "return_ci_width": math.nan,
-                    "score_iqm": 0.0 if name == "stay" else 1.0,
+                    "score_iqm": ref_score,
                     "score_ci_low": math.nan,
                     "score_ci_high": math.nan,
+                    "score_best_iqm": ref_best,
+                    "score_best_ci_low": math.nan,
+                    "score_best_ci_high": math.nan,
                     **{m.column: ref.get(m.name, math.nan) for m in MEANS},
                     "fps": math.nan,
                     "wall_min": math.nan,
@@ -321,15 +397,20 @@ def markdown(rows: list[dict], runs: list[Run], reps: int) -> str:
         "learned from a scripted teacher (a warm start and/or its term in PPO: taught, not "
         "pure RL). Time to score s: the median training seconds (warm start included) until "
         "the greedy score first reached the level, over the runs that reached it (how many "
-        "did, of the row's runs).",
+        "did, of the row's runs). score_best: 0 = hovering, 1 = the best-known return of each "
+        "episode (the best of hovering, the relay and the planner, which knows the landmarks: "
+        "a yardstick, not a policy); n/a where the run was not scored against it "
+        "(`uav-marl-report --yardstick`).",
         "",
         "| task | algorithm | teacher | overrides | runs | team return IQM [95% CI] | CI width "
-        "| score IQM [95% CI] "
+        "| score IQM [95% CI] | score_best IQM [95% CI] "
         + "".join(f"| {m.header} " for m in MEANS)
         + "| frames/s | wall (min) "
         + "".join(f"| time to score {level} s " for level in LEVELS)
         + "|",
-        "|---|---|---|---|---:|---:|---:|---:" + "|---:" * (len(MEANS) + 2 + len(LEVELS)) + "|",
+        "|---|---|---|---|---:|---:|---:|---:|---:"
+        + "|---:" * (len(MEANS) + 2 + len(LEVELS))
+        + "|",
     ]
     for row in rows:
         ret = _fmt(row["return_iqm"], 0)
@@ -338,6 +419,9 @@ def markdown(rows: list[dict], runs: list[Run], reps: int) -> str:
         score = _fmt(row["score_iqm"])
         if not math.isnan(row["score_ci_low"]):
             score += f" [{_fmt(row['score_ci_low'])}, {_fmt(row['score_ci_high'])}]"
+        best = _fmt(row["score_best_iqm"])
+        if not math.isnan(row["score_best_ci_low"]):
+            best += f" [{_fmt(row['score_best_ci_low'])}, {_fmt(row['score_best_ci_high'])}]"
         times = ""
         for level in LEVELS:
             reached = row[f"reached_{level}"]
@@ -346,7 +430,7 @@ def markdown(rows: list[dict], runs: list[Run], reps: int) -> str:
         lines.append(
             f"| {row['task']} | {row['algorithm']} | {row['teacher']} "
             f"| {row['overrides'] or '-'} | {row['runs']} "
-            f"| {ret} | {_fmt(row['return_ci_width'], 0)} | {score} "
+            f"| {ret} | {_fmt(row['return_ci_width'], 0)} | {score} | {best} "
             + "".join(f"| {_fmt(row[m.column])} " for m in MEANS)
             + f"| {_fmt(row['fps'], 0)} | {_fmt(row['wall_min'], 1)} {times}|"
         )
@@ -392,10 +476,13 @@ def write_report(
     out_dir: Path | None = None,
     reps: int = BOOTSTRAP_REPS,
     pool: tuple[str, ...] = (),
+    yardstick: bool = False,
+    planner=None,
 ) -> tuple[str, Path]:
     """Write ``report.md``, ``report.csv`` and ``report.png`` for the runs under ``paths``;
     returns the Markdown and the output folder. ``pool``: override keys whose values the rows
-    pool, besides the seed (:func:`load_run`)."""
+    pool, besides the seed (:func:`load_run`). ``yardstick``: score every run against the
+    best-known returns (:func:`add_yardstick`, ``planner``: its ``PlannerConfig``)."""
     runs = find_runs(paths, tuple(pool))
     if not runs:
         raise ValueError(
@@ -404,7 +491,8 @@ def write_report(
         )
     out_dir = Path(out_dir or paths[0])
     out_dir.mkdir(parents=True, exist_ok=True)
-    rows = table_rows(runs, reps=reps)
+    known = add_yardstick(runs, planner) if yardstick else None
+    rows = table_rows(runs, reps=reps, yardstick=known)
     text = markdown(rows, runs, reps)
     if pool:
         text += f"\nRows pool runs whatever their {', '.join(pool)} (`--pool`).\n"
