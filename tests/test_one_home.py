@@ -93,10 +93,13 @@ def test_figure_names_and_references_are_named_once():
 
 
 def test_the_sweep_summary_ignores_what_hydra_leaves_out_of_job_names():
-    """One list of the keys that do not change what a job learns: Hydra's ``exclude_keys``
-    (job folder names, ``resume=auto``) is what the sweep summary and the report ignore."""
-    cfg = OmegaConf.load(Path(CONF_DIR) / "config.yaml")
-    excluded = list(cfg.hydra.job.config.override_dirname.exclude_keys)
-    assert list(sweep_summary.COSMETIC) == excluded
+    """One list of the keys that do not change what a job learns or plans: Hydra's
+    ``exclude_keys`` of the training and the planning apps (job folder names, ``resume=auto``)
+    is what the sweep summary and the report ignore."""
+    excluded = []
+    for name in ("config.yaml", "plan.yaml"):
+        cfg = OmegaConf.load(Path(CONF_DIR) / name)
+        excluded += [k for k in cfg.hydra.job.config.override_dirname.exclude_keys]
+    assert list(sweep_summary.COSMETIC) == list(dict.fromkeys(excluded))
     kept = sweep_summary.group_name([f"{key}=1" for key in excluded] + ["env.l_wave=4"])
     assert kept == "env.l_wave=4"

@@ -30,6 +30,11 @@ LEVERS = {
     "epochs10x1": "`algo.epochs=10 algo.minibatches=1` (the authors' MPE schedule)",
     "ent0.001": "`algo.entropy_coeff=0.001`",
     "embd128": "`model.n_embd=128`",
+    "vclip_off_ent0.001": "`algo.clip_value_loss=false algo.entropy_coeff=0.001` (the two best)",
+    "critic0.1": "`algo.critic_coeff=0.1` (less value gradient in the shared encoder)",
+    "critic_mlp": "`model.critic=mlp` (a centralised MLP critic of its own, MAPPO's)",
+    "nonar": "`model.autoregressive=false` (no UAV sees the actions decoded before its own)",
+    "mappo_matppo": "MAPPO 2 x 128 with MAT's PPO (`algo=mappo algo.clip_epsilon=0.05`)",
 }
 
 

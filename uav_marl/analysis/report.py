@@ -342,7 +342,7 @@ def table_rows(
         known = yardstick.get(task)
         references = dict(first.references)
         if known is not None:  # the planner's own figures beyond its return are not kept
-            for name in ("stay", "relay"):
+            for name in REFERENCES:
                 references[name] = references.get(name) or {"team_return_mean": known[name]}
             references["planner"] = {"team_return_mean": known["planner"]}
         for name, ref in references.items():
