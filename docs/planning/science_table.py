@@ -44,7 +44,9 @@ ENVS = {
 CHECKPOINTS = {
     "paper_mpe": {
         "MAT, pure RL, 2 h (`pretrained/paper_mpe`)": "pretrained/paper_mpe/checkpoint.pt",
-        "MAPPO, pure RL, 60 min, seed 0": "docs/paper_mpe_budget/runs/pure_s0/checkpoints/checkpoint.pt",
+        "MAPPO, pure RL, 60 min, seed 0": (
+            "docs/paper_mpe_budget/runs/pure_s0/checkpoints/checkpoint.pt"
+        ),
         "MAPPO, **taught** by the relay, 60 min (`pretrained/paper_mpe_taught`)": (
             "pretrained/paper_mpe_taught/checkpoint.pt"
         ),

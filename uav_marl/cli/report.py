@@ -1,8 +1,8 @@
 """``uav-marl-report DIR... [--out OUT] [--reps N] [--pool KEY...] [--yardstick]``: the results
 report over run directories (IQM with 95% stratified-bootstrap CIs, score, score_best,
-coverage, connectivity, speed, time-to-score; :mod:`uav_marl.analysis.report`). Each DIR is a run directory or a
-Hydra multirun directory (its jobs); writes ``report.md``, ``report.csv`` and ``report.png``
-to ``OUT`` (default: the first DIR) and prints the Markdown table."""
+coverage, connectivity, speed, time-to-score; :mod:`uav_marl.analysis.report`). Each DIR is a
+run directory or a Hydra multirun directory (its jobs); writes ``report.md``, ``report.csv``
+and ``report.png`` to ``OUT`` (default: the first DIR) and prints the Markdown table."""
 
 from __future__ import annotations
 
