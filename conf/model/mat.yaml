@@ -11,3 +11,4 @@ random_order: false
 autoregressive: true  # false: no agent sees the actions decoded before its own
 critic: encoder  # encoder: the encoder's per-agent values (the authors'); mlp: a centralised MLP
 critic_cells: 128  # the mlp critic's width (2 hidden layers)
+encoder_attention: true  # false: each UAV's encoding reads its own observation only

@@ -35,6 +35,8 @@ LEVERS = {
     "critic_mlp": "`model.critic=mlp` (a centralised MLP critic of its own, MAPPO's)",
     "nonar": "`model.autoregressive=false` (no UAV sees the actions decoded before its own)",
     "mappo_matppo": "MAPPO 2 x 128 with MAT's PPO (`algo=mappo algo.clip_epsilon=0.05`)",
+    "decentral": "`model.encoder_attention=false model.autoregressive=false model.critic=mlp` "
+    "(MAT's network as a decentralised actor beside MAPPO's critic)",
 }
 
 

@@ -59,6 +59,23 @@ def test_without_autoregression_no_agent_sees_earlier_actions():
     assert (logits[:, 1:] - logits[:, :1]).abs().max() > 1e-3  # agents still differ (by obs)
 
 
+def test_without_encoder_attention_an_agent_is_encoded_from_its_own_observation():
+    """``encoder_attention=False``: changing agent j's observation moves only agent j's
+    encoding and value (with attention it moves every agent's)."""
+    for attention in (True, False):
+        mat = make_transformer(n_embd=32, n_head=2, n_block=2, encoder_attention=attention)
+        obs = torch.randn(8, 4, 7)
+        value, rep = mat.encode(obs)
+        moved = obs.clone()
+        moved[:, 2] += torch.randn(8, 7)
+        other_value, other_rep = mat.encode(moved)
+        change = (other_rep - rep).abs().amax(-1)  # [8, 4]
+        assert change[:, 2].min() > 1e-3
+        others = change[:, [0, 1, 3]]
+        assert (others.min() > 1e-4) if attention else torch.equal(others, torch.zeros_like(others))
+        assert attention or torch.equal(other_value[:, [0, 1, 3]], value[:, [0, 1, 3]])
+
+
 def test_deterministic_decoding_is_greedy_given_earlier_choices(transformer):
     obs = torch.randn(32, 4, 7)
     _, rep = transformer.encode(obs)

@@ -54,6 +54,7 @@ class MATConfig(AlgorithmConfig):
         "model.autoregressive",
         "model.critic",
         "model.critic_cells",
+        "model.encoder_attention",
     )
 
     def env_transforms(self, model, *, n_agents, seed):
@@ -81,6 +82,7 @@ class MATConfig(AlgorithmConfig):
             n_block=model.n_block,
             autoregressive=model.autoregressive,
             value_head=shared_critic,
+            encoder_attention=model.encoder_attention,
         ).to(device)
         if compile:
             transformer.compile()  # parameters and state_dict keys stay those of the module

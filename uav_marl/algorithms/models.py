@@ -27,6 +27,8 @@ class MATModelConfig:
     # value loss no longer shapes the policy's encoder).
     critic: str = "encoder"
     critic_cells: int = 128
+    # False: each UAV's encoding reads its own observation only (no attention across UAVs).
+    encoder_attention: bool = True
 
 
 @dataclass

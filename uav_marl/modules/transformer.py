@@ -92,14 +92,23 @@ class _Attention(nn.Module):
 
 
 class _EncodeBlock(nn.Module):
-    def __init__(self, n_embd: int, n_head: int):
+    """Self-attention over the agents (``local``: each agent attends to itself only), then MLP."""
+
+    def __init__(self, n_embd: int, n_head: int, local: bool = False):
         super().__init__()
         self.attn = _Attention(n_embd, n_head)
         self.ln1, self.ln2 = nn.LayerNorm(n_embd), nn.LayerNorm(n_embd)
         self.mlp = _mlp(n_embd)
+        self.local = local
+        if local:  # queries and keys have nothing to choose between: not built
+            self.attn.query = self.attn.key = None
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        x = self.ln1(x + self.attn(x, x, causal=False))
+        if self.local:  # attention over one key is that key's value: the value projection
+            attended = self.attn.proj(self.attn.value(x))
+        else:
+            attended = self.attn(x, x, causal=False)
+        x = self.ln1(x + attended)
         return self.ln2(x + self.mlp(x))
 
 
@@ -159,6 +168,9 @@ class MultiAgentTransformer(nn.Module):
             of agents ``< i`` (an ablation of the autoregression; the authors': True).
         value_head: build the encoder's per-agent value head (the authors' critic); False
             when a separate critic is used (:meth:`encode` then returns no value).
+        encoder_attention: False makes each agent's encoding its own observation's alone
+            (every agent attends to itself only): with ``autoregressive=False`` a
+            decentralised policy, the MAT network in MAPPO's actor's place (an ablation).
     """
 
     def __init__(
@@ -172,6 +184,7 @@ class MultiAgentTransformer(nn.Module):
         n_block: int = 1,
         autoregressive: bool = True,
         value_head: bool = True,
+        encoder_attention: bool = True,
     ):
         super().__init__()
         for name, value in (
@@ -191,7 +204,9 @@ class MultiAgentTransformer(nn.Module):
             nn.LayerNorm(obs_dim), _linear(obs_dim, n_embd, _GELU_GAIN), nn.GELU()
         )
         self.encoder_ln = nn.LayerNorm(n_embd)
-        self.encoder_blocks = nn.ModuleList(_EncodeBlock(n_embd, n_head) for _ in range(n_block))
+        self.encoder_blocks = nn.ModuleList(
+            _EncodeBlock(n_embd, n_head, local=not encoder_attention) for _ in range(n_block)
+        )
         self.value_head = _head(n_embd, 1) if value_head else None
         # Decoder.
         self.action_embedding = nn.Sequential(
