@@ -5,8 +5,11 @@ number of iterations of the cross-entropy planner (``uav_marl.planning``).
 [--iterations 200]``: plans the episodes of the evaluation seed (the layouts
 ``uav-marl-eval`` meets) from the relay's sequences, and prints the mean best team return,
 its score on the relay's scale (0 hovering, 1 the relay) and the fraction of the final
-improvement over the relay reached, at a few iteration counts, with the seconds so far.
-The reference is the relay itself (iteration 0), measured in the same run.
+improvement over the relay reached, at a few iteration counts, with the seconds so far, and
+the first iteration whose mean best return is within 1% of the last iteration's (with the
+seconds it took: the cost of planning to within 1% of the run's converged return, where the
+last iterations no longer move it). The reference is the relay itself (iteration 0),
+measured in the same run.
 """
 
 from __future__ import annotations
@@ -60,6 +63,14 @@ def report(preset: str, episodes: int, config: PlannerConfig, seed: int = 12345)
             f"| {preset}, {episodes} episodes, iteration {i} | {best.mean().item():,.1f} "
             f"| {score:.3f} | {reached:.3f} | {seconds:.0f} |"
         )
+    final = result.curve[-1].mean().item()
+    within = (result.curve.mean(1) - final).abs() <= 0.01 * abs(final)
+    first = int(within.nonzero()[0, 0])  # the last iteration always qualifies
+    seconds = stamps.get(first, start) - start
+    rows.append(
+        f"| first iteration within 1% of iteration {config.iterations}'s return | {first} "
+        f"| | | {seconds:.0f} |"
+    )
     rows.append(
         f"| candidates per second ({config.population} per episode) | "
         f"{result.candidates / total:,.0f} | | | {total:.0f} |"

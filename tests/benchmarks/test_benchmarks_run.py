@@ -84,11 +84,13 @@ def test_planner_benchmark_rows():
     from uav_marl.planning import PlannerConfig
 
     rows = planner.report("smoke", 2, PlannerConfig(population=8, elites=2, iterations=3))
-    assert len(rows) == 4  # iterations 0 and 3, candidates/s, env steps/s
+    assert len(rows) == 5  # iterations 0 and 3, within 1%, candidates/s, env steps/s
     assert rows[0].startswith("| smoke, 2 episodes, iteration 0 |")
     first, last = (float(r.split("|")[2].replace(",", "")) for r in rows[:2])
     assert last >= first  # the best return never falls
-    assert float(rows[2].split("|")[2].replace(",", "")) > 0
+    assert rows[2].startswith("| first iteration within 1% of iteration 3's return |")
+    assert 0 <= int(rows[2].split("|")[2]) <= 3
+    assert float(rows[3].split("|")[2].replace(",", "")) > 0
 
 
 @pytest.mark.slow

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 from dataclasses import asdict
 from pathlib import Path
 
@@ -29,6 +30,7 @@ from uav_marl.planning.cem import PlannerConfig, relay_sequences, sequence_retur
 from uav_marl.planning.plan_cache import cache_root, cached_plan
 
 CACHE_VERSION = 1
+log = logging.getLogger("uav_marl.planning")
 
 
 def cache_dir() -> Path:
@@ -77,7 +79,16 @@ def best_returns(
         return {**found, "cached": True, "file": str(file)}
     landmarks = evaluation_layouts(env_cfg, episodes=episodes, seed=seed)
     plans = None if cache is None else Path(cache) / "plans"
-    result, _ = cached_plan(kwargs, landmarks, config, cache=plans)  # shared with policy=planner
+    every = max(1, config.iterations // 10)
+
+    def progress(iteration: int, best: torch.Tensor) -> None:
+        if iteration % every == 0 or iteration == config.iterations:
+            log.warning("yardstick: planning %d episodes, iteration %d of %d, mean best team "
+                        "return %.1f", episodes, iteration, config.iterations,
+                        best.mean().item())  # fmt: skip
+
+    # The plan cache is shared with policy=planner: one planning for both.
+    result, _ = cached_plan(kwargs, landmarks, config, cache=plans, progress=progress)
     steps = kwargs["max_steps"]
     if config.init == "relay":
         relay = result.init_returns
