@@ -27,3 +27,10 @@ done
 #   epochs10x1_s0 "algo.epochs=10 algo.minibatches=1 experiment.seed=0"
 #   ent0.001_s0 "algo.entropy_coeff=0.001 experiment.seed=0"
 #   embd128_s0 "model.n_embd=128 experiment.seed=0" (stopped at 31 iterations: 2.2x the cost)
+# Later (2026-12-18, second session, the same queue):
+#   vclip_off_s1 "algo.clip_value_loss=false experiment.seed=1"
+#   vclip_off_ent0.001_s0 "algo.clip_value_loss=false algo.entropy_coeff=0.001 experiment.seed=0"
+#   mappo_matppo_s0 "algo=mappo model.num_cells=128 algo.clip_epsilon=0.05 experiment.seed=0"
+#   nonar_s0 "model.autoregressive=false experiment.seed=0"
+#   critic_mlp_s0 "model.critic=mlp experiment.seed=0"
+#   decentral_s0 "model.encoder_attention=false model.autoregressive=false model.critic=mlp experiment.seed=0"

@@ -162,7 +162,10 @@ def plot_lever_study(
         PPO_DIAGNOSTICS.values()
     )
     fig, axes = plt.subplots(4, 2, figsize=(11, 13), squeeze=False)
-    for colour, (label, runs) in enumerate(groups.items()):
+    # One colour per lever: the default cycle's 10, tab20's beyond that.
+    palette = [f"C{i}" for i in range(10)] if len(groups) <= 10 else plt.cm.tab20.colors
+    for index, (label, runs) in enumerate(groups.items()):
+        colour = palette[index % len(palette)]
         for k, run_dir in enumerate(runs):
             try:
                 frame_steps, frames = read_scalar(run_dir, "time/total_frames")
@@ -179,14 +182,14 @@ def plot_lever_study(
                 where = steps
                 if x == "frames" and len(frames):
                     where = np.interp(steps, frame_steps, frames) / 1e6
-                ax.plot(where, values, color=f"C{colour}", lw=1.2, alpha=0.85,
+                ax.plot(where, values, color=colour, lw=1.2, alpha=0.85,
                         label=label if k == 0 else None)  # fmt: skip
     for ax, name, title in zip(axes.flat, names, titles, strict=True):
         ax.set(title=title, xlabel="env frames (M)" if x == "frames" else "iteration")
         if name in ("loss/kl_approx", "loss/grad_norm"):
             ax.set_yscale("log")
         ax.grid(alpha=0.3)
-    axes.flat[0].legend(fontsize="small")
+    axes.flat[0].legend(fontsize="small", ncol=2 if len(groups) > 6 else 1)
     return save_figure(fig, out)
 
 
