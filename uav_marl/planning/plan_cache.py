@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 from dataclasses import asdict
 from pathlib import Path
@@ -22,6 +23,7 @@ import torch
 from uav_marl.planning.cem import PlannerConfig, PlanResult, plan_episodes
 
 PLAN_CACHE_VERSION = 1
+log = logging.getLogger("uav_marl.planning")
 
 
 def cache_root() -> Path:
@@ -29,21 +31,37 @@ def cache_root() -> Path:
     return Path(os.environ.get("UAV_MARL_CACHE", Path.home() / ".cache" / "uav_marl"))
 
 
+def spec_digest(spec: dict, length: int, extra: bytes = b"") -> str:
+    """The first ``length`` hex digits of the SHA-256 of ``spec`` (JSON, keys sorted) and
+    ``extra``: the cache keys of the plans and of the yardstick."""
+    text = json.dumps(spec, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode() + extra).hexdigest()[:length]
+
+
+def progress_log(prefix: str, iterations: int):
+    """A ``plan_episodes`` progress callback logging ``prefix`` with the mean best team return
+    every tenth of ``iterations`` (and at the last)."""
+    every = max(1, iterations // 10)
+
+    def progress(iteration: int, best: torch.Tensor) -> None:
+        if iteration % every == 0 or iteration == iterations:
+            log.warning("%s iteration %d of %d, mean best team return %.1f",
+                        prefix, iteration, iterations, best.mean().item())  # fmt: skip
+
+    return progress
+
+
 def plan_key(env_kwargs: dict, landmarks: torch.Tensor, config: PlannerConfig, device) -> str:
     """A hash of every env key, every planner key, the layouts ``[E, m, 2]`` and the device
     type (float sums may differ between devices)."""
     layout = landmarks.detach().to("cpu", torch.float32).contiguous().numpy().tobytes()
-    spec = json.dumps(
-        {
-            "version": PLAN_CACHE_VERSION,
-            "env": env_kwargs,
-            "planner": asdict(config),
-            "device": torch.device(device).type,
-        },
-        sort_keys=True,
-        default=str,
-    )
-    return hashlib.sha256(spec.encode() + layout).hexdigest()[:24]
+    spec = {
+        "version": PLAN_CACHE_VERSION,
+        "env": env_kwargs,
+        "planner": asdict(config),
+        "device": torch.device(device).type,
+    }
+    return spec_digest(spec, 24, extra=layout)
 
 
 def cached_plan(

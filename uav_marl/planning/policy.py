@@ -18,7 +18,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from uav_marl.planning.cem import ACTION_KEY, PlannerConfig, PlanResult
-from uav_marl.planning.plan_cache import cached_plan
+from uav_marl.planning.plan_cache import cached_plan, progress_log
 
 log = logging.getLogger("uav_marl.planning")
 
@@ -53,13 +53,7 @@ class PlannerPolicy(TensorDictModuleBase):
         steps = self.env_kwargs.get("max_steps", 100)
         fresh = self._layout is None or not torch.equal(layout, self._layout)
         if fresh or self._t >= steps:
-            every = max(1, self.config.iterations // 10)
-
-            def progress(iteration: int, best: torch.Tensor) -> None:
-                if iteration % every == 0 or iteration == self.config.iterations:
-                    log.warning("planner: iteration %d of %d, mean best team return %.1f",
-                                iteration, self.config.iterations, best.mean().item())  # fmt: skip
-
+            progress = progress_log("planner:", self.config.iterations)
             self.result, cached = cached_plan(
                 self.env_kwargs, layout, self.config, device=self.device, progress=progress
             )

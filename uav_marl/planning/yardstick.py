@@ -17,9 +17,7 @@ evaluating the planner and scoring against it plan the episodes once.
 
 from __future__ import annotations
 
-import hashlib
 import json
-import logging
 from dataclasses import asdict
 from pathlib import Path
 
@@ -27,10 +25,9 @@ import torch
 
 from uav_marl.builders import env_keywords, make_env
 from uav_marl.planning.cem import PlannerConfig, relay_sequences, sequence_returns
-from uav_marl.planning.plan_cache import cache_root, cached_plan
+from uav_marl.planning.plan_cache import cache_root, cached_plan, progress_log, spec_digest
 
 CACHE_VERSION = 1
-log = logging.getLogger("uav_marl.planning")
 
 
 def cache_dir() -> Path:
@@ -52,8 +49,7 @@ def cache_key(env_kwargs: dict, config: PlannerConfig, episodes: int, seed: int)
         "episodes": episodes,
         "seed": seed,
     }
-    text = json.dumps(spec, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:20]
+    return spec_digest(spec, 20)
 
 
 def best_returns(
@@ -79,14 +75,7 @@ def best_returns(
         return {**found, "cached": True, "file": str(file)}
     landmarks = evaluation_layouts(env_cfg, episodes=episodes, seed=seed)
     plans = None if cache is None else Path(cache) / "plans"
-    every = max(1, config.iterations // 10)
-
-    def progress(iteration: int, best: torch.Tensor) -> None:
-        if iteration % every == 0 or iteration == config.iterations:
-            log.warning("yardstick: planning %d episodes, iteration %d of %d, mean best team "
-                        "return %.1f", episodes, iteration, config.iterations,
-                        best.mean().item())  # fmt: skip
-
+    progress = progress_log(f"yardstick: planning {episodes} episodes,", config.iterations)
     # The plan cache is shared with policy=planner: one planning for both.
     result, _ = cached_plan(kwargs, landmarks, config, cache=plans, progress=progress)
     steps = kwargs["max_steps"]
