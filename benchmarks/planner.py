@@ -87,12 +87,18 @@ def main(argv=None) -> None:
     parser.add_argument("--elites", type=int, default=25)
     parser.add_argument("--iterations", type=int, default=200)
     parser.add_argument("--smoothing", type=float, default=0.5)
+    parser.add_argument("--elite-memory", action="store_true", help="planner.elite_memory=true")
+    parser.add_argument("--patience", type=int, default=0, help="planner.patience")
+    parser.add_argument("--init-confidence", type=float, default=0.5)
     args = parser.parse_args(argv)
     config = PlannerConfig(
         population=args.population,
         elites=args.elites,
         iterations=args.iterations,
         smoothing=args.smoothing,
+        elite_memory=args.elite_memory,
+        patience=args.patience,
+        init_confidence=args.init_confidence,
     )
     print(machine())
     print("| case | mean best team return | score (relay = 1) | of the final gain | s |")

@@ -12,3 +12,7 @@ autoregressive: true  # false: no agent sees the actions decoded before its own
 critic: encoder  # encoder: the encoder's per-agent values (the authors'); mlp: a centralised MLP
 critic_cells: 128  # the mlp critic's width (2 hidden layers)
 encoder_attention: true  # false: each UAV's encoding reads its own observation only
+block_gain: 0.01  # gain of the blocks' inner layers (attention, MLP out); 1: full scale
+pre_norm: false  # true: pre-LayerNorm blocks x + f(LN(x)) (the authors': post-LN)
+actor: transformer  # mlp: MAPPO's decentralised MLP in the transformer's place (an ablation)
+actor_cells: 64  # that MLP's width (2 hidden layers)

@@ -9,4 +9,6 @@ iterations: 100
 smoothing: 0.5  # weight of the old distribution in each refit, in [0, 1)
 init: relay  # relay: start from the relay's sequence (never below it); uniform
 init_confidence: 0.5  # probability the first distribution puts on the relay's action
+elite_memory: false  # true: the last elites compete again with their known returns (no rollout)
+patience: 0  # stop planning an episode after this many iterations without a better plan; 0 never
 seed: 0

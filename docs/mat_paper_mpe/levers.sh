@@ -34,3 +34,14 @@ done
 #   nonar_s0 "model.autoregressive=false experiment.seed=0"
 #   critic_mlp_s0 "model.critic=mlp experiment.seed=0"
 #   decentral_s0 "model.encoder_attention=false model.autoregressive=false model.critic=mlp experiment.seed=0"
+# Third session (2026-12-18, the same queue):
+#   mappo64_matppo_s0 "algo=mappo model.num_cells=64 algo.clip_epsilon=0.05 experiment.seed=0"
+#   matmlp128_s0 "model.actor=mlp model.critic=mlp model.actor_cells=128 experiment.seed=0"
+#   adameps1e-8_s0 "algo.adam_eps=1e-8 experiment.seed=0"
+#   blockgain1_s0 "model.block_gain=1.0 experiment.seed=0" (stopped at 115 iterations: behind
+#     the baseline at every evaluation)
+#   embd128_s0 "model.n_embd=128 experiment.seed=0" (stopped at 50 iterations: MAPPO 2 x 64
+#     learns as 2 x 128 does, so width is not the gap)
+#   prenorm_s0 "model.pre_norm=true experiment.seed=0"
+#   clip0.1_s0 "algo.clip_epsilon=0.1 experiment.seed=0"
+#   adameps1e-4_s0 "algo.adam_eps=1e-4 experiment.seed=0"

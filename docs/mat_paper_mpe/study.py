@@ -37,6 +37,14 @@ LEVERS = {
     "mappo_matppo": "MAPPO 2 x 128 with MAT's PPO (`algo=mappo algo.clip_epsilon=0.05`)",
     "decentral": "`model.encoder_attention=false model.autoregressive=false model.critic=mlp` "
     "(MAT's network as a decentralised actor beside MAPPO's critic)",
+    "mappo64_matppo": "MAPPO 2 x 64 with MAT's PPO (`algo=mappo model.num_cells=64 "
+    "algo.clip_epsilon=0.05`)",
+    "matmlp128": "`model.actor=mlp model.critic=mlp model.actor_cells=128` (MAT's objective and "
+    "sampling with MAPPO's 2 x 128 actor network in the transformer's place)",
+    "adameps1e-8": "`algo.adam_eps=1e-8`",
+    "adameps1e-4": "`algo.adam_eps=1e-4`",
+    "blockgain1": "`model.block_gain=1.0` (the blocks' inner layers at full scale)",
+    "prenorm": "`model.pre_norm=true` (pre-LN blocks)",
 }
 
 

@@ -337,3 +337,37 @@ def test_shared_reward_keeps_the_team_return_of_any_action_sequence(n_uavs):
         assert torch.allclose(r_own.sum(-2), r_shared.sum(-2), rtol=1e-5, atol=1e-4)
         assert torch.equal(r_shared, r_shared[:, :1].expand_as(r_shared))  # one value per team
         td_own, td_shared = step_own, step_shared  # the env carries its state itself
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"shared_reward": True},
+        {"shared_reward": False, "link": "sinr"},
+        {"capacity_rate": 2e6, "w_capacity": 1.0, "link": "sinr"},
+    ],
+)
+def test_open_loop_returns_are_the_stepped_team_returns_bit_for_bit(kwargs):
+    """``open_loop_returns`` (the planner's observation-free rollout) gives exactly the team
+    return of stepping the same actions, advances the state as stepping does, and refuses a
+    wrong shape or more steps than the episode has left."""
+    fast = UavSwarmEnv(num_envs=16, n_uavs=4, n_landmarks=2, max_steps=12, seed=3, **kwargs)
+    slow = UavSwarmEnv(num_envs=16, n_uavs=4, n_landmarks=2, max_steps=12, seed=3, **kwargs)
+    actions = torch.randint(0, 5, (16, 12, 4), generator=torch.Generator().manual_seed(0))
+    fast.reset()
+    td = slow.reset()
+    got = fast.open_loop_returns(actions[:, :7])
+    total = torch.zeros(16)
+    for t in range(7):
+        td.set(("agents", "action"), actions[:, t])
+        td = slow.step(td)
+        total += td["next", "agents", "reward"].sum((-2, -1))
+        td = td["next"]
+    assert torch.equal(got, total)
+    assert total.std() > 0  # the actions matter: not a constant
+    for name in ("_pos", "_vel", "_visited", "_step_count"):
+        assert torch.equal(getattr(fast, name), getattr(slow, name)), name
+    with pytest.raises(ValueError, match="5 left"):
+        fast.open_loop_returns(actions[:, :6])
+    with pytest.raises(ValueError, match=r"actions must have shape \[num_envs=16, T, n_uavs=4\]"):
+        fast.open_loop_returns(actions[:8])

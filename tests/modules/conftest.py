@@ -16,6 +16,8 @@ def make_transformer(obs_dim=7, n_actions=5, n_agents=4, *, scale=0.7, **kwargs)
     return mat
 
 
-@pytest.fixture
-def transformer():
-    return make_transformer(n_embd=32, n_head=2, n_block=2)
+@pytest.fixture(params=[False, True], ids=["post_ln", "pre_ln"])
+def transformer(request):
+    """The authors' post-LN blocks and the pre-LN ablation (``pre_norm``): every property
+    of the decoding holds for both."""
+    return make_transformer(n_embd=32, n_head=2, n_block=2, pre_norm=request.param)

@@ -157,3 +157,61 @@ def test_wrong_observation_shape_is_reported():
     mat = MultiAgentTransformer(7, 5, 4)
     with pytest.raises(ValueError, match=r"\[\*B, 4, 7\]"):
         mat.encode(torch.randn(2, 3, 7))
+
+
+def test_block_gain_sets_the_scale_of_the_blocks_inner_layers_only():
+    """``block_gain`` is the orthogonal gain of the attention projections and each MLP's
+    second layer (every singular value equals it); the heads' output layers stay at 0.01, and
+    at full scale the encoder's blocks move the representation that they leave almost
+    unchanged at the authors' 0.01."""
+    obs = torch.randn(32, 4, 7)
+    moved = {}
+    for gain in (0.01, 1.0):
+        torch.manual_seed(0)
+        mat = MultiAgentTransformer(7, 5, 4, n_embd=16, n_block=2, block_gain=gain)
+        blocks = [*mat.encoder_blocks, *mat.decoder_blocks]
+        inner = [b.mlp[2].weight for b in blocks]
+        for block in blocks:
+            for attn in (
+                getattr(block, name, None) for name in ("attn", "self_attn", "cross_attn")
+            ):
+                if attn is not None:
+                    inner += [
+                        attn.query.weight,
+                        attn.key.weight,
+                        attn.value.weight,
+                        attn.proj.weight,
+                    ]
+        for weight in inner:
+            assert torch.allclose(
+                torch.linalg.svdvals(weight.detach()), torch.full((16,), gain), rtol=1e-4
+            )
+        for head in (mat.logit_head, mat.value_head):
+            assert torch.allclose(
+                torch.linalg.svdvals(head[3].weight.detach()).max(), torch.tensor(0.01), rtol=1e-4
+            )
+        with torch.no_grad():
+            start = mat.encoder_ln(mat.obs_embedding(obs))
+            _, rep = mat.encode(obs)
+        moved[gain] = (rep - start).norm() / start.norm()
+    assert moved[0.01] < 0.05 < moved[1.0]
+    with pytest.raises(ValueError, match="block_gain"):
+        MultiAgentTransformer(7, 5, 4, block_gain=0.0)
+
+
+def test_pre_norm_blocks_add_to_an_unnormalised_stream():
+    """``pre_norm``: each encoder block adds ``f(LN(x))`` to its input (the stream is not
+    normalised inside the blocks), the encoder output is normalised once at the end, and the
+    post-LN default normalises after every addition instead: the two differ."""
+    obs = torch.randn(8, 4, 7)
+    pre = make_transformer(n_embd=16, n_block=1, pre_norm=True)
+    post = make_transformer(n_embd=16, n_block=1, pre_norm=False)
+    block = pre.encoder_blocks[0]
+    with torch.no_grad():
+        x = pre.obs_embedding(obs)
+        h = x + block.attn(block.ln1(x), block.ln1(x), causal=False)
+        expected = pre.encoder_ln(h + block.mlp(block.ln2(h)))
+        _, rep = pre.encode(obs)
+        _, rep_post = post.encode(obs)
+    assert torch.allclose(rep, expected, atol=1e-6)
+    assert (rep - rep_post).abs().max() > 1e-3

@@ -327,3 +327,36 @@ def test_a_separate_critic_is_refused_with_a_bad_name():
     cfg = compose_config("experiment=quick", "model.critic=attention")
     with pytest.raises(ValueError, match=r"model.critic must be one of \('encoder', 'mlp'\)"):
         make_loss(cfg.algo, cfg.model, obs_dim=10, n_agents=3, device="cpu")
+
+
+def test_mappo_network_in_mat_objective_is_decentralised_and_trains():
+    """model.actor=mlp (MAPPO's MLP in the transformer's place, with the MLP critic): each
+    UAV's logits read its own observation only, the sampled log-probs are the ones the loss
+    recomputes, and the policy loss reaches the MLP's parameters; with the encoder critic it
+    is refused (there is no encoder)."""
+    from tests.helpers import compose_config
+    from uav_marl.builders import make_loss
+
+    cfg = compose_config(
+        "experiment=quick", "model.actor=mlp", "model.critic=mlp", "model.actor_cells=16"
+    )
+    env = UavSwarmEnv(num_envs=6, n_uavs=3, n_landmarks=2, accel=5.0, max_steps=8, seed=0)
+    loss = make_loss(cfg.algo, cfg.model, obs_dim=env.obs_dim, n_agents=3, device="cpu")
+    core = loss.actor_network.transformer
+    data = collect(env, loss.actor_network)
+    dist = loss.actor_network.get_dist(data)
+    taken = data["agents", "action"]
+    assert torch.allclose(dist.log_prob(taken), data["agents", "action_log_prob"], atol=1e-5)
+    obs = data["agents", "observation"].reshape(-1, 3, env.obs_dim)
+    moved = obs.clone()
+    moved[:, 2] += torch.randn_like(moved[:, 2])
+    delta = core.decode(moved, taken.reshape(-1, 3)) - core.decode(obs, taken.reshape(-1, 3))
+    assert delta[:, :2].abs().max() == 0 and delta[:, 2].abs().max() > 0
+    loss.compute_advantage(data)
+    loss.update_value_norm(data)
+    out = loss(data.reshape(-1))
+    grads = torch.autograd.grad(out["loss_objective"], list(core.parameters()), allow_unused=True)
+    assert all(g is not None and g.abs().sum() > 0 for g in grads[-2:])  # the logit layer
+    refused = compose_config("experiment=quick", "model.actor=mlp")
+    with pytest.raises(ValueError, match="model.actor=mlp has no encoder"):
+        make_loss(refused.algo, refused.model, obs_dim=env.obs_dim, n_agents=3, device="cpu")

@@ -95,6 +95,7 @@ def test_on_one_uav_it_is_within_one_percent_of_a_brute_force_over_out_and_back_
         ({"init": "mappo"}, "planner.init"),
         ({"init_confidence": 1.5}, "planner.init_confidence"),
         ({"iterations": 0, "init": "uniform"}, "planner.iterations"),
+        ({"patience": -1}, "planner.patience"),
     ],
 )
 def test_bad_keys_are_refused_by_name(changes, name):
@@ -123,3 +124,61 @@ def test_a_plan_is_cached_by_its_keys_and_layouts(tmp_path):
     assert not cached
     _, cached = cached_plan(env_kwargs, landmarks + 0.5, config, cache=tmp_path)
     assert not cached
+
+
+@pytest.mark.parametrize("init", ["relay", "uniform"])
+def test_elite_memory_keeps_the_guarantees_and_rolls_out_no_remembered_plan(init):
+    """planner.elite_memory: never below the relay, monotone, deterministic, every candidate a
+    fresh draw (population per episode and iteration, none rolled out twice), and the best
+    plan's return is still its replayed return."""
+    kwargs = quick_kwargs(n_uavs=3, n_landmarks=2)
+    landmarks = layouts(4, 2, 6.0)
+    config = PlannerConfig(population=48, elites=6, iterations=8, elite_memory=True, init=init)
+    result = plan_episodes(kwargs, landmarks, config)
+    again = plan_episodes(kwargs, landmarks, config)
+    assert torch.equal(result.actions, again.actions)
+    assert result.candidates == 4 * 8 * 48
+    assert (result.curve[1:].diff(dim=0) >= 0).all()
+    if init == "relay":
+        assert (result.returns >= result.init_returns).all()
+    assert torch.equal(sequence_returns(kwargs, landmarks, result.actions), result.returns)
+
+
+def test_patience_stops_planning_the_episodes_that_stalled():
+    """planner.patience=k: an episode whose best has not improved for k iterations is no
+    longer rolled out (fewer candidates; its curve flat from then on), and the episodes still
+    improving get the same draws as long as every episode is planned."""
+    kwargs, landmarks = quick_kwargs(), layouts(6, 1, 6.0)
+    full = plan_episodes(kwargs, landmarks, PlannerConfig(population=32, elites=4, iterations=25))
+    patient = PlannerConfig(population=32, elites=4, iterations=25, patience=3)
+    result = plan_episodes(kwargs, landmarks, patient)
+    assert result.candidates < 6 * 25 * 32
+    assert result.candidates % 32 == 0
+    curve = result.curve
+    for e in range(6):
+        gains = (curve[1:, e] > curve[:-1, e]).nonzero()
+        last = int(gains[-1]) + 1 if len(gains) else 0  # the iteration of its last gain
+        assert (curve[last:, e] == curve[-1, e]).all()
+    first_stop = next(
+        i for i in range(1, 26) if (curve[max(0, i - 3) : i + 1].diff(dim=0) == 0).all(0).any()
+    )
+    assert torch.equal(result.curve[:first_stop], full.curve[:first_stop])
+    assert (result.returns >= result.init_returns).all()
+
+
+def test_new_planner_keys_at_their_neutral_values_keep_the_cache_keys():
+    """The keys added after the caches' first version (elite_memory, patience) are left out of
+    the hashed spec at their neutral values, so earlier plans stay valid; set, they change it."""
+    from uav_marl.planning.plan_cache import plan_key
+
+    kwargs, landmarks = quick_kwargs(), layouts(2, 1, 6.0)
+    base = PlannerConfig()
+    assert "elite_memory" not in base.key_fields() and "patience" not in base.key_fields()
+    assert set(base.key_fields()) == {
+        "population", "elites", "iterations", "smoothing", "init", "init_confidence", "seed"
+    }  # fmt: skip
+    keys = {
+        plan_key(kwargs, landmarks, PlannerConfig(**changes), "cpu")
+        for changes in ({}, {"elite_memory": True}, {"patience": 5})
+    }
+    assert len(keys) == 3

@@ -16,6 +16,7 @@ from uav_marl.algorithms.base import AlgorithmConfig, make_value_norm
 from uav_marl.algorithms.models import MATModelConfig
 from uav_marl.checks import check_range
 from uav_marl.modules import (
+    DecentralisedMLPCore,
     MATActor,
     MATCritic,
     MultiAgentTransformer,
@@ -27,6 +28,7 @@ from uav_marl.objectives import MATPPOLoss
 ORDER_KEY = "agent_order"  # the env's per-episode decoding order (model.random_order)
 ENCODER_VALUE_KEY = ("agents", "encoder_value")  # the encoder's values recorded while acting
 CRITICS = ("encoder", "mlp")  # model.critic
+ACTORS = ("transformer", "mlp")  # model.actor
 
 
 @dataclass
@@ -55,6 +57,10 @@ class MATConfig(AlgorithmConfig):
         "model.critic",
         "model.critic_cells",
         "model.encoder_attention",
+        "model.block_gain",
+        "model.pre_norm",
+        "model.actor",
+        "model.actor_cells",
     )
 
     def env_transforms(self, model, *, n_agents, seed):
@@ -72,18 +78,33 @@ class MATConfig(AlgorithmConfig):
         if model.critic not in CRITICS:
             raise ValueError(f"model.critic must be one of {CRITICS}, got {model.critic!r}")
         check_range("model.critic_cells", model.critic_cells, 1, integer=True)
+        check_range("model.block_gain", model.block_gain, 0, low_open=True)
+        if model.actor not in ACTORS:
+            raise ValueError(f"model.actor must be one of {ACTORS}, got {model.actor!r}")
         shared_critic = model.critic == "encoder"
-        transformer = MultiAgentTransformer(
-            obs_dim,
-            n_actions,
-            n_agents,
-            n_embd=model.n_embd,
-            n_head=model.n_head,
-            n_block=model.n_block,
-            autoregressive=model.autoregressive,
-            value_head=shared_critic,
-            encoder_attention=model.encoder_attention,
-        ).to(device)
+        if model.actor == "mlp":
+            if shared_critic:
+                raise ValueError(
+                    "model.actor=mlp has no encoder to read values from: set model.critic=mlp"
+                )
+            check_range("model.actor_cells", model.actor_cells, 1, integer=True)
+            transformer = DecentralisedMLPCore(
+                obs_dim, n_actions, n_agents, num_cells=model.actor_cells, device=device
+            )
+        else:
+            transformer = MultiAgentTransformer(
+                obs_dim,
+                n_actions,
+                n_agents,
+                n_embd=model.n_embd,
+                n_head=model.n_head,
+                n_block=model.n_block,
+                autoregressive=model.autoregressive,
+                value_head=shared_critic,
+                encoder_attention=model.encoder_attention,
+                block_gain=model.block_gain,
+                pre_norm=model.pre_norm,
+            ).to(device)
         if compile:
             transformer.compile()  # parameters and state_dict keys stay those of the module
         norm = make_value_norm(self, device)

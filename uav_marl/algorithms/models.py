@@ -29,6 +29,17 @@ class MATModelConfig:
     critic_cells: int = 128
     # False: each UAV's encoding reads its own observation only (no attention across UAVs).
     encoder_attention: bool = True
+    # The orthogonal gain of the layers inside the transformer's blocks that the authors start
+    # at 0.01 (attention projections, each MLP's second layer): each block starts as the
+    # identity. An ablation; the heads' output layers stay at 0.01.
+    block_gain: float = 0.01
+    # Pre-LayerNorm blocks (x + f(LN(x))) instead of the authors' post-LN (an ablation).
+    pre_norm: bool = False
+    # The actor's network: "transformer" (MAT's) or "mlp" (MAPPO's decentralised MLP of 2 x
+    # actor_cells in the transformer's place, with model.critic=mlp: an ablation that keeps
+    # MAT's objective and sampling and swaps only the network).
+    actor: str = "transformer"
+    actor_cells: int = 64
 
 
 @dataclass

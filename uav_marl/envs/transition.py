@@ -33,6 +33,7 @@ def transition(
     weights: tuple[float, ...],
     obs_scale: tuple[float, float] | None = None,
     capacity_rate: float | None = None,
+    observe: bool = True,
 ):
     """Apply one step of actions and score the new state.
 
@@ -47,11 +48,13 @@ def transition(
         weights: ``(w_l, w_u, w_c, w_b)``, in ``REWARD_TERMS`` order (then ``w_capacity``
             with ``capacity_rate``).
         obs_scale: the observation's ``scale`` (:func:`~uav_marl.envs.dynamics.observation`).
+        observe: False skips the observation (returned as None): a rollout that needs only
+            the rewards (the planner's) saves about a quarter of the step.
 
     Returns:
         ``(pos, vel, visited, terms, reward, obs)`` after the step: ``[B, n, 2]``,
         ``[B, n, 2]``, ``[B, m]``, the unweighted terms ``[B, n]`` each, the weighted
-        reward ``[B, n]`` and the observation ``[B, n, obs_dim]``.
+        reward ``[B, n]`` and the observation ``[B, n, obs_dim]`` (None without ``observe``).
     """
     pos, vel = integrate(pos, vel, direction, accel=accel, velocity_decay=velocity_decay, dt=dt)
     # One landmark-UAV distance matrix serves the visited flags and R_l (which must see them).
@@ -67,5 +70,7 @@ def transition(
         capacity_rate=capacity_rate,
     )
     reward = sum(w * term for w, term in zip(weights, terms, strict=True))
-    obs = observation(pos, vel, landmarks, visited, others, agent_ids, obs_scale)
+    obs = (
+        observation(pos, vel, landmarks, visited, others, agent_ids, obs_scale) if observe else None
+    )
     return pos, vel, visited, terms, reward, obs

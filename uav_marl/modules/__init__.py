@@ -5,10 +5,12 @@ import warnings
 
 from uav_marl.modules.mat_actor import MATActor, MATCritic
 from uav_marl.modules.mlp import multi_agent_mlp
+from uav_marl.modules.mlp_core import DecentralisedMLPCore
 from uav_marl.modules.transformer import MultiAgentTransformer
 from uav_marl.modules.value_head import DenormalisedValue, SeparateCritic
 
 __all__ = [
+    "DecentralisedMLPCore",
     "DenormalisedValue",
     "MATActor",
     "MATCritic",

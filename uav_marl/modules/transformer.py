@@ -6,7 +6,8 @@ Shapes: ``*B`` leading batch dimensions (any number), ``n`` agents, ``O`` observ
 Kept from the authors' implementation (``notes/mat-reference.md``):
 
 - post-LayerNorm blocks (``LN(x + sublayer(x))``), GELU, MLP hidden width ``D``, no dropout;
-- orthogonal init, bias 0, gain 0.01 except sqrt(2) for a Linear followed by GELU;
+- orthogonal init, bias 0, gain 0.01 except sqrt(2) for a Linear followed by GELU (the
+  0.01 of the layers inside the blocks is ``block_gain``, an ablation);
 - encoder on local observations only, no positional embedding, one value per agent;
 - decoder input = shifted one-hot actions of width ``A + 1`` with a start token in slot 0;
 - the decoder's second attention as the authors wrote it: *query = encoder output*,
@@ -52,22 +53,23 @@ def _head(d: int, d_out: int) -> nn.Sequential:
     )
 
 
-def _mlp(d: int) -> nn.Sequential:
-    return nn.Sequential(_linear(d, d, _GELU_GAIN), nn.GELU(), _linear(d, d, _OUT_GAIN))
+def _mlp(d: int, gain: float) -> nn.Sequential:
+    return nn.Sequential(_linear(d, d, _GELU_GAIN), nn.GELU(), _linear(d, d, gain))
 
 
 class _Attention(nn.Module):
-    """Multi-head attention with separate Q, K, V and output projections (all gain 0.01)."""
+    """Multi-head attention with separate Q, K, V and output projections (all of orthogonal
+    ``gain``, the authors' 0.01)."""
 
-    def __init__(self, n_embd: int, n_head: int):
+    def __init__(self, n_embd: int, n_head: int, gain: float = _OUT_GAIN):
         super().__init__()
         if n_embd % n_head:
             raise ValueError(f"n_embd ({n_embd}) must be divisible by n_head ({n_head})")
         self.n_head = n_head
-        self.query = _linear(n_embd, n_embd, _OUT_GAIN)
-        self.key = _linear(n_embd, n_embd, _OUT_GAIN)
-        self.value = _linear(n_embd, n_embd, _OUT_GAIN)
-        self.proj = _linear(n_embd, n_embd, _OUT_GAIN)
+        self.query = _linear(n_embd, n_embd, gain)
+        self.key = _linear(n_embd, n_embd, gain)
+        self.value = _linear(n_embd, n_embd, gain)
+        self.proj = _linear(n_embd, n_embd, gain)
 
     def _split(self, x: torch.Tensor) -> torch.Tensor:
         """``[B, L, D]`` -> ``[B, h, L, D / h]``."""
@@ -94,36 +96,53 @@ class _Attention(nn.Module):
 class _EncodeBlock(nn.Module):
     """Self-attention over the agents (``local``: each agent attends to itself only), then MLP."""
 
-    def __init__(self, n_embd: int, n_head: int, local: bool = False):
+    def __init__(
+        self,
+        n_embd: int,
+        n_head: int,
+        local: bool = False,
+        gain: float = _OUT_GAIN,
+        pre_norm: bool = False,
+    ):
         super().__init__()
-        self.attn = _Attention(n_embd, n_head)
+        self.attn = _Attention(n_embd, n_head, gain)
         self.ln1, self.ln2 = nn.LayerNorm(n_embd), nn.LayerNorm(n_embd)
-        self.mlp = _mlp(n_embd)
-        self.local = local
+        self.mlp = _mlp(n_embd, gain)
+        self.local, self.pre_norm = local, pre_norm
         if local:  # queries and keys have nothing to choose between: not built
             self.attn.query = self.attn.key = None
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def _attend(self, x: torch.Tensor) -> torch.Tensor:
         if self.local:  # attention over one key is that key's value: the value projection
-            attended = self.attn.proj(self.attn.value(x))
-        else:
-            attended = self.attn(x, x, causal=False)
-        x = self.ln1(x + attended)
+            return self.attn.proj(self.attn.value(x))
+        return self.attn(x, x, causal=False)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.pre_norm:  # x + f(LN(x)): the stream itself is never normalised
+            x = x + self._attend(self.ln1(x))
+            return x + self.mlp(self.ln2(x))
+        x = self.ln1(x + self._attend(x))
         return self.ln2(x + self.mlp(x))
 
 
 class _DecodeBlock(nn.Module):
     """Causal self-attention, then encoder-queried causal attention, then MLP."""
 
-    def __init__(self, n_embd: int, n_head: int):
+    def __init__(self, n_embd: int, n_head: int, gain: float = _OUT_GAIN, pre_norm: bool = False):
         super().__init__()
-        self.self_attn = _Attention(n_embd, n_head)
-        self.cross_attn = _Attention(n_embd, n_head)
+        self.self_attn = _Attention(n_embd, n_head, gain)
+        self.cross_attn = _Attention(n_embd, n_head, gain)
         self.ln1, self.ln2, self.ln3 = (nn.LayerNorm(n_embd) for _ in range(3))
-        self.mlp = _mlp(n_embd)
+        self.mlp = _mlp(n_embd, gain)
+        self.pre_norm = pre_norm
 
     def forward(self, x: torch.Tensor, rep: torch.Tensor) -> torch.Tensor:
         """Parallel pass. ``x``, ``rep``: ``[B, n, D]`` -> ``[B, n, D]``."""
+        if self.pre_norm:
+            h = self.ln1(x)
+            x = x + self.self_attn(h, h, causal=True)
+            y = rep + self.cross_attn(rep, self.ln2(x), causal=True)
+            return y + self.mlp(self.ln3(y))
         x = self.ln1(x + self.self_attn(x, x, causal=True))
         x = self.ln2(rep + self.cross_attn(rep, x, causal=True))
         return self.ln3(x + self.mlp(x))
@@ -139,17 +158,20 @@ class _DecodeBlock(nn.Module):
                 written in place at position ``i``.
         """
         self_k, self_v, cross_k, cross_v = cache
-        k, v = self.self_attn.keys_values(x_i)
+        pre = self.pre_norm
+        h_in = self.ln1(x_i) if pre else x_i
+        k, v = self.self_attn.keys_values(h_in)
         self_k[:, :, i : i + 1], self_v[:, :, i : i + 1] = k, v
-        h = self.ln1(
-            x_i + self.self_attn.attend(x_i, self_k[:, :, : i + 1], self_v[:, :, : i + 1], False)
-        )
-        k, v = self.cross_attn.keys_values(h)
+        h = x_i + self.self_attn.attend(h_in, self_k[:, :, : i + 1], self_v[:, :, : i + 1], False)
+        kv_in = self.ln2(h) if pre else self.ln1(h)
+        k, v = self.cross_attn.keys_values(kv_in)
         cross_k[:, :, i : i + 1], cross_v[:, :, i : i + 1] = k, v
-        y = self.ln2(
-            rep_i
-            + self.cross_attn.attend(rep_i, cross_k[:, :, : i + 1], cross_v[:, :, : i + 1], False)
+        y = rep_i + self.cross_attn.attend(
+            rep_i, cross_k[:, :, : i + 1], cross_v[:, :, : i + 1], False
         )
+        if pre:
+            return y + self.mlp(self.ln3(y))
+        y = self.ln2(y)
         return self.ln3(y + self.mlp(y))
 
 
@@ -171,6 +193,15 @@ class MultiAgentTransformer(nn.Module):
         encoder_attention: False makes each agent's encoding its own observation's alone
             (every agent attends to itself only): with ``autoregressive=False`` a
             decentralised policy, the MAT network in MAPPO's actor's place (an ablation).
+        block_gain: the orthogonal gain of every Linear inside the blocks that the authors
+            start at 0.01 (attention Q, K, V and output projections, each MLP's second layer;
+            each block then starts as the identity on its residual stream); 1 starts those
+            layers at full scale (an ablation). The heads' output layers stay at 0.01.
+        pre_norm: pre-LayerNorm blocks (``x + f(LN(x))``, the stream normalised once after
+            the last encoder block and before the logit head) instead of the authors'
+            post-LN ``LN(x + f(x))`` (an ablation). The decoder's second attention keeps the
+            authors' form: query and residual from the encoder output, keys and values from
+            the (normalised) decoder stream.
     """
 
     def __init__(
@@ -185,8 +216,11 @@ class MultiAgentTransformer(nn.Module):
         autoregressive: bool = True,
         value_head: bool = True,
         encoder_attention: bool = True,
+        block_gain: float = _OUT_GAIN,
+        pre_norm: bool = False,
     ):
         super().__init__()
+        check_range("block_gain", block_gain, 0, low_open=True)
         for name, value in (
             ("obs_dim", obs_dim),
             ("n_actions", n_actions),
@@ -199,13 +233,17 @@ class MultiAgentTransformer(nn.Module):
         self.obs_dim, self.n_actions, self.n_agents = obs_dim, n_actions, n_agents
         self.n_embd, self.n_head = n_embd, n_head
         self.autoregressive = bool(autoregressive)
+        self.pre_norm = bool(pre_norm)
         # Encoder.
         self.obs_embedding = nn.Sequential(
             nn.LayerNorm(obs_dim), _linear(obs_dim, n_embd, _GELU_GAIN), nn.GELU()
         )
         self.encoder_ln = nn.LayerNorm(n_embd)
         self.encoder_blocks = nn.ModuleList(
-            _EncodeBlock(n_embd, n_head, local=not encoder_attention) for _ in range(n_block)
+            _EncodeBlock(
+                n_embd, n_head, local=not encoder_attention, gain=block_gain, pre_norm=pre_norm
+            )
+            for _ in range(n_block)
         )
         self.value_head = _head(n_embd, 1) if value_head else None
         # Decoder.
@@ -213,7 +251,9 @@ class MultiAgentTransformer(nn.Module):
             _linear(n_actions + 1, n_embd, _GELU_GAIN, bias=False), nn.GELU()
         )
         self.decoder_ln = nn.LayerNorm(n_embd)
-        self.decoder_blocks = nn.ModuleList(_DecodeBlock(n_embd, n_head) for _ in range(n_block))
+        self.decoder_blocks = nn.ModuleList(
+            _DecodeBlock(n_embd, n_head, block_gain, pre_norm) for _ in range(n_block)
+        )
         self.logit_head = _head(n_embd, n_actions)
 
     # -------------------------------------------------------------- shape helpers
@@ -234,9 +274,11 @@ class MultiAgentTransformer(nn.Module):
         without a value head)."""
         self._check_obs(obs)
         flat, batch = self._flat(obs, 2)
-        x = self.encoder_ln(self.obs_embedding(flat))
+        x = self.obs_embedding(flat)
+        x = x if self.pre_norm else self.encoder_ln(x)
         for block in self.encoder_blocks:
             x = block(x)
+        x = self.encoder_ln(x) if self.pre_norm else x  # pre-LN: normalised after the blocks
         rep = x.view(*batch, self.n_agents, -1)
         if self.value_head is None:
             return None, rep
@@ -271,12 +313,19 @@ class MultiAgentTransformer(nn.Module):
             ``[*B, n, A]`` logits.
         """
         rep, batch = self._flat(obs_rep, 2)
-        x = self.decoder_ln(
-            self.action_embedding(self.shifted_actions(action.reshape(-1, self.n_agents)))
-        )
+        x = self._embed_actions(self.shifted_actions(action.reshape(-1, self.n_agents)))
         for block in self.decoder_blocks:
             x = block(x, rep)
-        return self.logit_head(x).view(*batch, self.n_agents, self.n_actions)
+        return self._logits(x).view(*batch, self.n_agents, self.n_actions)
+
+    def _embed_actions(self, tokens: torch.Tensor) -> torch.Tensor:
+        """``[B, L, A + 1]`` decoder input -> ``[B, L, D]`` stream (normalised first, post-LN)."""
+        x = self.action_embedding(tokens)
+        return x if self.pre_norm else self.decoder_ln(x)
+
+    def _logits(self, x: torch.Tensor) -> torch.Tensor:
+        """``[B, L, D]`` decoder output -> logits (normalised first, pre-LN)."""
+        return self.logit_head(self.decoder_ln(x) if self.pre_norm else x)
 
     def forward(
         self, obs: torch.Tensor, action: torch.Tensor
@@ -319,11 +368,11 @@ class MultiAgentTransformer(nn.Module):
         actions = torch.empty(b, n, dtype=torch.long, device=rep.device)
         log_probs = rep.new_empty(b, n)
         for i in range(n):  # the autoregression itself: one position per agent
-            x = self.decoder_ln(self.action_embedding(token))
+            x = self._embed_actions(token)
             rep_i = rep[:, i : i + 1]
             for block, cache in zip(self.decoder_blocks, caches, strict=True):
                 x = block.step(x, rep_i, cache, i)
-            logp = torch.log_softmax(self.logit_head(x[:, 0]), dim=-1)  # [b, A]
+            logp = torch.log_softmax(self._logits(x)[:, 0], dim=-1)  # [b, A]
             if deterministic:
                 a = logp.argmax(dim=-1)
             else:

@@ -13,6 +13,14 @@ sequence is the first best, and the best is always a candidate, so the plan neve
 less than the relay on any episode; its distribution puts ``init_confidence`` on the relay's
 action at every step and UAV. ``init="uniform"`` starts from uniform probabilities.
 
+Two options, off by default (measured in ``docs/planning.md``, section Cost):
+``elite_memory`` lets the last iteration's elites compete again with their known returns
+(no rollout spent on them; every candidate is a fresh draw): a slower climb to a slightly
+better plan on ``paper_mpe``. ``patience=k`` stops planning an episode once its best has not
+improved for ``k`` iterations (its plan is final; the env is rebuilt for the episodes left),
+so ``iterations`` becomes a cap and the run ends when every episode has converged in that
+sense: the same return to 0.01% for a third of the cost there (8 episodes).
+
 Batched tensor code throughout: the only Python loops are over the iterations and the
 ``T`` steps of a rollout (the env's own step), never over episodes, candidates or UAVs.
 """
@@ -30,6 +38,7 @@ from uav_marl.envs.dynamics import N_ACTIONS
 ACTION_KEY = ("agents", "action")
 REWARD_KEY = ("next", "agents", "reward")
 INITS = ("relay", "uniform")
+_LATER_KEYS = {"elite_memory": False, "patience": 0}  # see PlannerConfig.key_fields
 
 
 @dataclass
@@ -42,7 +51,19 @@ class PlannerConfig:
     smoothing: float = 0.5  # weight of the old distribution in each refit
     init: str = "relay"  # "relay": its sequence first; "uniform"
     init_confidence: float = 0.5  # probability of the relay's action at the start
+    elite_memory: bool = False  # the last elites compete again (known returns, no rollout)
+    patience: int = 0  # stop planning an episode after this many iterations unimproved; 0: never
     seed: int = 0
+
+    def key_fields(self) -> dict:
+        """The keys as the caches hash them: every key, except that the keys added after the
+        cache's first version are left out at their neutral values (``elite_memory=False``,
+        ``patience=0``), so plans made before those keys existed stay valid."""
+        fields = asdict(self)
+        for name, neutral in _LATER_KEYS.items():
+            if fields[name] == neutral:
+                del fields[name]
+        return fields
 
     def check(self) -> None:
         check_range("planner.population", self.population, 2, integer=True)
@@ -50,6 +71,7 @@ class PlannerConfig:
         check_range("planner.iterations", self.iterations, 0, integer=True)
         check_range("planner.smoothing", self.smoothing, 0, 1, high_open=True)
         check_range("planner.init_confidence", self.init_confidence, 0, 1)
+        check_range("planner.patience", self.patience, 0, integer=True)
         if self.init not in INITS:
             raise ValueError(f"planner.init must be one of {list(INITS)}, got {self.init!r}")
         if self.init == "uniform" and self.iterations < 1:
@@ -95,17 +117,10 @@ def sequence_returns(
 
 
 def _rollout_returns(env: UavSwarmEnv, landmarks: torch.Tensor, actions: torch.Tensor):
-    """:func:`sequence_returns` in a given env of ``B`` swarms (reset here)."""
-    b, steps, _ = actions.shape
-    device = env.device
-    td = env.reset_with_landmarks(landmarks)
-    total = torch.zeros(b, device=device)
-    for t in range(steps):
-        td.set(ACTION_KEY, actions[:, t])
-        td = env.step(td)
-        total += td.get(REWARD_KEY).sum((-2, -1))
-        td = td.get("next")
-    return total
+    """:func:`sequence_returns` in a given env of ``B`` swarms (reset here; the env's
+    observation-free rollout, the same returns as stepping it)."""
+    env.reset_with_landmarks(landmarks)
+    return env.open_loop_returns(actions)
 
 
 def relay_sequences(env_kwargs: dict, landmarks: torch.Tensor, steps: int, *, device="cpu"):
@@ -149,39 +164,63 @@ def plan_episodes(
     n = int(env_kwargs.get("n_uavs", 6))
     pop, k = config.population, config.elites
     gen = torch.Generator(device=device).manual_seed(config.seed)
+    memory = None  # with elite_memory: the last elites [E, k, T, n] and their returns [E, k]
     if config.init == "relay":
         best, best_return = relay_sequences(env_kwargs, landmarks, steps, device=device)
         other = (1 - config.init_confidence) / (N_ACTIONS - 1)
         probs = torch.full((episodes, steps, n, N_ACTIONS), other, device=device)
         probs.scatter_(-1, best.unsqueeze(-1), config.init_confidence)
         init_return = best_return.clone()
+        if config.elite_memory:
+            memory = best.unsqueeze(1), best_return.unsqueeze(1)
     else:
         probs = torch.full((episodes, steps, n, N_ACTIONS), 1 / N_ACTIONS, device=device)
         best = torch.zeros(episodes, steps, n, dtype=torch.long, device=device)
         best_return = torch.full((episodes,), -torch.inf, device=device)
         init_return = torch.full((episodes,), torch.nan, device=device)
-    layouts = landmarks.repeat_interleave(pop, 0)  # [E * P, m, 2], episode-major
-    env = _env(env_kwargs, episodes * pop, device)  # built once, reset every iteration
-    curve = [best_return.clone()]
+    # Without elite_memory the best so far is rolled out again as candidate 0 of every
+    # iteration; with it, the remembered elites compete with their known (exact) returns.
+    fresh = pop if config.elite_memory else pop - 1
+    stale = torch.zeros(episodes, dtype=torch.long, device=device)  # iterations unimproved
+    active = torch.arange(episodes, device=device)  # the episodes still planned
+    env, layouts = None, None  # built for the active episodes, rebuilt when fewer are left
+    curve, candidates_total = [best_return.clone()], 0
     for iteration in range(config.iterations):
-        flat = probs.reshape(-1, N_ACTIONS)
-        drawn = torch.multinomial(flat, pop - 1, replacement=True, generator=gen)
-        drawn = drawn.reshape(episodes, steps, n, pop - 1).permute(0, 3, 1, 2)
-        candidates = torch.cat([best.unsqueeze(1), drawn], 1)  # [E, P, T, n]
-        returns = _rollout_returns(env, layouts, candidates.reshape(-1, steps, n)).reshape(
-            episodes, pop
-        )
-        if config.init == "uniform" and iteration == 0:
-            returns[:, 0] = -torch.inf  # the placeholder best is not a plan yet
-        top = returns.topk(k, dim=1).indices  # [E, k]
-        elite = candidates.gather(1, top.view(episodes, k, 1, 1).expand(-1, -1, steps, n))
-        fitted = torch.nn.functional.one_hot(elite, N_ACTIONS).float().mean(1)
-        probs = config.smoothing * probs + (1 - config.smoothing) * fitted
-        leader = returns.argmax(1)  # [E]
-        improved = returns.gather(1, leader[:, None]).squeeze(1) > best_return
-        winner = candidates[torch.arange(episodes, device=device), leader]
-        best = torch.where(improved.view(-1, 1, 1), winner, best)
-        best_return = torch.maximum(best_return, returns.max(1).values)
+        if config.patience:
+            active = (stale < config.patience).nonzero().squeeze(1)
+        planned = active.numel()
+        if planned:
+            if env is None or env.num_envs != planned * pop:
+                env = _env(env_kwargs, planned * pop, device)
+                layouts = landmarks[active].repeat_interleave(pop, 0)  # episode-major
+            flat = probs[active].reshape(-1, N_ACTIONS)
+            drawn = torch.multinomial(flat, fresh, replacement=True, generator=gen)
+            drawn = drawn.reshape(planned, steps, n, fresh).permute(0, 3, 1, 2)
+            candidates = drawn if config.elite_memory else torch.cat([best[active, None], drawn], 1)
+            returns = _rollout_returns(env, layouts, candidates.reshape(-1, steps, n))
+            returns = returns.reshape(planned, pop)
+            candidates_total += planned * pop
+            if config.init == "uniform" and iteration == 0 and not config.elite_memory:
+                returns[:, 0] = -torch.inf  # the placeholder best is not a plan yet
+            pool, pool_returns = candidates, returns  # [planned, P(+M), T, n], [planned, P(+M)]
+            if memory is not None:
+                pool = torch.cat([memory[0][active], candidates], 1)
+                pool_returns = torch.cat([memory[1][active], returns], 1)
+            top = pool_returns.topk(k, dim=1).indices  # [planned, k]
+            elite = pool.gather(1, top.view(planned, k, 1, 1).expand(-1, -1, steps, n))
+            if config.elite_memory:
+                if memory is None or memory[0].shape[1] != k:  # the first full elite set
+                    memory = elite.new_zeros(episodes, k, steps, n), returns.new_zeros(episodes, k)
+                memory[0][active], memory[1][active] = elite, pool_returns.gather(1, top)
+            fitted = torch.nn.functional.one_hot(elite, N_ACTIONS).float().mean(1)
+            probs[active] = config.smoothing * probs[active] + (1 - config.smoothing) * fitted
+            leader = pool_returns.argmax(1)  # [planned]
+            lead = pool_returns.gather(1, leader[:, None]).squeeze(1)
+            improved = lead > best_return[active]
+            winner = pool[torch.arange(planned, device=device), leader]
+            best[active] = torch.where(improved.view(-1, 1, 1), winner, best[active])
+            best_return[active] = torch.maximum(best_return[active], lead)
+            stale[active] = torch.where(improved, 0, stale[active] + 1)
         curve.append(best_return.clone())
         if progress is not None:
             progress(iteration + 1, best_return)
@@ -190,6 +229,6 @@ def plan_episodes(
         returns=best_return,
         init_returns=init_return,
         curve=torch.stack(curve),
-        candidates=config.iterations * episodes * pop,
+        candidates=candidates_total,
         config=asdict(config),
     )

@@ -58,7 +58,7 @@ def plan_key(env_kwargs: dict, landmarks: torch.Tensor, config: PlannerConfig, d
     spec = {
         "version": PLAN_CACHE_VERSION,
         "env": env_kwargs,
-        "planner": asdict(config),
+        "planner": config.key_fields(),
         "device": torch.device(device).type,
     }
     return spec_digest(spec, 24, extra=layout)

@@ -45,7 +45,7 @@ def cache_key(env_kwargs: dict, config: PlannerConfig, episodes: int, seed: int)
     spec = {
         "version": CACHE_VERSION,
         "env": env_kwargs,
-        "planner": asdict(config),
+        "planner": config.key_fields(),
         "episodes": episodes,
         "seed": seed,
     }
