@@ -17,9 +17,13 @@ REPO = Path(__file__).resolve().parents[1]
 register_configs()  # the typed schemas compose_config composes against, as the entry points do
 
 # A smoke run whose episodes (20 steps) end on every iteration boundary, with the random
-# decoding order: every generator and the carried env state matter for an exact resume.
+# decoding order: every generator and the carried env state matter for an exact resume. One
+# torch thread, pinned: runs compared number for number are made at different moments, and
+# the automatic thread count follows the machine's load (two runs made beside different
+# work could sum floats in another order).
 RUN = [
     "experiment=smoke",
+    "experiment.torch_threads=1",
     "model.random_order=true",
     "experiment.iterations=6",
     "experiment.checkpoint_every=2",

@@ -7,6 +7,6 @@ defaults:
 name: mlp
 num_cells: 64
 depth: 2
-activation: relu
+activation: relu  # relu | tanh | gelu (MAT's)
 layer_norm: true  # on the input features and in every hidden layer
 orthogonal_init: true  # gain 0.01 on the policy's logits, 1 on the value, sqrt(2) hidden

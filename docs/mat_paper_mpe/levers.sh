@@ -42,6 +42,12 @@ done
 #     the baseline at every evaluation)
 #   embd128_s0 "model.n_embd=128 experiment.seed=0" (stopped at 50 iterations: MAPPO 2 x 64
 #     learns as 2 x 128 does, so width is not the gap)
-#   prenorm_s0 "model.pre_norm=true experiment.seed=0"
+#   prenorm_s0 "model.pre_norm=true experiment.seed=0" (stopped at 119 iterations: behind
+#     the baseline at every evaluation)
 #   clip0.1_s0 "algo.clip_epsilon=0.1 experiment.seed=0"
-#   adameps1e-4_s0 "algo.adam_eps=1e-4 experiment.seed=0"
+#   headnorm_off_s0 "model.head_norm=false experiment.seed=0"
+#   matmlp128_s1 "model.actor=mlp model.critic=mlp model.actor_cells=128 experiment.seed=1"
+#   mappo_matppo_s1 "algo=mappo model.num_cells=128 algo.clip_epsilon=0.05 experiment.seed=1"
+#   lr3e-4_s0 "algo.lr=3e-4 experiment.seed=0" (stopped after 200 iterations, the session's end)
+#   matmlp128_gelu_s0 "model.actor=mlp model.critic=mlp model.actor_cells=128
+#     model.actor_activation=gelu experiment.seed=0"

@@ -45,6 +45,10 @@ LEVERS = {
     "adameps1e-4": "`algo.adam_eps=1e-4`",
     "blockgain1": "`model.block_gain=1.0` (the blocks' inner layers at full scale)",
     "prenorm": "`model.pre_norm=true` (pre-LN blocks)",
+    "headnorm_off": "`model.head_norm=false` (no LayerNorm inside the heads)",
+    "matmlp128_gelu": "`model.actor=mlp model.critic=mlp model.actor_cells=128 "
+    "model.actor_activation=gelu` (the MLP actor with MAT's GELU)",
+    "lr3e-4": "`algo.lr=3e-4`",
 }
 
 

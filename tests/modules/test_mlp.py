@@ -46,7 +46,7 @@ def test_layer_norm_normalises_each_agents_features_and_can_be_switched_off():
     [
         ({"num_cells": 0}, "model.num_cells must be an integer >= 1"),
         ({"depth": -1}, "model.depth must be an integer >= 0"),
-        ({"activation": "gelu"}, "model.activation must be one of"),
+        ({"activation": "swish"}, "model.activation must be one of"),
     ],
 )
 def test_bad_sizes_are_named(kwargs, message):

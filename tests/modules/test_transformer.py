@@ -215,3 +215,18 @@ def test_pre_norm_blocks_add_to_an_unnormalised_stream():
         _, rep_post = post.encode(obs)
     assert torch.allclose(rep, expected, atol=1e-6)
     assert (rep - rep_post).abs().max() > 1e-3
+
+
+def test_head_norm_false_drops_the_heads_layernorm_only():
+    """``head_norm=False``: neither head holds a LayerNorm (an Identity in its place, so the
+    output layer keeps its index), the blocks keep theirs, and decoding is still exact."""
+    mat = make_transformer(n_embd=16, n_block=1, head_norm=False)
+    for head in (mat.logit_head, mat.value_head):
+        assert not any(isinstance(m, torch.nn.LayerNorm) for m in head)
+        assert isinstance(head[3], torch.nn.Linear)
+    assert any(isinstance(m, torch.nn.LayerNorm) for m in mat.encoder_blocks.modules())
+    obs = torch.randn(32, 4, 7)
+    _, rep = mat.encode(obs)
+    action, log_prob = mat.sample(rep)
+    forced = torch.log_softmax(mat.decode(rep, action), -1)
+    assert torch.allclose(log_prob, forced.gather(-1, action.unsqueeze(-1)).squeeze(-1), atol=1e-5)

@@ -357,6 +357,17 @@ def test_mappo_network_in_mat_objective_is_decentralised_and_trains():
     out = loss(data.reshape(-1))
     grads = torch.autograd.grad(out["loss_objective"], list(core.parameters()), allow_unused=True)
     assert all(g is not None and g.abs().sum() > 0 for g in grads[-2:])  # the logit layer
+    gelu = compose_config(
+        "experiment=quick", "model.actor=mlp", "model.critic=mlp", "model.actor_activation=gelu"
+    )
+    built = make_loss(gelu.algo, gelu.model, obs_dim=env.obs_dim, n_agents=3, device="cpu")
+    activations = {type(m) for m in built.actor_network.transformer.modules()}
+    assert torch.nn.GELU in activations and torch.nn.ReLU not in activations
+    swish = compose_config(
+        "experiment=quick", "model.actor=mlp", "model.critic=mlp", "model.actor_activation=swish"
+    )
+    with pytest.raises(ValueError, match="model.actor_activation must be one of"):
+        make_loss(swish.algo, swish.model, obs_dim=env.obs_dim, n_agents=3, device="cpu")
     refused = compose_config("experiment=quick", "model.actor=mlp")
     with pytest.raises(ValueError, match="model.actor=mlp has no encoder"):
         make_loss(refused.algo, refused.model, obs_dim=env.obs_dim, n_agents=3, device="cpu")

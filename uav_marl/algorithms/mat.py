@@ -23,6 +23,7 @@ from uav_marl.modules import (
     SeparateCritic,
     multi_agent_mlp,
 )
+from uav_marl.modules.mlp import ACTIVATIONS
 from uav_marl.objectives import MATPPOLoss
 
 ORDER_KEY = "agent_order"  # the env's per-episode decoding order (model.random_order)
@@ -59,8 +60,10 @@ class MATConfig(AlgorithmConfig):
         "model.encoder_attention",
         "model.block_gain",
         "model.pre_norm",
+        "model.head_norm",
         "model.actor",
         "model.actor_cells",
+        "model.actor_activation",
     )
 
     def env_transforms(self, model, *, n_agents, seed):
@@ -88,8 +91,18 @@ class MATConfig(AlgorithmConfig):
                     "model.actor=mlp has no encoder to read values from: set model.critic=mlp"
                 )
             check_range("model.actor_cells", model.actor_cells, 1, integer=True)
+            if model.actor_activation not in ACTIVATIONS:
+                raise ValueError(
+                    f"model.actor_activation must be one of {tuple(ACTIVATIONS)}, "
+                    f"got {model.actor_activation!r}"
+                )
             transformer = DecentralisedMLPCore(
-                obs_dim, n_actions, n_agents, num_cells=model.actor_cells, device=device
+                obs_dim,
+                n_actions,
+                n_agents,
+                num_cells=model.actor_cells,
+                activation=model.actor_activation,
+                device=device,
             )
         else:
             transformer = MultiAgentTransformer(
@@ -104,6 +117,7 @@ class MATConfig(AlgorithmConfig):
                 encoder_attention=model.encoder_attention,
                 block_gain=model.block_gain,
                 pre_norm=model.pre_norm,
+                head_norm=model.head_norm,
             ).to(device)
         if compile:
             transformer.compile()  # parameters and state_dict keys stay those of the module

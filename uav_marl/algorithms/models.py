@@ -35,11 +35,14 @@ class MATModelConfig:
     block_gain: float = 0.01
     # Pre-LayerNorm blocks (x + f(LN(x))) instead of the authors' post-LN (an ablation).
     pre_norm: bool = False
+    # The LayerNorm inside the value and logit heads (the authors'); False drops it.
+    head_norm: bool = True
     # The actor's network: "transformer" (MAT's) or "mlp" (MAPPO's decentralised MLP of 2 x
     # actor_cells in the transformer's place, with model.critic=mlp: an ablation that keeps
     # MAT's objective and sampling and swaps only the network).
     actor: str = "transformer"
     actor_cells: int = 64
+    actor_activation: str = "relu"  # that MLP's activation: relu (MAPPO's) | tanh | gelu (MAT's)
 
 
 @dataclass

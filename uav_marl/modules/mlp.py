@@ -18,8 +18,9 @@ from torchrl.modules import MultiAgentMLP
 
 from uav_marl.checks import check_range
 
-ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh}
-_GAINS = {"relu": math.sqrt(2.0), "tanh": 5.0 / 3.0}
+ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "gelu": nn.GELU}
+# gelu: sqrt(2) as for ReLU, the gain MAT's authors give a Linear followed by GELU.
+_GAINS = {"relu": math.sqrt(2.0), "tanh": 5.0 / 3.0, "gelu": math.sqrt(2.0)}
 
 
 def multi_agent_mlp(
@@ -41,7 +42,7 @@ def multi_agent_mlp(
 
     Args:
         depth, num_cells: hidden layers and their width.
-        activation: ``relu`` or ``tanh``.
+        activation: ``relu``, ``tanh`` or ``gelu`` (MAT's).
         layer_norm: a LayerNorm on each agent's input features and in every hidden layer.
         orthogonal_init: orthogonal weights (the hidden layers' gain for ``activation``,
             ``output_gain`` on the last layer) and zero biases; False keeps PyTorch's default.

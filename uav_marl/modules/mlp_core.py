@@ -14,6 +14,7 @@ import torch
 from torch import nn
 
 from uav_marl.modules.mlp import multi_agent_mlp
+from uav_marl.modules.transformer import draw_actions
 
 
 class DecentralisedMLPCore(nn.Module):
@@ -24,6 +25,7 @@ class DecentralisedMLPCore(nn.Module):
         obs_dim, n_actions, n_agents: O, A and n.
         num_cells, depth: the MLP's hidden width and layers (MAPPO's 2 x 64 by default; the
             project's paper_mpe runs use 128).
+        activation: ``relu`` (MAPPO's), ``tanh`` or ``gelu`` (MAT's).
         device: where the parameters live.
     """
 
@@ -38,6 +40,7 @@ class DecentralisedMLPCore(nn.Module):
         *,
         num_cells: int = 64,
         depth: int = 2,
+        activation: str = "relu",
         device: torch.device | str | None = None,
     ):
         super().__init__()
@@ -49,6 +52,7 @@ class DecentralisedMLPCore(nn.Module):
             centralised=False,
             depth=depth,
             num_cells=num_cells,
+            activation=activation,
             output_gain=0.01,
             device=device,
         )
@@ -80,9 +84,4 @@ class DecentralisedMLPCore(nn.Module):
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """Every UAV's action at once: ``(action [*B, n] long, log_prob [*B, n])``."""
         logp = torch.log_softmax(self.logit_head(obs_rep), dim=-1)
-        if deterministic:
-            action = logp.argmax(-1)
-        else:
-            flat = logp.exp().reshape(-1, self.n_actions)
-            action = torch.multinomial(flat, 1, generator=generator).view(logp.shape[:-1])
-        return action, logp.gather(-1, action.unsqueeze(-1)).squeeze(-1)
+        return draw_actions(logp, deterministic=deterministic, generator=generator)

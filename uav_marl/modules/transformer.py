@@ -46,11 +46,28 @@ def _linear(d_in: int, d_out: int, gain: float, bias: bool = True) -> nn.Linear:
     return layer
 
 
-def _head(d: int, d_out: int) -> nn.Sequential:
-    """Linear(D, D) -> GELU -> LN(D) -> Linear(D, d_out): the value and logit heads."""
+def _head(d: int, d_out: int, norm: bool = True) -> nn.Sequential:
+    """Linear(D, D) -> GELU -> LN(D) -> Linear(D, d_out): the value and logit heads (an
+    Identity in the LayerNorm's place without ``norm``)."""
     return nn.Sequential(
-        _linear(d, d, _GELU_GAIN), nn.GELU(), nn.LayerNorm(d), _linear(d, d_out, _OUT_GAIN)
+        _linear(d, d, _GELU_GAIN),
+        nn.GELU(),
+        nn.LayerNorm(d) if norm else nn.Identity(),
+        _linear(d, d_out, _OUT_GAIN),
     )
+
+
+def draw_actions(
+    logp: torch.Tensor, *, deterministic: bool, generator: torch.Generator | None = None
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """``logp [*B, A]`` log-probabilities -> ``(action [*B] long, its log-prob [*B])``: the
+    argmax, or one categorical draw per row."""
+    if deterministic:
+        action = logp.argmax(dim=-1)
+    else:
+        flat = logp.exp().reshape(-1, logp.shape[-1])
+        action = torch.multinomial(flat, 1, generator=generator).view(logp.shape[:-1])
+    return action, logp.gather(-1, action.unsqueeze(-1)).squeeze(-1)
 
 
 def _mlp(d: int, gain: float) -> nn.Sequential:
@@ -103,6 +120,7 @@ class _EncodeBlock(nn.Module):
         local: bool = False,
         gain: float = _OUT_GAIN,
         pre_norm: bool = False,
+        head_norm: bool = True,
     ):
         super().__init__()
         self.attn = _Attention(n_embd, n_head, gain)
@@ -202,6 +220,9 @@ class MultiAgentTransformer(nn.Module):
             post-LN ``LN(x + f(x))`` (an ablation). The decoder's second attention keeps the
             authors' form: query and residual from the encoder output, keys and values from
             the (normalised) decoder stream.
+        head_norm: the LayerNorm between each head's hidden layer and its output layer (the
+            authors'); without it a state's logits can grow with its features' norm instead
+            of only with their direction (an ablation).
     """
 
     def __init__(
@@ -218,6 +239,7 @@ class MultiAgentTransformer(nn.Module):
         encoder_attention: bool = True,
         block_gain: float = _OUT_GAIN,
         pre_norm: bool = False,
+        head_norm: bool = True,
     ):
         super().__init__()
         check_range("block_gain", block_gain, 0, low_open=True)
@@ -245,7 +267,7 @@ class MultiAgentTransformer(nn.Module):
             )
             for _ in range(n_block)
         )
-        self.value_head = _head(n_embd, 1) if value_head else None
+        self.value_head = _head(n_embd, 1, head_norm) if value_head else None
         # Decoder.
         self.action_embedding = nn.Sequential(
             _linear(n_actions + 1, n_embd, _GELU_GAIN, bias=False), nn.GELU()
@@ -254,7 +276,7 @@ class MultiAgentTransformer(nn.Module):
         self.decoder_blocks = nn.ModuleList(
             _DecodeBlock(n_embd, n_head, block_gain, pre_norm) for _ in range(n_block)
         )
-        self.logit_head = _head(n_embd, n_actions)
+        self.logit_head = _head(n_embd, n_actions, head_norm)
 
     # -------------------------------------------------------------- shape helpers
     def _flat(self, x: torch.Tensor, trailing: int) -> tuple[torch.Tensor, torch.Size]:
@@ -373,12 +395,10 @@ class MultiAgentTransformer(nn.Module):
             for block, cache in zip(self.decoder_blocks, caches, strict=True):
                 x = block.step(x, rep_i, cache, i)
             logp = torch.log_softmax(self._logits(x)[:, 0], dim=-1)  # [b, A]
-            if deterministic:
-                a = logp.argmax(dim=-1)
-            else:
-                a = torch.multinomial(logp.exp(), 1, generator=generator).squeeze(-1)
+            a, log_probs[:, i] = draw_actions(
+                logp, deterministic=deterministic, generator=generator
+            )
             actions[:, i] = a
-            log_probs[:, i] = logp.gather(-1, a.unsqueeze(-1)).squeeze(-1)
             if self.autoregressive:
                 token = F.pad(F.one_hot(a, self.n_actions).to(rep.dtype), (1, 0)).unsqueeze(1)
         return actions.view(*batch, n), log_probs.view(*batch, n)

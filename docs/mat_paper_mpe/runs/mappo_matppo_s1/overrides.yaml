@@ -1,0 +1,11 @@
+- experiment=paper_mpe
+- experiment.iterations=300
+- experiment.eval_every=25
+- experiment.torch_threads=1
+- algo.gradient_workers=1
+- experiment.progress=false
+- experiment.gif=false
+- algo=mappo
+- model.num_cells=128
+- algo.clip_epsilon=0.05
+- experiment.seed=1
