@@ -182,3 +182,16 @@ def test_new_planner_keys_at_their_neutral_values_keep_the_cache_keys():
         for changes in ({}, {"elite_memory": True}, {"patience": 5})
     }
     assert len(keys) == 3
+
+
+def test_elite_memory_with_one_elite_keeps_planning_the_episodes_that_improve():
+    """elites=1 with elite_memory and a relay start: the memory is the first elite set, not a
+    view of the best plan (writing it there made every improvement look like none, so
+    patience stopped improving episodes)."""
+    kwargs, landmarks = quick_kwargs(), layouts(6, 1, 6.0)
+    config = PlannerConfig(population=32, elites=1, iterations=3, elite_memory=True, patience=1)
+    result = plan_episodes(kwargs, landmarks, config)
+    improved_first = result.curve[1] > result.curve[0]
+    assert improved_first.any()
+    assert result.candidates >= 6 * 32 + int(improved_first.sum()) * 32
+    assert (result.returns >= result.init_returns).all()

@@ -330,7 +330,7 @@ class UavSwarmEnv(EnvBase):
         that ``T`` calls of :meth:`step` would give, the same numbers bit for bit.
 
         The env's own transition without the observation and without TensorDicts (the
-        planner's rollout, ``uav_marl.planning``; about 1.5x faster than stepping). The state
+        planner's rollout, ``uav_marl.planning``; 1.6-1.7x faster than stepping). The state
         advances as under :meth:`step` (positions, visited flags, step counter); a sequence
         longer than the steps left in the episode is refused (no reset happens here).
         """

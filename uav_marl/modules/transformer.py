@@ -120,7 +120,6 @@ class _EncodeBlock(nn.Module):
         local: bool = False,
         gain: float = _OUT_GAIN,
         pre_norm: bool = False,
-        head_norm: bool = True,
     ):
         super().__init__()
         self.attn = _Attention(n_embd, n_head, gain)

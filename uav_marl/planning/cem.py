@@ -209,9 +209,11 @@ def plan_episodes(
             top = pool_returns.topk(k, dim=1).indices  # [planned, k]
             elite = pool.gather(1, top.view(planned, k, 1, 1).expand(-1, -1, steps, n))
             if config.elite_memory:
-                if memory is None or memory[0].shape[1] != k:  # the first full elite set
-                    memory = elite.new_zeros(episodes, k, steps, n), returns.new_zeros(episodes, k)
-                memory[0][active], memory[1][active] = elite, pool_returns.gather(1, top)
+                kept = pool_returns.gather(1, top)
+                if iteration == 0:  # every episode is planned: the first elites are the memory
+                    memory = elite, kept
+                else:
+                    memory[0][active], memory[1][active] = elite, kept
             fitted = torch.nn.functional.one_hot(elite, N_ACTIONS).float().mean(1)
             probs[active] = config.smoothing * probs[active] + (1 - config.smoothing) * fitted
             leader = pool_returns.argmax(1)  # [planned]
