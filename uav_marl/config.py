@@ -139,6 +139,11 @@ class ExperimentConfig:
     # evaluation as usual): what a time-to-score search needs, no budget spent past the
     # level it measures. null: run every iteration. Needs eval_every > 0.
     stop_at_score: Optional[float] = None
+    # Stop the run once its training time (time/elapsed_s: collection, updates and any warm
+    # start; not the periodic evaluations) reaches this many seconds, then the final
+    # checkpoint and evaluation as at the last iteration: a wall-clock budget (issue 19's 60
+    # minutes: 3600) that a resumed run keeps counting from its checkpoint. null: no limit.
+    time_budget_s: Optional[float] = None
     figures: bool = True
     gif: bool = True
     progress: bool = True

@@ -17,3 +17,4 @@ critic_coeff: 1.0
 huber_delta: 10.0
 clip_value_loss: true
 value_clip_epsilon: null  # the value clip's own radius; null: clip_epsilon (the authors')
+block_lr_scale: 1.0  # the blocks' (attention, MLP) learning rate as a multiple of lr

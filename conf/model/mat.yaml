@@ -15,6 +15,9 @@ encoder_attention: true  # false: each UAV's encoding reads its own observation 
 block_gain: 0.01  # gain of the blocks' inner layers (attention, MLP out); 1: full scale
 pre_norm: false  # true: pre-LayerNorm blocks x + f(LN(x)) (the authors': post-LN)
 head_norm: true  # false: no LayerNorm before the heads' output layers (an ablation)
+head_hidden: true  # false: each head one Linear, no hidden layer (an ablation)
+block_mlp: true  # false: attention-only blocks, no MLP sublayer (an ablation)
 actor: transformer  # mlp: MAPPO's decentralised MLP in the transformer's place (an ablation)
 actor_cells: 64  # that MLP's width (2 hidden layers)
 actor_activation: relu  # that MLP's activation: relu (MAPPO's), tanh, gelu (MAT's)
+actor_norm: before  # that MLP's LayerNorms: before (TorchRL's) or after the activation (MAT's)

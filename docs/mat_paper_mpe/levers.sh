@@ -51,3 +51,28 @@ done
 #   lr3e-4_s0 "algo.lr=3e-4 experiment.seed=0" (stopped after 200 iterations, the session's end)
 #   matmlp128_gelu_s0 "model.actor=mlp model.critic=mlp model.actor_cells=128
 #     model.actor_activation=gelu experiment.seed=0"
+# Fourth session (2026-12-18, the same queue):
+#   blocklr0.1_s0 "algo.block_lr_scale=0.1 experiment.seed=0" (stopped after 200 iterations:
+#     level with the baseline at every evaluation)
+#   matmlp128_normafter_s0 "model.actor=mlp model.critic=mlp model.actor_cells=128
+#     model.actor_norm=after experiment.seed=0"
+#   matmlp64_gelu_normafter_s0 "model.actor=mlp model.critic=mlp model.actor_cells=64
+#     model.actor_activation=gelu model.actor_norm=after experiment.seed=0"
+#   blocklr0.001_s0 "algo.block_lr_scale=0.001 experiment.seed=0"
+#   mappo64_depth4_matppo_s0 "algo=mappo model.num_cells=64 model.depth=4
+#     algo.clip_epsilon=0.05 experiment.seed=0"
+#   blocklr0.001_criticmlp_s0 "algo.block_lr_scale=0.001 model.critic=mlp experiment.seed=0"
+#   shallow_criticmlp_s0 "model.block_mlp=false model.head_hidden=false model.critic=mlp
+#     experiment.seed=0"
+#   shallow_criticmlp_s1 "model.block_mlp=false model.head_hidden=false model.critic=mlp
+#     experiment.seed=1"
+#   shallow_criticmlp_clip0.2_s0 "model.block_mlp=false model.head_hidden=false
+#     model.critic=mlp algo.clip_epsilon=0.2 experiment.seed=0"
+#   shallow_s0 "model.block_mlp=false model.head_hidden=false experiment.seed=0" (stopped
+#     after 200 iterations: behind the same network beside its own critic at every evaluation)
+# model=mat_swarm is the same as "model.block_mlp=false model.head_hidden=false
+# model.critic=mlp". Its 60-minute runs (issue 19's protocol; started 2026-12-18, resumed with
+# resume=<run dir> experiment.time_budget_s=3600):
+#   uav-marl-train experiment=paper_mpe model=mat_swarm experiment.iterations=4000 \
+#     experiment.eval_every=10 experiment.torch_threads=1 experiment.seed=0 \
+#     experiment.time_budget_s=3600

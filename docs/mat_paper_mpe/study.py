@@ -5,8 +5,9 @@ directories ``RUNS_DIR/<lever>_s<seed>`` that ``docs/mat_paper_mpe/levers.sh`` t
 ``experiment=paper_mpe``, pure RL, 300 iterations = 1.92M frames, 1 torch thread, greedy and
 sampled evaluations of 32 episodes of the held-out seed 12345 every 25 iterations and at the
 end), and writes ``study.md`` (the table: the diagnostics are means over the last 50
-iterations) and ``study.png`` (``plot_lever_study``: greedy and
-sampled score curves against frames beside the PPO diagnostics).
+iterations), ``study.png`` (``plot_lever_study``: greedy and sampled score curves against
+frames beside the PPO diagnostics, every run) and ``depth_critic.png`` (the same for the
+fourth round's runs alone).
 """
 
 from __future__ import annotations
@@ -49,7 +50,39 @@ LEVERS = {
     "matmlp128_gelu": "`model.actor=mlp model.critic=mlp model.actor_cells=128 "
     "model.actor_activation=gelu` (the MLP actor with MAT's GELU)",
     "lr3e-4": "`algo.lr=3e-4`",
+    "matmlp128_normafter": "`model.actor=mlp model.critic=mlp model.actor_cells=128 "
+    "model.actor_norm=after` (the MLP actor's LayerNorms after the activation, MAT's order)",
+    "matmlp64_gelu_normafter": "`model.actor=mlp model.critic=mlp model.actor_cells=64 "
+    "model.actor_activation=gelu model.actor_norm=after` (MAT's decentralised actor without "
+    "its blocks)",
+    "mappo64_depth4_matppo": "MAPPO 4 x 64 with MAT's PPO (`algo=mappo model.num_cells=64 "
+    "model.depth=4 algo.clip_epsilon=0.05`)",
+    "blocklr0.1": "`algo.block_lr_scale=0.1` (the blocks learn at lr / 10)",
+    "blocklr0.001": "`algo.block_lr_scale=0.001` (the blocks all but frozen at their start)",
+    "shallow": "`model.block_mlp=false model.head_hidden=false` (attention-only blocks, "
+    "one-Linear heads)",
+    "shallow_criticmlp": "**`model.block_mlp=false model.head_hidden=false model.critic=mlp`** "
+    "(`model=mat_swarm`: attention-only blocks, one-Linear heads, a critic of its own)",
+    "shallow_criticmlp_clip0.2": "`model.block_mlp=false model.head_hidden=false "
+    "model.critic=mlp algo.clip_epsilon=0.2` (`model=mat_swarm` at MAPPO's clip)",
+    "blockmlp_off": "`model.block_mlp=false` (attention-only blocks)",
+    "blocklr0.001_criticmlp": "`algo.block_lr_scale=0.001 model.critic=mlp` (the blocks all "
+    "but frozen, beside a critic of its own)",
 }
+
+
+# The runs of the fourth round's figure (depth_critic.png): the baseline, the recipe, and
+# what located it.
+FOURTH_ROUND = (
+    "base",
+    "mappo64_matppo",
+    "matmlp64_gelu_normafter",
+    "mappo64_depth4_matppo",
+    "blocklr0.001",
+    "blocklr0.001_criticmlp",
+    "shallow_criticmlp",
+    "shallow_criticmlp_clip0.2",
+)
 
 
 def at(run: Path, name: str, iteration: int) -> float:
@@ -109,6 +142,8 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "study.md").write_text("\n".join(rows) + "\n")
     plot_lever_study({name: groups[name] for name in order}, args.out / "study.png")
+    fourth = [name for name in FOURTH_ROUND if name in groups]
+    plot_lever_study({name: groups[name] for name in fourth}, args.out / "depth_critic.png")
     print("\n".join(rows))
 
 

@@ -16,8 +16,17 @@ def make_transformer(obs_dim=7, n_actions=5, n_agents=4, *, scale=0.7, **kwargs)
     return mat
 
 
-@pytest.fixture(params=[False, True], ids=["post_ln", "pre_ln"])
+@pytest.fixture(
+    params=[
+        {},
+        {"pre_norm": True},
+        {"block_mlp": False, "head_hidden": False},
+        {"block_mlp": False, "pre_norm": True},
+    ],
+    ids=["post_ln", "pre_ln", "shallow_post_ln", "shallow_pre_ln"],
+)
 def transformer(request):
-    """The authors' post-LN blocks and the pre-LN ablation (``pre_norm``): every property
-    of the decoding holds for both."""
-    return make_transformer(n_embd=32, n_head=2, n_block=2, pre_norm=request.param)
+    """The authors' post-LN blocks and the ablations of their structure (pre-LN blocks
+    ``pre_norm``; attention-only blocks ``block_mlp=False`` and one-Linear heads
+    ``head_hidden=False``): every property of the decoding holds for each."""
+    return make_transformer(n_embd=32, n_head=2, n_block=2, **request.param)

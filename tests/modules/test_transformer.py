@@ -230,3 +230,31 @@ def test_head_norm_false_drops_the_heads_layernorm_only():
     action, log_prob = mat.sample(rep)
     forced = torch.log_softmax(mat.decode(rep, action), -1)
     assert torch.allclose(log_prob, forced.gather(-1, action.unsqueeze(-1)).squeeze(-1), atol=1e-5)
+
+
+def test_attention_only_blocks_and_one_linear_heads_are_what_they_say():
+    """``block_mlp=False``: each block is its attention sublayers alone (post-LN: the
+    decoder block's output is ``LN(rep + cross-attention)``), no MLP parameters exist;
+    ``head_hidden=False``: each head is one Linear of gain 0.01 on the normalised stream."""
+    mat = make_transformer(n_embd=16, n_block=1, block_mlp=False, head_hidden=False)
+    assert not any(n.endswith(("mlp.0.weight", "ln3.weight")) for n, _ in mat.named_parameters())
+    for head in (mat.logit_head, mat.value_head):
+        assert len(head) == 1 and isinstance(head[0], torch.nn.Linear)
+    fresh = MultiAgentTransformer(7, 5, 4, n_embd=16, head_hidden=False)
+    assert torch.linalg.matrix_norm(fresh.logit_head[0].weight.detach(), 2).item() == (
+        pytest.approx(0.01, rel=1e-4)
+    )
+    obs, action = torch.randn(8, 4, 7), torch.randint(0, 5, (8, 4))
+    with torch.no_grad():
+        enc = mat.encoder_blocks[0]
+        x = mat.encoder_ln(mat.obs_embedding(obs))
+        rep_expected = enc.ln1(x + enc.attn(x, x, causal=False))
+        value, rep = mat.encode(obs)
+        dec = mat.decoder_blocks[0]
+        y = mat._embed_actions(mat.shifted_actions(action))
+        y = dec.ln1(y + dec.self_attn(y, y, causal=True))
+        y = dec.ln2(rep + dec.cross_attn(rep, y, causal=True))
+        logits = mat.decode(rep, action)
+    assert torch.allclose(rep, rep_expected, atol=1e-6)
+    assert torch.allclose(logits, mat.logit_head[0](y), atol=1e-6)
+    assert torch.allclose(value, mat.value_head[0](rep), atol=1e-6)

@@ -371,3 +371,78 @@ def test_mappo_network_in_mat_objective_is_decentralised_and_trains():
     refused = compose_config("experiment=quick", "model.actor=mlp")
     with pytest.raises(ValueError, match="model.actor=mlp has no encoder"):
         make_loss(refused.algo, refused.model, obs_dim=env.obs_dim, n_agents=3, device="cpu")
+
+
+def test_the_mlp_actor_can_normalise_after_its_activation():
+    """model.actor_norm=after: each hidden layer is Linear -> activation -> LayerNorm (MAT's
+    heads' order), so every hidden LayerNorm reads an activation's output; the network stays
+    decentralised; a bad value is refused by name."""
+    from tests.helpers import compose_config
+    from uav_marl.builders import make_loss
+
+    base = ("experiment=quick", "model.actor=mlp", "model.critic=mlp", "model.actor_cells=16")
+    cfg = compose_config(*base, "model.actor_norm=after")
+    loss = make_loss(cfg.algo, cfg.model, obs_dim=10, n_agents=3, device="cpu")
+    layers = list(loss.actor_network.transformer.logit_head)
+    kinds = [type(m).__name__ for m in layers]
+    assert kinds == ["LayerNorm"] + ["Linear", "ReLU", "LayerNorm"] * 2 + ["Linear"]
+    assert torch.linalg.matrix_norm(layers[-1].weight.detach(), 2).item() == pytest.approx(
+        0.01, rel=1e-4
+    )
+    obs = torch.randn(4, 3, 10)
+    moved = obs.clone()
+    moved[:, 1] += 1.0
+    core = loss.actor_network.transformer
+    delta = core.decode(moved, None) - core.decode(obs, None)
+    assert delta[:, [0, 2]].abs().max() == 0 and delta[:, 1].abs().max() > 0
+    before = compose_config(*base)
+    kinds = {type(m).__name__ for m in make_loss(
+        before.algo, before.model, obs_dim=10, n_agents=3, device="cpu"
+    ).actor_network.transformer.modules()}  # fmt: skip
+    assert "MultiAgentMLP" in kinds  # the default: TorchRL's Linear -> LayerNorm -> ReLU
+    bad = compose_config(*base, "model.actor_norm=middle")
+    with pytest.raises(ValueError, match=r"model.actor_norm must be one of \('before', 'after'\)"):
+        make_loss(bad.algo, bad.model, obs_dim=10, n_agents=3, device="cpu")
+
+
+def _first_adam_step(block_lr_scale):
+    """One Adam step of a MAT loss from a gradient of ones: ``{name: |change| max}``."""
+    from tests.helpers import compose_config
+    from uav_marl.builders import make_loss
+    from uav_marl.training.loop import Learner
+
+    cfg = compose_config("experiment=quick", f"algo.block_lr_scale={block_lr_scale}")
+    loss = make_loss(cfg.algo, cfg.model, obs_dim=10, n_agents=3, device="cpu")
+    learner = Learner.build(loss, cfg.algo, "cpu", frames=64)
+    before = {name: p.detach().clone() for name, p in loss.named_parameters()}
+    for p in loss.parameters():
+        p.grad = torch.ones_like(p)
+    learner.optimizer.step()
+    return cfg.algo.lr, {n: (p - before[n]).abs().max().item() for n, p in loss.named_parameters()}
+
+
+def test_the_blocks_learning_rate_scale_moves_only_the_blocks_slower():
+    """algo.block_lr_scale: Adam's first step moves each parameter by its group's lr (the
+    gradient's sign, eps aside); the transformer's blocks move block_lr_scale times as far,
+    the embeddings and heads as far as at scale 1. Refused at 0, and without blocks."""
+    lr, plain = _first_adam_step(1.0)
+    _, scaled = _first_adam_step(0.1)
+    in_block = [n for n in plain if "encoder_blocks." in n or "decoder_blocks." in n]
+    assert in_block and len(in_block) < len(plain)
+    for name in plain:
+        assert plain[name] == pytest.approx(lr, rel=1e-3)
+        wanted = 0.1 * lr if name in in_block else lr
+        assert scaled[name] == pytest.approx(wanted, rel=1e-3), name
+    from tests.helpers import compose_config
+    from uav_marl.builders import make_loss
+
+    zero = compose_config("experiment=quick", "algo.block_lr_scale=0")
+    loss = make_loss(zero.algo, zero.model, obs_dim=10, n_agents=3, device="cpu")
+    with pytest.raises(ValueError, match="algo.block_lr_scale"):
+        zero.algo.param_groups(loss)
+    mlp = compose_config(
+        "experiment=quick", "model.actor=mlp", "model.critic=mlp", "algo.block_lr_scale=0.5"
+    )
+    loss = make_loss(mlp.algo, mlp.model, obs_dim=10, n_agents=3, device="cpu")
+    with pytest.raises(ValueError, match="model.actor=mlp has none"):
+        mlp.algo.param_groups(loss)

@@ -234,3 +234,24 @@ def test_an_algorithm_declares_the_env_transforms_it_needs():
     state = TrainingState(loss, torch.optim.Adam(loss.parameters()), env, compose_config())
     saved = state.state_dict()["rng"]
     assert torch.equal(saved[RandomAgentOrder.rng_key], env.transform[-1].get_rng_state())
+
+
+def test_the_swarm_recipe_is_mat_made_shallower_beside_a_critic_of_its_own():
+    """model=mat_swarm (issue 28's recipe for paper_mpe) is model=mat with attention-only
+    blocks, one-Linear heads and the centralised MLP critic; every other key is MAT's
+    default, so the attention across UAVs and the autoregressive decoder stay."""
+    from uav_marl.builders import make_loss
+    from uav_marl.modules import SeparateCritic
+
+    recipe = compose_config("experiment=paper_mpe", "model=mat_swarm")
+    plain = compose_config("experiment=paper_mpe")
+    changed = {
+        key for key in vars(plain.model) if getattr(recipe.model, key) != getattr(plain.model, key)
+    }
+    assert changed == {"block_mlp", "head_hidden", "critic"}
+    assert recipe.model.autoregressive and recipe.model.encoder_attention
+    loss = make_loss(recipe.algo, recipe.model, obs_dim=36, n_agents=6, device="cpu")
+    mat = loss.actor_network.transformer
+    assert mat.encoder_blocks[0].mlp is None and mat.decoder_blocks[0].mlp is None
+    assert len(mat.logit_head) == 1 and mat.value_head is None
+    assert isinstance(loss.critic_network, SeparateCritic)

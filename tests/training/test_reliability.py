@@ -125,6 +125,17 @@ def test_resume_names_the_checkpoint_of_another_env_size(reference, tmp_path):
     assert "env.n_uavs: 6 in the checkpoint, 4 now" in message
 
 
+@pytest.mark.slow
+def test_resume_with_another_block_lr_scale_names_the_key(reference, tmp_path):
+    """algo.block_lr_scale != 1 gives the optimiser a second parameter group: resuming a
+    one-group checkpoint with it is refused by name, not by torch's optimiser."""
+    cfg = compose_config(
+        *RUN, "algo.block_lr_scale=0.5", f"resume={reference}", "experiment.iterations=8"
+    )
+    with pytest.raises(ValueError, match="resume with the algo.block_lr_scale it was trained"):
+        train(cfg, tmp_path / "new")
+
+
 def test_drop_rows_after_keeps_earlier_rows_and_drops_a_line_cut_short(tmp_path):
     path = tmp_path / "x.csv"
     path.write_text("1,0.5\n2,0.25\n3,0.125\n4,1")

@@ -1,5 +1,6 @@
 """Time-to-score from a run's logs: the first evaluation at a level, its frames and seconds
-with the warm start counted, the censored objective, and the older logs' fallback."""
+with the warm start counted, the censored objective, and the older logs' fallback; the
+runs' two stopping rules besides the last iteration (a score, a training-time budget)."""
 
 import json
 import math
@@ -10,7 +11,7 @@ from benchmarks.time_to_score import report
 from tests.helpers import compose_config, run
 from uav_marl.analysis.time_to_score import censored, plot_score_against_time, time_to_score
 from uav_marl.training.checkpoint import load_checkpoint
-from uav_marl.training.loop import reached_stop_score
+from uav_marl.training.loop import reached_stop_score, spent_time_budget, train
 from uav_marl.training.validate import validate
 
 
@@ -104,3 +105,33 @@ def test_a_run_with_a_stop_score_ends_at_the_first_evaluation_that_reaches_it(tm
     run("uav_marl.cli.train", *SCORED, "experiment.iterations=2",
         "experiment.stop_at_score=1000", f"hydra.run.dir={tmp_path / 'full'}")  # fmt: skip
     assert load_checkpoint(tmp_path / "full")["iteration"] == 2
+
+
+def test_a_time_budget_is_a_positive_number_of_seconds():
+    assert spent_time_budget(3600.0, 3600.0) and not spent_time_budget(3599.9, 3600.0)
+    assert not spent_time_budget(1e9, None)  # off
+    for bad in ("0", "-5", "inf"):
+        with pytest.raises(ValueError, match="experiment.time_budget_s must be a number"):
+            validate(compose_config(f"experiment.time_budget_s={bad}"))
+    validate(compose_config("experiment.time_budget_s=3600"))
+
+
+@pytest.mark.slow
+def test_a_run_stops_at_its_time_budget_evaluates_and_is_not_resumed_past_it(tmp_path):
+    """Any training time passes 1e-6 s: the run ends after iteration 1, saved and evaluated
+    as at its last iteration; resume=auto does not continue it (its budget is spent), and an
+    explicit resume is refused by name."""
+    first = tmp_path / "day" / "first"
+    budget = ["experiment=smoke", "experiment.iterations=4", "experiment.time_budget_s=1e-6",
+              "experiment.figures=false", "experiment.gif=false"]  # fmt: skip
+    run("uav_marl.cli.train", *budget, "experiment.progress=false", f"hydra.run.dir={first}")
+    checkpoint = load_checkpoint(first)
+    assert checkpoint["iteration"] == 1 and checkpoint["elapsed_s"] > 0
+    assert (first / "eval_metrics.json").is_file()
+    assert "reached experiment.time_budget_s=1e-06; stopping" in (first / "train.log").read_text()
+    out = run("uav_marl.cli.train", *budget, "experiment.progress=false", "resume=auto",
+              f"hydra.run.dir={tmp_path / 'day' / 'second'}")  # fmt: skip
+    assert "starting a new run" in out.stdout
+    cfg = compose_config(*budget, f"resume={first}")
+    with pytest.raises(ValueError, match="already reached experiment.time_budget_s"):
+        train(cfg, tmp_path / "third")

@@ -92,6 +92,12 @@ class AlgorithmConfig:
         ``torch.compile`` what it can (``compile=true`` of ``uav-marl-train``)."""
         raise NotImplementedError
 
+    def param_groups(self, loss: LossModule) -> list[dict]:
+        """The optimiser's parameter groups over ``loss``'s parameters: one group at ``lr``
+        by default; an algorithm may give parts of its network a learning rate of their own
+        (MAT's ``algo.block_lr_scale``)."""
+        return [{"params": list(loss.parameters())}]
+
     def env_transforms(self, model, *, n_agents: int, seed: int) -> list:
         """TorchRL transforms this algorithm needs on the env it trains and is evaluated on
         (e.g. MAT's per-episode random decoding order), appended after the episode-reward

@@ -30,6 +30,7 @@ ORDER_KEY = "agent_order"  # the env's per-episode decoding order (model.random_
 ENCODER_VALUE_KEY = ("agents", "encoder_value")  # the encoder's values recorded while acting
 CRITICS = ("encoder", "mlp")  # model.critic
 ACTORS = ("transformer", "mlp")  # model.actor
+ACTOR_NORMS = ("before", "after")  # model.actor_norm
 
 
 @dataclass
@@ -46,6 +47,10 @@ class MATConfig(AlgorithmConfig):
     # The value clip's radius in normalised value space; None: clip_epsilon (the authors
     # clip the value with the ratio's 0.05).
     value_clip_epsilon: Optional[float] = None
+    # The learning rate of the transformer's blocks (every parameter of its encoder and
+    # decoder blocks: attention and MLP) as a multiple of lr; embeddings, heads and a
+    # separate critic keep lr. 1: one learning rate (the authors').
+    block_lr_scale: float = 1.0
 
     model_type: ClassVar[type] = MATModelConfig
     network_keys: ClassVar[tuple[str, ...]] = (
@@ -61,10 +66,30 @@ class MATConfig(AlgorithmConfig):
         "model.block_gain",
         "model.pre_norm",
         "model.head_norm",
+        "model.head_hidden",
+        "model.block_mlp",
         "model.actor",
         "model.actor_cells",
         "model.actor_activation",
+        "model.actor_norm",
     )
+
+    def param_groups(self, loss):
+        """One group at ``lr``; with ``block_lr_scale != 1`` a second group, the parameters
+        of the transformer's blocks (names holding ``encoder_blocks.`` or
+        ``decoder_blocks.``), at ``lr * block_lr_scale``."""
+        check_range("algo.block_lr_scale", self.block_lr_scale, 0, low_open=True)
+        if self.block_lr_scale == 1.0:
+            return super().param_groups(loss)
+        blocks, rest = [], []
+        for name, param in loss.named_parameters():  # shared modules are listed once
+            in_block = "encoder_blocks." in name or "decoder_blocks." in name
+            (blocks if in_block else rest).append(param)
+        if not blocks:
+            raise ValueError(
+                "algo.block_lr_scale needs the transformer's blocks: model.actor=mlp has none"
+            )
+        return [{"params": rest}, {"params": blocks, "lr": self.lr * self.block_lr_scale}]
 
     def env_transforms(self, model, *, n_agents, seed):
         """With ``model.random_order``: a fresh random decoding order per episode, written
@@ -96,12 +121,17 @@ class MATConfig(AlgorithmConfig):
                     f"model.actor_activation must be one of {tuple(ACTIVATIONS)}, "
                     f"got {model.actor_activation!r}"
                 )
+            if model.actor_norm not in ACTOR_NORMS:
+                raise ValueError(
+                    f"model.actor_norm must be one of {ACTOR_NORMS}, got {model.actor_norm!r}"
+                )
             transformer = DecentralisedMLPCore(
                 obs_dim,
                 n_actions,
                 n_agents,
                 num_cells=model.actor_cells,
                 activation=model.actor_activation,
+                norm_after_activation=model.actor_norm == "after",
                 device=device,
             )
         else:
@@ -118,6 +148,8 @@ class MATConfig(AlgorithmConfig):
                 block_gain=model.block_gain,
                 pre_norm=model.pre_norm,
                 head_norm=model.head_norm,
+                head_hidden=model.head_hidden,
+                block_mlp=model.block_mlp,
             ).to(device)
         if compile:
             transformer.compile()  # parameters and state_dict keys stay those of the module

@@ -37,12 +37,19 @@ class MATModelConfig:
     pre_norm: bool = False
     # The LayerNorm inside the value and logit heads (the authors'); False drops it.
     head_norm: bool = True
+    # The heads' hidden layer (the authors'); False: each head is one Linear (an ablation).
+    head_hidden: bool = True
+    # Each block's MLP sublayer (the authors'); False: attention-only blocks (an ablation).
+    block_mlp: bool = True
     # The actor's network: "transformer" (MAT's) or "mlp" (MAPPO's decentralised MLP of 2 x
     # actor_cells in the transformer's place, with model.critic=mlp: an ablation that keeps
     # MAT's objective and sampling and swaps only the network).
     actor: str = "transformer"
     actor_cells: int = 64
     actor_activation: str = "relu"  # that MLP's activation: relu (MAPPO's) | tanh | gelu (MAT's)
+    # Where that MLP's hidden LayerNorms sit: "before" the activation (TorchRL's MLP, as
+    # algo=mappo's) or "after" it (MAPPO's authors' order and MAT's heads').
+    actor_norm: str = "before"
 
 
 @dataclass

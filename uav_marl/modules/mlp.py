@@ -20,7 +20,7 @@ from uav_marl.checks import check_range
 
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "gelu": nn.GELU}
 # gelu: sqrt(2) as for ReLU, the gain MAT's authors give a Linear followed by GELU.
-_GAINS = {"relu": math.sqrt(2.0), "tanh": 5.0 / 3.0, "gelu": math.sqrt(2.0)}
+HIDDEN_GAINS = {"relu": math.sqrt(2.0), "tanh": 5.0 / 3.0, "gelu": math.sqrt(2.0)}
 
 
 def multi_agent_mlp(
@@ -68,7 +68,7 @@ def multi_agent_mlp(
         **(norm if layer_norm and depth > 0 else {}),
     )
     if orthogonal_init:
-        _orthogonal_(mlp, hidden_gain=_GAINS[activation], output_gain=output_gain)
+        _orthogonal_(mlp, hidden_gain=HIDDEN_GAINS[activation], output_gain=output_gain)
     if not layer_norm:
         return mlp
     return nn.Sequential(nn.LayerNorm(n_inputs, device=device), mlp)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from uav_marl.modules.mlp import multi_agent_mlp
+from uav_marl.modules.mlp import ACTIVATIONS, HIDDEN_GAINS, multi_agent_mlp
 from uav_marl.modules.transformer import draw_actions
 
 
@@ -26,6 +26,9 @@ class DecentralisedMLPCore(nn.Module):
         num_cells, depth: the MLP's hidden width and layers (MAPPO's 2 x 64 by default; the
             project's paper_mpe runs use 128).
         activation: ``relu`` (MAPPO's), ``tanh`` or ``gelu`` (MAT's).
+        norm_after_activation: each hidden layer as Linear -> activation -> LayerNorm (MAPPO's
+            authors' order, and MAT's heads') instead of TorchRL's Linear -> LayerNorm ->
+            activation.
         device: where the parameters live.
     """
 
@@ -41,10 +44,16 @@ class DecentralisedMLPCore(nn.Module):
         num_cells: int = 64,
         depth: int = 2,
         activation: str = "relu",
+        norm_after_activation: bool = False,
         device: torch.device | str | None = None,
     ):
         super().__init__()
         self.obs_dim, self.n_actions, self.n_agents = obs_dim, n_actions, n_agents
+        if norm_after_activation:
+            self.logit_head = _post_activation_norm_mlp(
+                obs_dim, n_actions, depth, num_cells, activation
+            ).to(device)
+            return
         self.logit_head = multi_agent_mlp(
             obs_dim,
             n_actions,
@@ -85,3 +94,24 @@ class DecentralisedMLPCore(nn.Module):
         """Every UAV's action at once: ``(action [*B, n] long, log_prob [*B, n])``."""
         logp = torch.log_softmax(self.logit_head(obs_rep), dim=-1)
         return draw_actions(logp, deterministic=deterministic, generator=generator)
+
+
+def _post_activation_norm_mlp(
+    n_inputs: int, n_outputs: int, depth: int, num_cells: int, activation: str
+) -> nn.Sequential:
+    """LN(n_inputs), then ``depth`` x (Linear -> activation -> LN), then Linear: one network on
+    the last dimension, so shared by every agent and decentralised (``[*B, n, O] -> [*B, n,
+    A]``). Orthogonal weights (the activation's gain; 0.01 on the logits), zero biases."""
+    layers: list[nn.Module] = [nn.LayerNorm(n_inputs)]
+    width = n_inputs
+    for _ in range(depth):
+        linear = nn.Linear(width, num_cells)
+        nn.init.orthogonal_(linear.weight, gain=HIDDEN_GAINS[activation])
+        layers += [linear, ACTIVATIONS[activation](), nn.LayerNorm(num_cells)]
+        width = num_cells
+    out = nn.Linear(width, n_outputs)
+    nn.init.orthogonal_(out.weight, gain=0.01)
+    for layer in (*layers, out):
+        if isinstance(layer, nn.Linear):
+            nn.init.zeros_(layer.bias)
+    return nn.Sequential(*layers, out)

@@ -46,9 +46,12 @@ def _linear(d_in: int, d_out: int, gain: float, bias: bool = True) -> nn.Linear:
     return layer
 
 
-def _head(d: int, d_out: int, norm: bool = True) -> nn.Sequential:
+def _head(d: int, d_out: int, norm: bool = True, hidden: bool = True) -> nn.Sequential:
     """Linear(D, D) -> GELU -> LN(D) -> Linear(D, d_out): the value and logit heads (an
-    Identity in the LayerNorm's place without ``norm``)."""
+    Identity in the LayerNorm's place without ``norm``; Linear(D, d_out) alone without
+    ``hidden``)."""
+    if not hidden:
+        return nn.Sequential(_linear(d, d_out, _OUT_GAIN))
     return nn.Sequential(
         _linear(d, d, _GELU_GAIN),
         nn.GELU(),
@@ -111,7 +114,8 @@ class _Attention(nn.Module):
 
 
 class _EncodeBlock(nn.Module):
-    """Self-attention over the agents (``local``: each agent attends to itself only), then MLP."""
+    """Self-attention over the agents (``local``: each agent attends to itself only), then MLP
+    (none without ``mlp``: attention-only)."""
 
     def __init__(
         self,
@@ -120,11 +124,13 @@ class _EncodeBlock(nn.Module):
         local: bool = False,
         gain: float = _OUT_GAIN,
         pre_norm: bool = False,
+        mlp: bool = True,
     ):
         super().__init__()
         self.attn = _Attention(n_embd, n_head, gain)
-        self.ln1, self.ln2 = nn.LayerNorm(n_embd), nn.LayerNorm(n_embd)
-        self.mlp = _mlp(n_embd, gain)
+        self.ln1 = nn.LayerNorm(n_embd)
+        self.ln2 = nn.LayerNorm(n_embd) if mlp else None
+        self.mlp = _mlp(n_embd, gain) if mlp else None
         self.local, self.pre_norm = local, pre_norm
         if local:  # queries and keys have nothing to choose between: not built
             self.attn.query = self.attn.key = None
@@ -137,32 +143,48 @@ class _EncodeBlock(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if self.pre_norm:  # x + f(LN(x)): the stream itself is never normalised
             x = x + self._attend(self.ln1(x))
-            return x + self.mlp(self.ln2(x))
+            return x if self.mlp is None else x + self.mlp(self.ln2(x))
         x = self.ln1(x + self._attend(x))
-        return self.ln2(x + self.mlp(x))
+        return x if self.mlp is None else self.ln2(x + self.mlp(x))
 
 
 class _DecodeBlock(nn.Module):
-    """Causal self-attention, then encoder-queried causal attention, then MLP."""
+    """Causal self-attention, then encoder-queried causal attention, then MLP (none without
+    ``mlp``)."""
 
-    def __init__(self, n_embd: int, n_head: int, gain: float = _OUT_GAIN, pre_norm: bool = False):
+    def __init__(
+        self,
+        n_embd: int,
+        n_head: int,
+        gain: float = _OUT_GAIN,
+        pre_norm: bool = False,
+        mlp: bool = True,
+    ):
         super().__init__()
         self.self_attn = _Attention(n_embd, n_head, gain)
         self.cross_attn = _Attention(n_embd, n_head, gain)
-        self.ln1, self.ln2, self.ln3 = (nn.LayerNorm(n_embd) for _ in range(3))
-        self.mlp = _mlp(n_embd, gain)
+        self.ln1, self.ln2 = nn.LayerNorm(n_embd), nn.LayerNorm(n_embd)
+        self.ln3 = nn.LayerNorm(n_embd) if mlp else None
+        self.mlp = _mlp(n_embd, gain) if mlp else None
         self.pre_norm = pre_norm
+
+    def _feed_forward(self, y: torch.Tensor) -> torch.Tensor:
+        """The MLP sublayer on the cross-attention's output ``y`` (``y`` itself without one;
+        post-LN: ``y`` is already normalised)."""
+        if self.mlp is None:
+            return y
+        if self.pre_norm:
+            return y + self.mlp(self.ln3(y))
+        return self.ln3(y + self.mlp(y))
 
     def forward(self, x: torch.Tensor, rep: torch.Tensor) -> torch.Tensor:
         """Parallel pass. ``x``, ``rep``: ``[B, n, D]`` -> ``[B, n, D]``."""
         if self.pre_norm:
             h = self.ln1(x)
             x = x + self.self_attn(h, h, causal=True)
-            y = rep + self.cross_attn(rep, self.ln2(x), causal=True)
-            return y + self.mlp(self.ln3(y))
+            return self._feed_forward(rep + self.cross_attn(rep, self.ln2(x), causal=True))
         x = self.ln1(x + self.self_attn(x, x, causal=True))
-        x = self.ln2(rep + self.cross_attn(rep, x, causal=True))
-        return self.ln3(x + self.mlp(x))
+        return self._feed_forward(self.ln2(rep + self.cross_attn(rep, x, causal=True)))
 
     def step(
         self, x_i: torch.Tensor, rep_i: torch.Tensor, cache: list[torch.Tensor], i: int
@@ -186,10 +208,7 @@ class _DecodeBlock(nn.Module):
         y = rep_i + self.cross_attn.attend(
             rep_i, cross_k[:, :, : i + 1], cross_v[:, :, : i + 1], False
         )
-        if pre:
-            return y + self.mlp(self.ln3(y))
-        y = self.ln2(y)
-        return self.ln3(y + self.mlp(y))
+        return self._feed_forward(y if pre else self.ln2(y))
 
 
 class MultiAgentTransformer(nn.Module):
@@ -222,6 +241,10 @@ class MultiAgentTransformer(nn.Module):
         head_norm: the LayerNorm between each head's hidden layer and its output layer (the
             authors'); without it a state's logits can grow with its features' norm instead
             of only with their direction (an ablation).
+        head_hidden: the heads' hidden layer (the authors'); False makes each head one
+            Linear on the (normalised) stream, a shallower network (an ablation).
+        block_mlp: each block's MLP sublayer (the authors'); False gives attention-only
+            blocks, a shallower network (an ablation).
     """
 
     def __init__(
@@ -239,6 +262,8 @@ class MultiAgentTransformer(nn.Module):
         block_gain: float = _OUT_GAIN,
         pre_norm: bool = False,
         head_norm: bool = True,
+        head_hidden: bool = True,
+        block_mlp: bool = True,
     ):
         super().__init__()
         check_range("block_gain", block_gain, 0, low_open=True)
@@ -262,20 +287,25 @@ class MultiAgentTransformer(nn.Module):
         self.encoder_ln = nn.LayerNorm(n_embd)
         self.encoder_blocks = nn.ModuleList(
             _EncodeBlock(
-                n_embd, n_head, local=not encoder_attention, gain=block_gain, pre_norm=pre_norm
+                n_embd,
+                n_head,
+                local=not encoder_attention,
+                gain=block_gain,
+                pre_norm=pre_norm,
+                mlp=block_mlp,
             )
             for _ in range(n_block)
         )
-        self.value_head = _head(n_embd, 1, head_norm) if value_head else None
+        self.value_head = _head(n_embd, 1, head_norm, head_hidden) if value_head else None
         # Decoder.
         self.action_embedding = nn.Sequential(
             _linear(n_actions + 1, n_embd, _GELU_GAIN, bias=False), nn.GELU()
         )
         self.decoder_ln = nn.LayerNorm(n_embd)
         self.decoder_blocks = nn.ModuleList(
-            _DecodeBlock(n_embd, n_head, block_gain, pre_norm) for _ in range(n_block)
+            _DecodeBlock(n_embd, n_head, block_gain, pre_norm, block_mlp) for _ in range(n_block)
         )
-        self.logit_head = _head(n_embd, n_actions, head_norm)
+        self.logit_head = _head(n_embd, n_actions, head_norm, head_hidden)
 
     # -------------------------------------------------------------- shape helpers
     def _flat(self, x: torch.Tensor, trailing: int) -> tuple[torch.Tensor, torch.Size]:

@@ -396,6 +396,13 @@ class TrainingState:
         settings = [
             {k: v for k, v in g.items() if k != "params"} for g in self.optimizer.param_groups
         ]
+        saved_groups = len(state["optimizer"]["param_groups"])
+        if saved_groups != len(settings):
+            raise ValueError(
+                f"{source}: its optimiser has {saved_groups} parameter group(s), this run's "
+                f"{len(settings)}: resume with the algo.block_lr_scale it was trained with "
+                "(1 gives one group, any other value two)"
+            )
         self.optimizer.load_state_dict(state["optimizer"])
         for group, own in zip(self.optimizer.param_groups, settings, strict=True):
             group.update(own)

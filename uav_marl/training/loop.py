@@ -82,9 +82,10 @@ class Learner:
     def build(
         cls, loss: PPOLoss, algo: AlgorithmConfig, device, frames: int, teacher=None
     ) -> Learner:
-        """Adam over ``loss.parameters()``, the gradient of the loss (or of the teacher
-        term's objective around it, with a ``teacher``) and a buffer of ``frames``."""
-        optimizer = torch.optim.Adam(loss.parameters(), lr=algo.lr, eps=algo.adam_eps)
+        """Adam over ``loss.parameters()`` (in ``algo.param_groups``), the gradient of the
+        loss (or of the teacher term's objective around it, with a ``teacher``) and a buffer
+        of ``frames``."""
+        optimizer = torch.optim.Adam(algo.param_groups(loss), lr=algo.lr, eps=algo.adam_eps)
         objective = None if teacher is None else TeacherRegularisedLoss(loss, algo.teacher_coeff)
         gradient = make_gradient(loss, algo, device, objective)
         buffer = make_buffer(frames, algo.minibatches, device)
@@ -267,6 +268,11 @@ def train(cfg: Config, run_dir: Path, thread_share: int | None = None) -> dict:
                 stop.exit_if_requested(state.iteration, run_dir)
                 if reached_stop_score(evaluation, cfg.experiment.stop_at_score, state.iteration):
                     break
+                if spent_time_budget(state.elapsed_s, cfg.experiment.time_budget_s):
+                    log.warning("iteration %d: %.0f s of training reached "
+                                "experiment.time_budget_s=%s; stopping", state.iteration,
+                                state.elapsed_s, cfg.experiment.time_budget_s)  # fmt: skip
+                    break
             state.save(run.checkpoint_file)
     except (NonFiniteUpdate, RuntimeError, ValueError) as err:
         if not isinstance(err, NonFiniteUpdate) and not mentions_non_finite(err):
@@ -282,6 +288,12 @@ def train(cfg: Config, run_dir: Path, thread_share: int | None = None) -> dict:
     log.info("done: %s", run_dir)
     print(f"done: {run_dir}")
     return results
+
+
+def spent_time_budget(elapsed_s: float, time_budget_s: float | None) -> bool:
+    """Whether a run's training time ``elapsed_s`` reached ``experiment.time_budget_s``
+    (None: no budget)."""
+    return time_budget_s is not None and elapsed_s >= time_budget_s
 
 
 def reached_stop_score(evaluation: dict, stop_at_score: float | None, iteration: int) -> bool:

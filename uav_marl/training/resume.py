@@ -34,6 +34,13 @@ def resume_point(cfg: Config, run_dir: Path, device) -> tuple[dict | None, Path]
     path = resolve_checkpoint(cfg.resume)
     checkpoint = load_checkpoint(path, map_location=device)
     check_resumable(cfg, checkpoint, source=f"checkpoint {str(path)!r}")
+    budget = cfg.experiment.time_budget_s
+    if budget is not None and checkpoint.get("elapsed_s", 0.0) >= budget:
+        raise ValueError(
+            f"the checkpoint's training time ({checkpoint['elapsed_s']:.0f} s) already reached "
+            f"experiment.time_budget_s ({budget}): nothing to resume; pass a larger "
+            "experiment.time_budget_s"
+        )
     if not cfg.experiment.iterations > checkpoint["iteration"]:
         raise ValueError(
             f"experiment.iterations ({cfg.experiment.iterations}) must exceed the checkpoint's "
@@ -48,15 +55,22 @@ def checkpoint_iteration(file: Path) -> int:
     memory-mapped, not read: ``resume=auto`` looks at every run of a folder), with the
     restricted unpickler (a format-3 file's TensorDict allowed: it is found, and loading it
     then asks for ``uav-marl-upgrade-checkpoint``)."""
+    return checkpoint_progress(file)[0]
+
+
+def checkpoint_progress(file: Path) -> tuple[int, float]:
+    """``(iteration, elapsed_s)`` of a checkpoint file, read as :func:`checkpoint_iteration`
+    reads it (its training time: 0 for a file from before it was recorded)."""
     checkpoint = read_checkpoint_file(file, allowed=FORMAT_3_GLOBALS, mmap=True)
     if not isinstance(checkpoint, dict) or not isinstance(checkpoint.get("iteration"), int):
         raise ValueError(f"{file} is not a uav-marl checkpoint")
-    return checkpoint["iteration"]
+    return checkpoint["iteration"], float(checkpoint.get("elapsed_s", 0.0))
 
 
 def find_unfinished_run(root: Path, experiment_name: str, override_dirname: str) -> Path | None:
     """``resume=auto``: the checkpoint of the newest unfinished run under ``root`` (its
-    iteration below its configured ``experiment.iterations``) with the same experiment name
+    iteration below its configured ``experiment.iterations``, its training time below its
+    ``experiment.time_budget_s``) with the same experiment name
     and the same overrides (Hydra's ``override_dirname``, which leaves out ``resume`` and the
     speed and output keys; multirun jobs match by it too); None if there is none."""
     found = []
@@ -69,14 +83,16 @@ def find_unfinished_run(root: Path, experiment_name: str, override_dirname: str)
         try:
             job = yaml.safe_load(hydra_yaml.read_text())["hydra"]["job"]
             config = yaml.safe_load(config_yaml.read_text())
-            iteration = checkpoint_iteration(file)
+            iteration, elapsed_s = checkpoint_progress(file)
         except Exception:  # a half-written or foreign run: not one to continue
             continue
         same = (
             config["experiment"]["name"] == experiment_name
             and job.get("override_dirname", "") == override_dirname
         )
-        if same and iteration < config["experiment"]["iterations"]:
+        budget = config["experiment"].get("time_budget_s")
+        spent = budget is not None and elapsed_s >= budget
+        if same and iteration < config["experiment"]["iterations"] and not spent:
             found.append((file.stat().st_mtime, file))
     return max(found)[1] if found else None
 

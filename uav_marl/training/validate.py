@@ -52,6 +52,11 @@ def validate(cfg: Config) -> None:
         )
     if stop is not None and not math.isfinite(stop):
         raise ValueError(f"experiment.stop_at_score must be a finite score or null, got {stop}")
+    budget = cfg.experiment.time_budget_s
+    if budget is not None and not (math.isfinite(budget) and budget > 0):
+        raise ValueError(
+            f"experiment.time_budget_s must be a number of seconds > 0 or null, got {budget}"
+        )
     if cfg.experiment.eval_every and not cfg.experiment.eval_episodes:
         raise ValueError(
             "experiment.eval_every needs experiment.eval_episodes >= 1 (the episodes of each "

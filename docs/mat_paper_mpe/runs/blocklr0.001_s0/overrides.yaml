@@ -1,0 +1,9 @@
+- experiment=paper_mpe
+- experiment.iterations=300
+- experiment.eval_every=25
+- experiment.torch_threads=1
+- algo.gradient_workers=1
+- experiment.progress=false
+- experiment.gif=false
+- algo.block_lr_scale=0.001
+- experiment.seed=0

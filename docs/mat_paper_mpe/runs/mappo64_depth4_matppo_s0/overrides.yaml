@@ -1,0 +1,12 @@
+- experiment=paper_mpe
+- experiment.iterations=300
+- experiment.eval_every=25
+- experiment.torch_threads=1
+- algo.gradient_workers=1
+- experiment.progress=false
+- experiment.gif=false
+- algo=mappo
+- model.num_cells=64
+- model.depth=4
+- algo.clip_epsilon=0.05
+- experiment.seed=0

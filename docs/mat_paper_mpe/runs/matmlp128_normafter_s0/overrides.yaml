@@ -1,0 +1,12 @@
+- experiment=paper_mpe
+- experiment.iterations=300
+- experiment.eval_every=25
+- experiment.torch_threads=1
+- algo.gradient_workers=1
+- experiment.progress=false
+- experiment.gif=false
+- model.actor=mlp
+- model.critic=mlp
+- model.actor_cells=128
+- model.actor_norm=after
+- experiment.seed=0

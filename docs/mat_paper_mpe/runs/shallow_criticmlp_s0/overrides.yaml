@@ -1,0 +1,11 @@
+- experiment=paper_mpe
+- experiment.iterations=300
+- experiment.eval_every=25
+- experiment.torch_threads=1
+- algo.gradient_workers=1
+- experiment.progress=false
+- experiment.gif=false
+- model.block_mlp=false
+- model.head_hidden=false
+- model.critic=mlp
+- experiment.seed=0
