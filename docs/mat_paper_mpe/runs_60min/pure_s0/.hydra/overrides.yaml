@@ -1,0 +1,8 @@
+- experiment=paper_mpe
+- model=mat_swarm
+- experiment.iterations=4000
+- experiment.eval_every=10
+- experiment.torch_threads=1
+- experiment.seed=0
+- experiment.progress=false
+- experiment.gif=false
