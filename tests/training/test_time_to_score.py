@@ -11,7 +11,8 @@ from benchmarks.time_to_score import report
 from tests.helpers import compose_config, run
 from uav_marl.analysis.time_to_score import censored, plot_score_against_time, time_to_score
 from uav_marl.training.checkpoint import load_checkpoint
-from uav_marl.training.loop import reached_stop_score, spent_time_budget, train
+from uav_marl.training.loop import reached_stop_score, train
+from uav_marl.training.resume import spent_time_budget
 from uav_marl.training.validate import validate
 
 

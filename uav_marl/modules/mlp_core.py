@@ -14,7 +14,7 @@ import torch
 from torch import nn
 
 from uav_marl.modules.mlp import ACTIVATIONS, HIDDEN_GAINS, multi_agent_mlp
-from uav_marl.modules.transformer import draw_actions
+from uav_marl.modules.transformer import draw_actions, orthogonal_linear
 
 
 class DecentralisedMLPCore(nn.Module):
@@ -105,13 +105,7 @@ def _post_activation_norm_mlp(
     layers: list[nn.Module] = [nn.LayerNorm(n_inputs)]
     width = n_inputs
     for _ in range(depth):
-        linear = nn.Linear(width, num_cells)
-        nn.init.orthogonal_(linear.weight, gain=HIDDEN_GAINS[activation])
+        linear = orthogonal_linear(width, num_cells, HIDDEN_GAINS[activation])
         layers += [linear, ACTIVATIONS[activation](), nn.LayerNorm(num_cells)]
         width = num_cells
-    out = nn.Linear(width, n_outputs)
-    nn.init.orthogonal_(out.weight, gain=0.01)
-    for layer in (*layers, out):
-        if isinstance(layer, nn.Linear):
-            nn.init.zeros_(layer.bias)
-    return nn.Sequential(*layers, out)
+    return nn.Sequential(*layers, orthogonal_linear(width, n_outputs, 0.01))

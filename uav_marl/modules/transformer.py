@@ -38,7 +38,8 @@ _GELU_GAIN = math.sqrt(2.0)
 _OUT_GAIN = 0.01
 
 
-def _linear(d_in: int, d_out: int, gain: float, bias: bool = True) -> nn.Linear:
+def orthogonal_linear(d_in: int, d_out: int, gain: float, bias: bool = True) -> nn.Linear:
+    """``nn.Linear(d_in, d_out)`` with orthogonal weights of ``gain`` and a zero bias."""
     layer = nn.Linear(d_in, d_out, bias=bias)
     nn.init.orthogonal_(layer.weight, gain=gain)
     if bias:
@@ -51,12 +52,12 @@ def _head(d: int, d_out: int, norm: bool = True, hidden: bool = True) -> nn.Sequ
     Identity in the LayerNorm's place without ``norm``; Linear(D, d_out) alone without
     ``hidden``)."""
     if not hidden:
-        return nn.Sequential(_linear(d, d_out, _OUT_GAIN))
+        return nn.Sequential(orthogonal_linear(d, d_out, _OUT_GAIN))
     return nn.Sequential(
-        _linear(d, d, _GELU_GAIN),
+        orthogonal_linear(d, d, _GELU_GAIN),
         nn.GELU(),
         nn.LayerNorm(d) if norm else nn.Identity(),
-        _linear(d, d_out, _OUT_GAIN),
+        orthogonal_linear(d, d_out, _OUT_GAIN),
     )
 
 
@@ -73,8 +74,20 @@ def draw_actions(
     return action, logp.gather(-1, action.unsqueeze(-1)).squeeze(-1)
 
 
+def _feed_forward(
+    y: torch.Tensor, mlp: nn.Module | None, norm: nn.Module | None, pre_norm: bool
+) -> torch.Tensor:
+    """A block's MLP sublayer on its stream ``y``: ``y + mlp(norm(y))`` (pre-LN) or
+    ``norm(y + mlp(y))`` (post-LN); ``y`` itself without an MLP (attention-only blocks)."""
+    if mlp is None:
+        return y
+    return y + mlp(norm(y)) if pre_norm else norm(y + mlp(y))
+
+
 def _mlp(d: int, gain: float) -> nn.Sequential:
-    return nn.Sequential(_linear(d, d, _GELU_GAIN), nn.GELU(), _linear(d, d, gain))
+    return nn.Sequential(
+        orthogonal_linear(d, d, _GELU_GAIN), nn.GELU(), orthogonal_linear(d, d, gain)
+    )
 
 
 class _Attention(nn.Module):
@@ -86,10 +99,10 @@ class _Attention(nn.Module):
         if n_embd % n_head:
             raise ValueError(f"n_embd ({n_embd}) must be divisible by n_head ({n_head})")
         self.n_head = n_head
-        self.query = _linear(n_embd, n_embd, gain)
-        self.key = _linear(n_embd, n_embd, gain)
-        self.value = _linear(n_embd, n_embd, gain)
-        self.proj = _linear(n_embd, n_embd, gain)
+        self.query = orthogonal_linear(n_embd, n_embd, gain)
+        self.key = orthogonal_linear(n_embd, n_embd, gain)
+        self.value = orthogonal_linear(n_embd, n_embd, gain)
+        self.proj = orthogonal_linear(n_embd, n_embd, gain)
 
     def _split(self, x: torch.Tensor) -> torch.Tensor:
         """``[B, L, D]`` -> ``[B, h, L, D / h]``."""
@@ -141,11 +154,10 @@ class _EncodeBlock(nn.Module):
         return self.attn(x, x, causal=False)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        if self.pre_norm:  # x + f(LN(x)): the stream itself is never normalised
-            x = x + self._attend(self.ln1(x))
-            return x if self.mlp is None else x + self.mlp(self.ln2(x))
-        x = self.ln1(x + self._attend(x))
-        return x if self.mlp is None else self.ln2(x + self.mlp(x))
+        # pre-LN: x + f(LN(x)), the stream itself is never normalised; post-LN: LN(x + f(x)).
+        pre = self.pre_norm
+        x = x + self._attend(self.ln1(x)) if pre else self.ln1(x + self._attend(x))
+        return _feed_forward(x, self.mlp, self.ln2, pre)
 
 
 class _DecodeBlock(nn.Module):
@@ -169,13 +181,9 @@ class _DecodeBlock(nn.Module):
         self.pre_norm = pre_norm
 
     def _feed_forward(self, y: torch.Tensor) -> torch.Tensor:
-        """The MLP sublayer on the cross-attention's output ``y`` (``y`` itself without one;
-        post-LN: ``y`` is already normalised)."""
-        if self.mlp is None:
-            return y
-        if self.pre_norm:
-            return y + self.mlp(self.ln3(y))
-        return self.ln3(y + self.mlp(y))
+        """The MLP sublayer on the cross-attention's output ``y`` (post-LN: ``y`` is
+        already normalised)."""
+        return _feed_forward(y, self.mlp, self.ln3, self.pre_norm)
 
     def forward(self, x: torch.Tensor, rep: torch.Tensor) -> torch.Tensor:
         """Parallel pass. ``x``, ``rep``: ``[B, n, D]`` -> ``[B, n, D]``."""
@@ -282,7 +290,7 @@ class MultiAgentTransformer(nn.Module):
         self.pre_norm = bool(pre_norm)
         # Encoder.
         self.obs_embedding = nn.Sequential(
-            nn.LayerNorm(obs_dim), _linear(obs_dim, n_embd, _GELU_GAIN), nn.GELU()
+            nn.LayerNorm(obs_dim), orthogonal_linear(obs_dim, n_embd, _GELU_GAIN), nn.GELU()
         )
         self.encoder_ln = nn.LayerNorm(n_embd)
         self.encoder_blocks = nn.ModuleList(
@@ -299,7 +307,7 @@ class MultiAgentTransformer(nn.Module):
         self.value_head = _head(n_embd, 1, head_norm, head_hidden) if value_head else None
         # Decoder.
         self.action_embedding = nn.Sequential(
-            _linear(n_actions + 1, n_embd, _GELU_GAIN, bias=False), nn.GELU()
+            orthogonal_linear(n_actions + 1, n_embd, _GELU_GAIN, bias=False), nn.GELU()
         )
         self.decoder_ln = nn.LayerNorm(n_embd)
         self.decoder_blocks = nn.ModuleList(

@@ -38,7 +38,7 @@ from uav_marl.evaluation import teaching_record, write_evaluation
 from uav_marl.objectives import TeacherRegularisedLoss
 from uav_marl.training.checkpoint import CHECKPOINT_NAME, TrainingState
 from uav_marl.training.curriculum import Curriculum, stage_evaluation
-from uav_marl.training.resume import resume_point
+from uav_marl.training.resume import resume_point, spent_time_budget
 from uav_marl.training.run_log import RunLog, iteration_metrics
 from uav_marl.training.signals import StopAtIterationEnd
 from uav_marl.training.threads import START_WINDOW_S, choose_threads
@@ -288,12 +288,6 @@ def train(cfg: Config, run_dir: Path, thread_share: int | None = None) -> dict:
     log.info("done: %s", run_dir)
     print(f"done: {run_dir}")
     return results
-
-
-def spent_time_budget(elapsed_s: float, time_budget_s: float | None) -> bool:
-    """Whether a run's training time ``elapsed_s`` reached ``experiment.time_budget_s``
-    (None: no budget)."""
-    return time_budget_s is not None and elapsed_s >= time_budget_s
 
 
 def reached_stop_score(evaluation: dict, stop_at_score: float | None, iteration: int) -> bool:

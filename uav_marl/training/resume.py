@@ -26,6 +26,12 @@ from uav_marl.training.checkpoint import (
 log = logging.getLogger("uav_marl.train")
 
 
+def spent_time_budget(elapsed_s: float, time_budget_s: float | None) -> bool:
+    """Whether a run's training time ``elapsed_s`` reached ``experiment.time_budget_s``
+    (None: no budget): the run stops there and is not resumed past it."""
+    return time_budget_s is not None and elapsed_s >= time_budget_s
+
+
 def resume_point(cfg: Config, run_dir: Path, device) -> tuple[dict | None, Path]:
     """``(checkpoint, run_dir)``: with ``resume``, the checkpoint (checked to fit ``cfg``) and
     the run directory it belongs to; else ``(None, run_dir)``."""
@@ -35,7 +41,7 @@ def resume_point(cfg: Config, run_dir: Path, device) -> tuple[dict | None, Path]
     checkpoint = load_checkpoint(path, map_location=device)
     check_resumable(cfg, checkpoint, source=f"checkpoint {str(path)!r}")
     budget = cfg.experiment.time_budget_s
-    if budget is not None and checkpoint.get("elapsed_s", 0.0) >= budget:
+    if spent_time_budget(checkpoint.get("elapsed_s", 0.0), budget):
         raise ValueError(
             f"the checkpoint's training time ({checkpoint['elapsed_s']:.0f} s) already reached "
             f"experiment.time_budget_s ({budget}): nothing to resume; pass a larger "
@@ -90,8 +96,7 @@ def find_unfinished_run(root: Path, experiment_name: str, override_dirname: str)
             config["experiment"]["name"] == experiment_name
             and job.get("override_dirname", "") == override_dirname
         )
-        budget = config["experiment"].get("time_budget_s")
-        spent = budget is not None and elapsed_s >= budget
+        spent = spent_time_budget(elapsed_s, config["experiment"].get("time_budget_s"))
         if same and iteration < config["experiment"]["iterations"] and not spent:
             found.append((file.stat().st_mtime, file))
     return max(found)[1] if found else None
