@@ -43,7 +43,9 @@ ENVS = {
 # The shipped policies and the 60-minute runs of issue 19, by the preset they were trained on.
 CHECKPOINTS = {
     "paper_mpe": {
-        "MAT, pure RL, 2 h (`pretrained/paper_mpe`)": "pretrained/paper_mpe/checkpoint.pt",
+        "MAT, pure RL, 2 h (`docs/mat_paper_mpe/mat_2h_preset`)": (
+            "docs/mat_paper_mpe/mat_2h_preset/checkpoint.pt"
+        ),
         "MAPPO, pure RL, 60 min, seed 0": (
             "docs/paper_mpe_budget/runs/pure_s0/checkpoints/checkpoint.pt"
         ),

@@ -1,6 +1,9 @@
-"""The shipped paper-swarm policies (``pretrained/paper_mpe``, pure RL, and
-``pretrained/paper_mpe_taught``, taught by the relay): each is the paper's task, loads, and
-its greedy evaluation reproduces the figures shipped beside it; the taught one says so."""
+"""The shipped paper-swarm policies: ``pretrained/paper_mpe`` (MAT's recipe ``model=mat_swarm``,
+pure RL), ``pretrained/paper_mpe_mat_taught`` (the same, taught by the relay),
+``pretrained/paper_mpe_taught`` (MAPPO 2 x 128, taught) and the 2-hour run of MAT's preset
+that ``pretrained/paper_mpe`` was until issue 28 (``docs/mat_paper_mpe/mat_2h_preset``, which
+the docs' tables were measured on): each is the paper's task, loads, and its greedy evaluation
+reproduces the figures shipped beside it; the taught ones say so."""
 
 import json
 import shutil
@@ -13,20 +16,27 @@ from uav_marl.analysis.plotting import read_scalar
 from uav_marl.evaluation import run_episodes
 from uav_marl.training.checkpoint import FORMAT_VERSION, load_checkpoint, load_policy
 
-ROOT = Path(__file__).resolve().parents[2] / "pretrained"
+ROOT = Path(__file__).resolve().parents[2]
+# name: (folder, its teacher or None for pure RL)
+SHIPPED = {
+    "paper_mpe": (ROOT / "pretrained" / "paper_mpe", None),
+    "paper_mpe_mat_taught": (ROOT / "pretrained" / "paper_mpe_mat_taught", "relay"),
+    "paper_mpe_taught": (ROOT / "pretrained" / "paper_mpe_taught", "relay"),
+    "mat_2h_preset": (ROOT / "docs" / "mat_paper_mpe" / "mat_2h_preset", None),
+}
 
 
-@pytest.fixture(scope="module", params=["paper_mpe", "paper_mpe_taught"])
+@pytest.fixture(scope="module", params=sorted(SHIPPED))
 def shipped(request):
-    folder = ROOT / request.param
+    folder, teacher = SHIPPED[request.param]
     checkpoint = load_checkpoint(folder)
     actor, cfg = load_policy(checkpoint, torch.device("cpu"))
     metrics = json.loads((folder / "eval_metrics.json").read_text())
-    return checkpoint, actor, cfg, metrics, folder
+    return checkpoint, actor, cfg, metrics, folder, teacher
 
 
 def test_it_is_the_paper_swarm_with_table_two_weights(shipped):
-    checkpoint, _, cfg, _, folder = shipped
+    checkpoint, _, cfg, _, folder, _ = shipped
     assert checkpoint["format_version"] == FORMAT_VERSION
     # Shipped in the safe format: plain PyTorch opens it with the restricted unpickler.
     assert torch.load(folder / "checkpoint.pt", weights_only=True)["format_version"] == 4
@@ -42,7 +52,7 @@ def test_it_is_the_paper_swarm_with_table_two_weights(shipped):
 
 
 def test_greedy_evaluation_on_eight_episodes_reproduces_the_shipped_figures(shipped):
-    _, actor, cfg, shipped_metrics, _ = shipped
+    _, actor, cfg, shipped_metrics, *_ = shipped
     metrics, _ = run_episodes(
         actor, cfg, episodes=8, seed=shipped_metrics["seed"], device=torch.device("cpu")
     )
@@ -55,25 +65,41 @@ def test_greedy_evaluation_on_eight_episodes_reproduces_the_shipped_figures(ship
 
 
 def test_the_logs_cover_every_iteration_so_the_figures_can_be_redrawn(shipped):
-    checkpoint, *_, folder = shipped
+    checkpoint, *_, folder, _ = shipped
     steps, values = read_scalar(folder, "train/episode_reward_mean")
     assert steps.tolist() == list(range(1, checkpoint["iteration"] + 1))
     assert bool(torch.isfinite(torch.as_tensor(values)).all())
 
 
-def test_the_taught_policy_says_it_was_taught_and_the_pure_rl_one_does_not(shipped):
-    checkpoint, _, cfg, metrics, folder = shipped
-    if folder.name == "paper_mpe":
+def test_the_taught_policies_say_they_were_taught_and_the_pure_rl_ones_do_not(shipped):
+    checkpoint, _, cfg, metrics, folder, teacher = shipped
+    if teacher is None:
         assert cfg.warm_start.teacher is None and metrics.get("teacher") is None
+        assert checkpoint.get("warm_start") is None and not metrics.get("teacher_coeff")
         return
-    assert checkpoint["warm_start"]["teacher"] == "relay" == metrics["teacher"]
-    assert cfg.warm_start.teacher == "relay" and metrics["teacher_coeff"] > 0
+    assert checkpoint["warm_start"]["teacher"] == teacher == metrics["teacher"]
+    assert cfg.warm_start.teacher == teacher and metrics["teacher_coeff"] > 0
     summary = json.loads((folder / "warm_start.json").read_text())
     assert metrics["warm_start"]["frames"] == summary["frames"] == checkpoint["warm_start_frames"]
 
 
+@pytest.mark.parametrize("name", ["paper_mpe", "paper_mpe_mat_taught"])
+def test_the_shipped_mat_policies_are_the_recipe(name):
+    """``pretrained/paper_mpe`` and ``_mat_taught`` are MAT with ``model=mat_swarm``'s network
+    (attention-only blocks, one-Linear heads, a centralised MLP critic of its own), trained on
+    the 60-minute budget of issue 28."""
+    folder, _ = SHIPPED[name]
+    checkpoint = load_checkpoint(folder)
+    _, cfg = load_policy(checkpoint, torch.device("cpu"))
+    assert cfg.algo.name == "mat"
+    assert (cfg.model.block_mlp, cfg.model.head_hidden, cfg.model.critic) == (False, False, "mlp")
+    assert cfg.experiment.time_budget_s == 3600
+    assert 3600 <= checkpoint["elapsed_s"] < 3600 + 60
+
+
 RESUME = {
-    "paper_mpe": ["experiment=paper_mpe"],
+    "paper_mpe": ["experiment=paper_mpe", "model=mat_swarm"],
+    "paper_mpe_mat_taught": ["experiment=paper_mpe_taught", "model=mat_swarm"],
     "paper_mpe_taught": ["experiment=paper_mpe_taught", "algo=mappo", "model.num_cells=128"],
 }
 
@@ -87,7 +113,7 @@ def test_a_shipped_checkpoint_resumes_through_the_safe_path(name, tmp_path):
 
     run_dir = tmp_path / name
     (run_dir / "checkpoints").mkdir(parents=True)
-    shutil.copy(ROOT / name / "checkpoint.pt", run_dir / "checkpoints" / "checkpoint.pt")
+    shutil.copy(SHIPPED[name][0] / "checkpoint.pt", run_dir / "checkpoints" / "checkpoint.pt")
     start = load_checkpoint(run_dir)["iteration"]
     run(
         "uav_marl.cli.train", *RESUME[name], f"resume={run_dir}",

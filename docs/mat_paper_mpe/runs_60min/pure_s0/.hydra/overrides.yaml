@@ -6,3 +6,5 @@
 - experiment.seed=0
 - experiment.progress=false
 - experiment.gif=false
+- resume=runs/mat_60min/pure_s0
+- experiment.time_budget_s=3600

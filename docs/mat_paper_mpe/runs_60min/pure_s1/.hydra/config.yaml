@@ -88,6 +88,7 @@ experiment:
   eval_seed: 12345
   eval_every: 10
   stop_at_score: null
+  time_budget_s: 3600.0
   figures: true
   gif: false
   progress: false
@@ -114,5 +115,5 @@ curriculum:
   episodes: 32
   seed: 777
   metric: coverage_final
-resume: null
+resume: runs/mat_60min/pure_s1
 compile: false

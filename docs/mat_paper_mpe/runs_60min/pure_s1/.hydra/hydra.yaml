@@ -124,10 +124,12 @@ hydra:
     - experiment.seed=1
     - experiment.progress=false
     - experiment.gif=false
+    - resume=runs/mat_60min/pure_s1
+    - experiment.time_budget_s=3600
   job:
     name: train
     chdir: false
-    override_dirname: experiment.eval_every=10,experiment.iterations=4000,experiment.seed=1,experiment=paper_mpe,model=mat_swarm
+    override_dirname: experiment.eval_every=10,experiment.iterations=4000,experiment.seed=1,experiment.time_budget_s=3600,experiment=paper_mpe,model=mat_swarm
     id: ???
     num: ???
     config_name: config

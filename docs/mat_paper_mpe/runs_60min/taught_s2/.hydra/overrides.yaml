@@ -1,0 +1,10 @@
+- experiment=paper_mpe_taught
+- warm_start.steps=600
+- model=mat_swarm
+- experiment.iterations=4000
+- experiment.eval_every=10
+- experiment.torch_threads=1
+- experiment.time_budget_s=3600
+- experiment.seed=2
+- experiment.progress=false
+- experiment.gif=false

@@ -1,0 +1,10 @@
+- experiment=paper_mpe
+- model=mat_swarm
+- experiment.iterations=4000
+- experiment.eval_every=10
+- experiment.torch_threads=1
+- experiment.seed=0
+- experiment.progress=false
+- experiment.gif=false
+- resume=runs/mat_60min/pure_s0
+- experiment.time_budget_s=3600
