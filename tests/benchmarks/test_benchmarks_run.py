@@ -101,3 +101,33 @@ def test_shared_machine_benchmark_rows(tmp_path):
     assert len(rows) == 4 and all(r.startswith("| one job, ") for r in rows)
     assert all(float(r.split("|")[2].replace(",", "")) > 0 for r in rows)
     assert "torch threads" in rows[0]
+
+
+def test_preset_cost_rows_are_relative_to_the_first_variant(capsys):
+    from benchmarks import preset_cost
+
+    preset_cost.main([
+        "--base", "experiment=smoke", "collector.num_envs=4", "collector.steps_per_env=5",
+        "--iterations", "1", "--variant", "mappo=algo=mappo", "--variant", "mat=",
+    ])  # fmt: skip
+    rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| mappo") or
+            r.startswith("| mat")]  # fmt: skip
+    assert [r.split("|")[1].strip() for r in rows] == ["mappo", "mat"]
+    cells = [[c.strip() for c in r.split("|")[2:-1]] for r in rows]
+    assert cells[0][3] == "1.00x" and cells[1][3].endswith("x")
+    assert all(float(c[0].replace(",", "")) > 0 and float(c[1]) > 0 for c in cells)
+
+
+def test_preset_cost_refuses_bad_arguments_by_name():
+    import argparse
+
+    from benchmarks import preset_cost
+
+    assert preset_cost.parse_variant("a=algo=mappo,model.num_cells=8") == (
+        "a",
+        ["algo=mappo", "model.num_cells=8"],
+    )
+    with pytest.raises(argparse.ArgumentTypeError, match="NAME=OVERRIDE"):
+        preset_cost.parse_variant("no_equals_sign")
+    with pytest.raises(SystemExit):
+        preset_cost.main(["--iterations", "0"])
