@@ -96,12 +96,18 @@ SCORED = ["experiment=smoke", "env=mpe", "env.n_uavs=3", "env.n_landmarks=1", "e
 @pytest.mark.slow
 def test_a_run_with_a_stop_score_ends_at_the_first_evaluation_that_reaches_it(tmp_path):
     # Any score passes -1000: the run ends after iteration 1, saved, then evaluated as usual.
-    run("uav_marl.cli.train", *SCORED, "experiment.iterations=4",
-        "experiment.stop_at_score=-1000", f"hydra.run.dir={tmp_path / 'stop'}")  # fmt: skip
-    assert load_checkpoint(tmp_path / "stop")["iteration"] == 1
-    metrics = json.loads((tmp_path / "stop" / "eval_metrics.json").read_text())
+    stop = tmp_path / "day" / "stop"
+    stopping = [*SCORED, "experiment.iterations=4", "experiment.stop_at_score=-1000"]
+    run("uav_marl.cli.train", *stopping, f"hydra.run.dir={stop}")
+    checkpoint = load_checkpoint(stop)
+    assert checkpoint["iteration"] == 1 and checkpoint["stopped_at_score"] >= -1000
+    metrics = json.loads((stop / "eval_metrics.json").read_text())
     assert metrics["time_to_score"]["total_frames"] == 800  # 8 envs x 100 steps, once
-    assert "reached experiment.stop_at_score=-1000" in (tmp_path / "stop" / "train.log").read_text()
+    assert "reached experiment.stop_at_score=-1000" in (stop / "train.log").read_text()
+    # It is finished: resume=auto does not continue it (iteration 1 of 4 notwithstanding).
+    out = run("uav_marl.cli.train", *stopping, "resume=auto",
+              f"hydra.run.dir={tmp_path / 'day' / 'again'}")  # fmt: skip
+    assert "starting a new run" in out.stdout
     # None reaches 1000: every iteration runs.
     run("uav_marl.cli.train", *SCORED, "experiment.iterations=2",
         "experiment.stop_at_score=1000", f"hydra.run.dir={tmp_path / 'full'}")  # fmt: skip

@@ -354,6 +354,9 @@ class TrainingState:
         self.warm_start: dict | None = None
         self.warm_start_frames = 0
         self.elapsed_s = 0.0
+        # The greedy score at which the run stopped at experiment.stop_at_score (None: it
+        # did not, or it was resumed since): resume=auto does not continue such a run.
+        self.stopped_at_score: float | None = None
         # Further parts of a run with a state of their own (``state_dict`` /
         # ``load_state_dict``), saved under ``stateful`` by name: the curriculum.
         self.stateful: dict[str, Any] = {}
@@ -379,6 +382,7 @@ class TrainingState:
             "warm_start": self.warm_start,
             "warm_start_frames": self.warm_start_frames,
             "elapsed_s": self.elapsed_s,
+            "stopped_at_score": self.stopped_at_score,
             "stateful": {name: part.state_dict() for name, part in self.stateful.items()},
         }
         carrier = collector_carrier(self.collector)
@@ -423,6 +427,7 @@ class TrainingState:
         self.warm_start = state.get("warm_start")
         self.warm_start_frames = state.get("warm_start_frames", 0)
         self.elapsed_s = state.get("elapsed_s", 0.0)
+        self.stopped_at_score = state.get("stopped_at_score")
         for name, saved in state.get("stateful", {}).items():
             if name in self.stateful:
                 self.stateful[name].load_state_dict(saved)

@@ -259,6 +259,7 @@ def train(cfg: Config, run_dir: Path, thread_share: int | None = None) -> dict:
 
     run = build_run(cfg, device, checkpoint, run_dir)
     state = run.state
+    state.stopped_at_score = None  # a resumed run trains on: it is no longer stopped
     try:
         with StopAtIterationEnd() as stop:  # Ctrl-C / SIGTERM: finish the iteration, save, exit
             for data, update, times in iterations(run.collector, run.learner, state.iteration + 1):
@@ -267,6 +268,7 @@ def train(cfg: Config, run_dir: Path, thread_share: int | None = None) -> dict:
                     state.save(run.checkpoint_file)
                 stop.exit_if_requested(state.iteration, run_dir)
                 if reached_stop_score(evaluation, cfg.experiment.stop_at_score, state.iteration):
+                    state.stopped_at_score = float(evaluation["eval/score"])
                     break
                 if spent_time_budget(state.elapsed_s, cfg.experiment.time_budget_s):
                     log.warning("iteration %d: %.0f s of training reached "

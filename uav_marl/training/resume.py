@@ -64,19 +64,22 @@ def checkpoint_iteration(file: Path) -> int:
     return checkpoint_progress(file)[0]
 
 
-def checkpoint_progress(file: Path) -> tuple[int, float]:
-    """``(iteration, elapsed_s)`` of a checkpoint file, read as :func:`checkpoint_iteration`
-    reads it (its training time: 0 for a file from before it was recorded)."""
+def checkpoint_progress(file: Path) -> tuple[int, float, bool]:
+    """``(iteration, elapsed_s, stopped_at_score)`` of a checkpoint file, read as
+    :func:`checkpoint_iteration` reads it (its training time: 0 for a file from before it was
+    recorded; whether the run stopped at ``experiment.stop_at_score``)."""
     checkpoint = read_checkpoint_file(file, allowed=FORMAT_3_GLOBALS, mmap=True)
     if not isinstance(checkpoint, dict) or not isinstance(checkpoint.get("iteration"), int):
         raise ValueError(f"{file} is not a uav-marl checkpoint")
-    return checkpoint["iteration"], float(checkpoint.get("elapsed_s", 0.0))
+    stopped = checkpoint.get("stopped_at_score") is not None
+    return checkpoint["iteration"], float(checkpoint.get("elapsed_s", 0.0)), stopped
 
 
 def find_unfinished_run(root: Path, experiment_name: str, override_dirname: str) -> Path | None:
     """``resume=auto``: the checkpoint of the newest unfinished run under ``root`` (its
     iteration below its configured ``experiment.iterations``, its training time below its
-    ``experiment.time_budget_s``) with the same experiment name
+    ``experiment.time_budget_s``, not stopped at its ``experiment.stop_at_score``) with the
+    same experiment name
     and the same overrides (Hydra's ``override_dirname``, which leaves out ``resume`` and the
     speed and output keys; multirun jobs match by it too); None if there is none."""
     found = []
@@ -89,7 +92,7 @@ def find_unfinished_run(root: Path, experiment_name: str, override_dirname: str)
         try:
             job = yaml.safe_load(hydra_yaml.read_text())["hydra"]["job"]
             config = yaml.safe_load(config_yaml.read_text())
-            iteration, elapsed_s = checkpoint_progress(file)
+            iteration, elapsed_s, stopped_at_score = checkpoint_progress(file)
         except Exception:  # a half-written or foreign run: not one to continue
             continue
         same = (
@@ -97,7 +100,8 @@ def find_unfinished_run(root: Path, experiment_name: str, override_dirname: str)
             and job.get("override_dirname", "") == override_dirname
         )
         spent = spent_time_budget(elapsed_s, config["experiment"].get("time_budget_s"))
-        if same and iteration < config["experiment"]["iterations"] and not spent:
+        finished = iteration >= config["experiment"]["iterations"] or spent or stopped_at_score
+        if same and not finished:
             found.append((file.stat().st_mtime, file))
     return max(found)[1] if found else None
 
