@@ -116,6 +116,18 @@ def grid_arguments(
     return parser.parse_args(argv)
 
 
+def compose_config(overrides: list[str]):
+    """The typed ``Config`` that ``uav-marl-train *overrides`` runs with."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from uav_marl.config import CONF_DIR, register_configs
+
+    register_configs()
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        return OmegaConf.to_object(compose("config", overrides=list(overrides)))
+
+
 def make_setup(
     num_envs: int,
     n_uavs: int,

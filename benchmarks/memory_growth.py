@@ -18,19 +18,16 @@ import time
 from pathlib import Path
 
 import numpy as np
-from hydra import compose, initialize_config_dir
 
-from benchmarks.common import print_header, row
+from benchmarks.common import compose_config, print_header, row
 from uav_marl.analysis.plotting import read_scalar
-from uav_marl.config import CONF_DIR, Config
+from uav_marl.config import Config
 from uav_marl.training.loop import train
 
 
 def run(
     iterations: int, algo: str, checkpoint_every: int, out: Path
 ) -> tuple[np.ndarray, np.ndarray]:
-    from omegaconf import OmegaConf
-
     overrides = [
         "experiment=smoke",
         f"algo={algo}",
@@ -40,8 +37,7 @@ def run(
         "experiment.figures=false",
         "experiment.progress=false",
     ]
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        cfg: Config = OmegaConf.to_object(compose("config", overrides=overrides))
+    cfg: Config = compose_config(overrides)
     train(cfg, out)
     return read_scalar(out, "time/rss_mb")
 

@@ -26,14 +26,9 @@ from uav_marl.planning.yardstick import evaluation_layouts
 
 
 def preset_env_kwargs(preset: str) -> dict:
-    from hydra import compose, initialize_config_dir
-    from omegaconf import OmegaConf
+    from benchmarks.common import compose_config
 
-    from uav_marl.config import CONF_DIR, register_configs
-
-    register_configs()
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        cfg = OmegaConf.to_object(compose("config", overrides=[f"experiment={preset}"]))
+    cfg = compose_config([f"experiment={preset}"])
     return env_keywords(cfg.env), cfg.env
 
 

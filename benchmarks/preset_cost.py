@@ -27,13 +27,11 @@ import logging
 import statistics
 
 import torch
-from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf
 from torchrl.collectors import Collector
 
-from benchmarks.common import machine
+from benchmarks.common import compose_config, machine
 from uav_marl.builders import make_env, make_loss, resolve_device
-from uav_marl.config import CONF_DIR, Config, register_configs
+from uav_marl.config import Config
 from uav_marl.training.loop import Learner
 from uav_marl.training.loop import iterations as iterations_of
 
@@ -54,13 +52,6 @@ def parse_variant(text: str) -> tuple[str, list[str]]:
             f"--variant must be NAME=OVERRIDE[,OVERRIDE...], got {text!r}"
         )
     return name, [o for o in overrides.split(",") if o]
-
-
-def compose_config(overrides: list[str]) -> Config:
-    """The typed config ``uav-marl-train *overrides`` runs with."""
-    register_configs()
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        return OmegaConf.to_object(compose("config", overrides=overrides))
 
 
 class Variant:
