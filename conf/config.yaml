@@ -9,7 +9,8 @@ defaults:
   - algo: mat
   - collector: default
   - logger: csv
-  - warm_start: none  # warm_start=relay: clone the scripted relay first (a taught run)
+  - planner: cem  # the planner's keys: warm_start=planner plans with them
+  - warm_start: none  # warm_start=relay|planner: clone a teacher first (a taught run)
   - curriculum: none  # curriculum=linear|coverage: landmarks near the BS first
   - experiment: quick
   - search: null  # search=reward_weights: the Optuna reward-weight search

@@ -172,6 +172,20 @@ class WarmStartConfig:
     lr: float = 7e-4
     critic_coeff: float = 1.0  # weight of the critic's squared error (normalised values)
     eval_episodes: int = 32  # greedy score of the student before PPO, on the eval seeds
+    # MAT's decoder inputs while it is fitted to the teacher: "teacher" (teacher forcing on
+    # the teacher's earlier actions) or "student" (its own greedy earlier actions, the
+    # inputs it acts on). Also the teacher term's in PPO. No effect on an MLP actor.
+    clone_inputs: str = "teacher"
+    # teacher=planner (expert iteration, uav_marl.training.expert_iteration): the seed of the
+    # training layouts it plans (null: experiment.seed + 7919, the warm start's own stream;
+    # never experiment.eval_seed), and the CEM iterations that improve the student's own
+    # episodes each round (planner.init=policy; the first plans use planner.* as they are).
+    layout_seed: Optional[int] = None
+    round_iterations: int = 10
+    round_confidence: float = 0.8  # planner.init_confidence of the rounds' improvement
+    # teacher=planner: also score_best (against the yardstick of the eval episodes, planned
+    # once and cached) in every round's evaluation.
+    yardstick: bool = False
 
 
 @dataclass
@@ -211,6 +225,8 @@ class Config:
     experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
     warm_start: WarmStartConfig = field(default_factory=WarmStartConfig)
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
+    # The planner's keys (conf/planner/cem.yaml), read by warm_start=planner.
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
     # A checkpoint file, a run directory, or "auto": the newest unfinished run with the same
     # experiment name and overrides (uav_marl.training.resume.auto_resume).
     resume: Optional[str] = None
@@ -222,6 +238,15 @@ class Config:
         if self.model is MISSING:
             self.model = algorithm_config(self.algo.name).model_type()
         _default_link(self.env)
+
+
+@dataclass
+class EvalExperimentConfig:
+    """``uav-marl-eval``'s ``experiment.*``: the keys it shares with training."""
+
+    # 0 (auto): as training chooses (uav_marl.training.threads: the usable cores less those
+    # other processes keep busy); N >= 1 pins it. Said on the console.
+    torch_threads: int = 0
 
 
 @dataclass
@@ -247,6 +272,11 @@ class EvalConfig:
     figures: bool = True
     gif: bool = True
     overrides: dict[str, Any] = field(default_factory=dict)  # env keys to change
+    # checkpoint=: write eval_metrics.json and the figures beside the run, into
+    # <run dir>/evaluations/seed<seed>_episodes<episodes>[_<overrides>] (false: Hydra's
+    # outputs/eval/<date>/<time>; where it went is printed either way).
+    write_to_run: bool = False
+    experiment: EvalExperimentConfig = field(default_factory=EvalExperimentConfig)
 
     def __post_init__(self):
         _default_link(self.env)

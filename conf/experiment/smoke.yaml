@@ -22,3 +22,8 @@ warm_start:  # scaled down with the rest: experiment=smoke warm_start=relay take
   steps: 10
   minibatch: 160
   eval_episodes: 2
+  round_iterations: 2  # warm_start=planner
+planner:  # warm_start=planner: a few small CEM iterations
+  population: 16
+  elites: 4
+  iterations: 3

@@ -195,3 +195,157 @@ def test_elite_memory_with_one_elite_keeps_planning_the_episodes_that_improve():
     assert improved_first.any()
     assert result.candidates >= 6 * 32 + int(improved_first.sum()) * 32
     assert (result.returns >= result.init_returns).all()
+
+
+def random_sequences(episodes: int, steps: int, n: int, seed: int = 11) -> torch.Tensor:
+    gen = torch.Generator().manual_seed(seed)
+    return torch.randint(0, 5, (episodes, steps, n), generator=gen)
+
+
+@pytest.mark.parametrize("simplify_rounds", [0, 2])
+def test_started_from_a_policys_sequences_it_never_returns_less_on_any_episode(simplify_rounds):
+    """planner.init=policy: the given sequences are the first best (expert iteration seeds the
+    planner with the student's own episodes), so no plan returns less than them; with the
+    simplification either (a revert is kept only when it costs nothing)."""
+    kwargs = quick_kwargs()
+    landmarks = layouts(6, 1, 6.0)
+    start = random_sequences(6, 40, 3)
+    own = sequence_returns(kwargs, landmarks, start)
+    config = PlannerConfig(
+        population=32, elites=4, iterations=4, init="policy", simplify_rounds=simplify_rounds
+    )
+    result = plan_episodes(kwargs, landmarks, config, init_actions=start)
+    assert torch.equal(result.init_returns, own)
+    assert bool((result.returns >= own).all()), result.returns - own
+    assert bool((result.returns > own).any())  # random flight is easy to improve on
+    replayed = sequence_returns(kwargs, landmarks, result.actions)
+    assert torch.allclose(replayed, result.returns)  # the returns are the plans' own
+
+
+def test_the_simplification_puts_the_start_back_where_it_costs_no_return():
+    """A plan of 8 iterations from the relay departs from the relay's actions at many steps
+    that buy nothing; simplified, it departs at fewer of them and returns no less."""
+    kwargs = quick_kwargs()
+    landmarks = layouts(6, 1, 6.0)
+    relay, _ = relay_sequences(kwargs, landmarks, 40)
+    plain = plan_episodes(kwargs, landmarks, PlannerConfig(population=32, elites=4, iterations=8))
+    tidy = plan_episodes(
+        kwargs, landmarks,
+        PlannerConfig(population=32, elites=4, iterations=8, simplify_rounds=3, simplify_window=5),
+    )  # fmt: skip
+    assert bool((tidy.returns >= plain.returns).all())
+    departs_plain = (plain.actions != relay).float().mean()
+    departs_tidy = (tidy.actions != relay).float().mean()
+    assert departs_tidy < 0.7 * departs_plain, (departs_plain, departs_tidy)
+    assert torch.allclose(sequence_returns(kwargs, landmarks, tidy.actions), tidy.returns)
+
+
+@pytest.mark.parametrize(
+    "changes, given, message",
+    [
+        ({"init": "policy"}, None, "planner.init=policy plans from given sequences"),
+        ({"init": "relay"}, "ok", "init_actions are the start of planner.init=policy"),
+        ({"init": "policy"}, "short", r"init_actions must have shape \[episodes, max_steps"),
+        ({"init": "policy"}, "big", r"action indices in \[0, 4\]"),
+        ({"init": "uniform", "simplify_rounds": 1}, None, "planner.simplify_rounds puts"),
+        ({"simplify_window": 0}, None, "planner.simplify_window must be"),
+    ],
+)
+def test_bad_starting_sequences_are_refused_by_name(changes, given, message):
+    kwargs, landmarks = quick_kwargs(), layouts(2, 1, 6.0)
+    sequences = {
+        None: None,
+        "ok": random_sequences(2, 40, 3),
+        "short": random_sequences(2, 39, 3),
+        "big": random_sequences(2, 40, 3) + 5,
+    }[given]
+    with pytest.raises(ValueError, match=message):
+        plan_episodes(
+            kwargs, landmarks, PlannerConfig(iterations=1, **changes), init_actions=sequences
+        )
+
+
+def test_a_truncated_cache_file_is_planned_again_with_a_warning(tmp_path, caplog):
+    from uav_marl.planning.plan_cache import cached_plan
+
+    env_kwargs, landmarks = quick_kwargs(), layouts(3, 1, 4.0)
+    config = PlannerConfig(population=16, elites=4, iterations=2)
+    first, _ = cached_plan(env_kwargs, landmarks, config, cache=tmp_path)
+    (file,) = tmp_path.glob("*.pt")
+    file.write_bytes(file.read_bytes()[:100])  # a write cut short
+    with caplog.at_level("WARNING", logger="uav_marl.planning"):
+        again, cached = cached_plan(env_kwargs, landmarks, config, cache=tmp_path)
+    assert not cached and torch.equal(again.actions, first.actions)
+    assert f"{file} is unreadable" in caplog.text and "planning it again" in caplog.text
+    assert cached_plan(env_kwargs, landmarks, config, cache=tmp_path)[1]  # whole again
+
+
+def test_concurrent_writers_of_one_key_leave_a_readable_file(tmp_path, monkeypatch):
+    """Two jobs planning the same key at once (a joblib sweep over seeds): both writes
+    overlap (each saves slowly, in two halves, while the other writes), yet both finish and
+    the file left is whole; no temporary file is left behind."""
+    import threading
+
+    from uav_marl.planning import plan_cache
+
+    real_save, barrier = torch.save, threading.Barrier(2)
+
+    def slow_save(obj, path):
+        import io
+
+        buffer = io.BytesIO()
+        real_save(obj, buffer)
+        data = buffer.getvalue()
+        with open(path, "wb") as f:
+            f.write(data[: len(data) // 2])
+            f.flush()
+            barrier.wait(timeout=30)  # both writers are half-way through
+            f.write(data[len(data) // 2 :])
+
+    monkeypatch.setattr(plan_cache.torch, "save", slow_save)
+    env_kwargs, landmarks = quick_kwargs(), layouts(3, 1, 4.0)
+    config = PlannerConfig(population=16, elites=4, iterations=2)
+    errors, results = [], []
+
+    def job():
+        try:
+            results.append(plan_cache.cached_plan(env_kwargs, landmarks, config, cache=tmp_path))
+        except Exception as err:  # noqa: BLE001 - the test reports any failure
+            errors.append(err)
+
+    threads = [threading.Thread(target=job) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(60)
+    assert not errors, errors
+    monkeypatch.setattr(plan_cache.torch, "save", real_save)
+    assert [p.name for p in tmp_path.iterdir()] == [
+        f"{plan_cache.plan_key(env_kwargs, landmarks, config, 'cpu')}.pt"
+    ]
+    read, cached = plan_cache.cached_plan(env_kwargs, landmarks, config, cache=tmp_path)
+    assert cached and torch.equal(read.actions, results[0][0].actions)
+
+
+def test_the_plan_cache_counts_the_seconds_a_cached_plan_took():
+    from uav_marl.planning.plan_cache import cached_plan
+
+    env_kwargs, landmarks = quick_kwargs(), layouts(2, 1, 4.0)
+    config = PlannerConfig(population=16, elites=4, iterations=2)
+    made, _ = cached_plan(env_kwargs, landmarks, config)
+    read, cached = cached_plan(env_kwargs, landmarks, config)
+    assert cached and made.seconds > 0 and read.seconds == made.seconds
+
+
+def test_a_policys_sequences_are_part_of_the_plan_key():
+    from uav_marl.planning.plan_cache import plan_key
+
+    kwargs, landmarks = quick_kwargs(), layouts(2, 1, 4.0)
+    config = PlannerConfig(init="policy")
+    one, two = random_sequences(2, 40, 3, seed=1), random_sequences(2, 40, 3, seed=2)
+    keys = {plan_key(kwargs, landmarks, config, "cpu", s) for s in (one, two)}
+    assert len(keys) == 2
+    relay = PlannerConfig()
+    assert plan_key(kwargs, landmarks, relay, "cpu") == plan_key(
+        kwargs, landmarks, relay, "cpu", None
+    )

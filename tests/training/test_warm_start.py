@@ -157,7 +157,22 @@ def test_the_teacher_weight_decays_per_iteration_and_bad_settings_are_named():
         (["warm_start=relay", "algo.teacher_decay=0"], "algo.teacher_decay must be in (0, 1]"),
         (["warm_start=relay", "warm_start.rounds=-1"], "warm_start.rounds must be an integer >= 0"),
         (["warm_start=relay", "warm_start.lr=0"], "warm_start.lr must be > 0"),
-        (["warm_start.teacher=stay"], "warm_start.teacher must be null or one of ['relay']"),
+        (
+            ["warm_start.teacher=stay"],
+            "warm_start.teacher must be null or one of ['planner', 'relay']",
+        ),
+        (
+            ["warm_start=relay", "warm_start.clone_inputs=own"],
+            "warm_start.clone_inputs must be one of",
+        ),
+        (
+            ["warm_start=planner", "warm_start.round_iterations=-1"],
+            "warm_start.round_iterations must be",
+        ),
+        (
+            ["warm_start=planner", "+warm_start.teacher_kwargs.spacing=1"],
+            "are a scripted teacher.s: the planner.s keys are planner",
+        ),
     ):
         with pytest.raises(ValueError, match=message.replace("(", r"\(").replace("[", r"\[")):
             check_warm_start(compose_config(*overrides))
@@ -283,3 +298,39 @@ def test_the_smoke_preset_scales_the_warm_start_down_and_no_other_preset_does():
     full = compose_config("experiment=quick", "warm_start=relay").warm_start
     assert frames(full) == 102_400 + 10 * 12_800 and full.steps == 300
     assert compose_config("experiment=paper_mpe_taught").warm_start.round_frames == 12_800
+
+
+def test_mats_student_decoded_likelihood_feeds_each_uav_the_students_own_earlier_actions():
+    """warm_start.clone_inputs=student: the decoder's input for UAV i is the action the student
+    itself decodes (greedily) for the UAVs before it, so the teacher's actions of earlier UAVs
+    change nothing but their own rows; the log-likelihood is that of the teacher's action of
+    each UAV given the student's earlier ones."""
+    from uav_marl.objectives import own_greedy_actions
+
+    cfg = compose_config("experiment=smoke")
+    env = make_env(cfg.env, cfg.algo, cfg.model, num_envs=6, device="cpu", seed=0)
+    loss = loss_of(cfg, env)
+    with torch.no_grad():  # weights that make every input visible (a fresh MAT is near-constant)
+        for p in loss.actor_network.parameters():
+            if p.ndim >= 2:
+                p.normal_(0.0, 1.0 / p.shape[-1] ** 0.5)
+    td = env.reset()
+    n = cfg.env.n_uavs
+    td[TEACHER_ACTION_KEY] = torch.randint(0, 5, (6, n))
+    own = own_greedy_actions(loss.actor_network, td)
+    before, _ = teacher_log_likelihood(loss.actor_network, td, decoder_inputs="student")
+    changed = td.clone()
+    changed[TEACHER_ACTION_KEY][:, 0] = (td[TEACHER_ACTION_KEY][:, 0] + 1) % 5
+    after, _ = teacher_log_likelihood(loss.actor_network, changed, decoder_inputs="student")
+    assert torch.equal(after[:, 1:], before[:, 1:])  # later UAVs never see the teacher's action
+    assert not torch.equal(after[:, 0], before[:, 0])  # UAV 0's own term scores its new label
+    # It is the teacher-forced likelihood with the student's own actions as the decoder's input.
+    forced = td.clone()
+    forced["agents", "action"] = own
+    dist = loss.actor_network.get_dist(forced)
+    assert torch.allclose(before, dist.log_prob(td[TEACHER_ACTION_KEY]))
+    # ... which differs from teacher forcing wherever the student and teacher disagree early.
+    teacher_forced, _ = teacher_log_likelihood(loss.actor_network, td)
+    assert not torch.allclose(teacher_forced[:, 1:], before[:, 1:])
+    with pytest.raises(ValueError, match="decoder_inputs must be one of"):
+        teacher_log_likelihood(loss.actor_network, td, decoder_inputs="mixed")

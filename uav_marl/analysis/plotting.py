@@ -32,6 +32,7 @@ FIGURES = {
     "individual_rewards": "fig5_individual_rewards.png",
     "snapshots": "fig6_snapshots.png",
     "training_metrics": "training_metrics.png",
+    "expert_iteration": "expert_iteration.png",
     "gif": "episode.gif",
 }
 
@@ -207,7 +208,46 @@ def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Pat
         written.append(
             plot_individual_rewards(run_dir, n_uavs, out / FIGURES["individual_rewards"])
         )
+    summary = run_dir / "warm_start.json"
+    if summary.is_file() and json.loads(summary.read_text()).get("teacher") == "planner":
+        written.append(plot_expert_iteration(summary, out / FIGURES["expert_iteration"]))
     return written
+
+
+def plot_expert_iteration(summary_file: str | Path, out: str | Path) -> Path:
+    """The planner teacher's rounds (``warm_start.json`` of ``warm_start=planner``): the
+    student's greedy score on the evaluation seeds (and ``score_best``), the plans' and the
+    student's own score on the round's training layouts (the relay's scale), the held-out
+    agreement and the share of decisions the plans changed, and the seconds planning and
+    fitting per round. Labelled *taught by the planner*."""
+    rounds = json.loads(Path(summary_file).read_text())["rounds"]
+    x = [r["round"] for r in rounds]
+
+    def series(key):
+        return [r.get(key, np.nan) for r in rounds]
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    ax = axes[0]
+    ax.plot(x, series("score"), "o-", label="student, greedy (eval seeds)")
+    if any("score_best" in r for r in rounds):
+        ax.plot(x, series("score_best"), "s-", label="student score_best (eval seeds)")
+    ax.plot(x, series("student_score_relay_scale"), "^--", label="student (round's layouts)")
+    ax.plot(x, series("plan_score_relay_scale"), "v--", label="plans (round's layouts)")
+    ax.axhline(1.0, color="grey", ls=":", lw=1)
+    ax.set(xlabel="round", ylabel="score (0 hovering, 1 relay)", title="return")
+    ax.legend(fontsize=7)
+    ax = axes[1]
+    ax.plot(x, series("agreement"), "o-", label="agreement with the plans (held out)")
+    ax.plot(x, series("changed"), "s-", label="share of decisions the plans changed")
+    ax.set(xlabel="round", ylim=(0, 1), title="imitation")
+    ax.legend(fontsize=7)
+    ax = axes[2]
+    ax.bar(np.asarray(x) - 0.2, series("plan_s"), width=0.4, label="planning")
+    ax.bar(np.asarray(x) + 0.2, series("fit_s"), width=0.4, label="fitting")
+    ax.set(xlabel="round", ylabel="seconds", title="cost")
+    ax.legend(fontsize=7)
+    fig.suptitle("Warm start taught by the planner (expert iteration; not pure RL)", fontsize=10)
+    return save_figure(fig, out)
 
 
 def episode_link(episode: dict) -> LinkModel:

@@ -17,16 +17,20 @@ from functools import partial
 from pathlib import Path
 
 import hydra
+import torch
 from omegaconf import DictConfig, OmegaConf
 
 from uav_marl.builders import env_keywords, resolve_device
 from uav_marl.checks import check_range
 from uav_marl.config import CONF_DIR, Config, EvalConfig, register_configs
+from uav_marl.cpus import CpuLoad, usable_cores
 from uav_marl.envs import SCRIPTED_POLICIES, RandomPolicy
 from uav_marl.evaluation import teaching_record, write_evaluation
 from uav_marl.planning import PlannerPolicy
 from uav_marl.planning.yardstick import best_returns
 from uav_marl.training.checkpoint import load_checkpoint, load_policy
+from uav_marl.training.threads import START_WINDOW_S, choose_threads
+from uav_marl.training.warm_start import taught_by
 
 register_configs()
 
@@ -62,7 +66,10 @@ def evaluate(eval_cfg: EvalConfig, out_dir: Path) -> dict:
     ``uav-marl-plan``): ``preset=`` and the env overrides are read from the running app."""
     check_range("episodes", eval_cfg.episodes, 1, integer=True)
     device = resolve_device(eval_cfg.device, name="device")
+    set_eval_threads(eval_cfg.experiment.torch_threads)
     if eval_cfg.policy is not None:
+        if eval_cfg.write_to_run:
+            raise ValueError("write_to_run=true is for checkpoint=<run dir>, not policy=")
         if eval_cfg.policy not in POLICIES:
             raise ValueError(
                 f"policy must be one of {POLICIES} (a scripted policy or the planner), "
@@ -85,6 +92,8 @@ def evaluate(eval_cfg: EvalConfig, out_dir: Path) -> dict:
         label = eval_cfg.policy
         record = None
     else:
+        if eval_cfg.write_to_run and eval_cfg.checkpoint is None:
+            raise ValueError("write_to_run=true writes beside a run: pass checkpoint=<run dir>")
         if eval_cfg.checkpoint is None:
             raise ValueError(
                 "pass checkpoint=<run dir or checkpoint.pt>, or policy=stay|random|relay"
@@ -110,6 +119,10 @@ def evaluate(eval_cfg: EvalConfig, out_dir: Path) -> dict:
             setattr(cfg.env, key, value)
         label = "checkpoint"
         record = teaching_record(cfg, checkpoint.get("warm_start"))
+        if eval_cfg.write_to_run:
+            out_dir = beside_the_run(eval_cfg)
+        elif record["teacher"] is not None:
+            print(f"this policy was {taught_by(cfg)}: its scores are a taught run's, not pure RL")
     yardstick = None
     if eval_cfg.yardstick:
         eval_cfg.planner.check()
@@ -133,8 +146,36 @@ def evaluate(eval_cfg: EvalConfig, out_dir: Path) -> dict:
         yardstick=yardstick,
     )
     print(json.dumps({k: v for k, v in metrics.items() if not isinstance(v, list)}, indent=2))
-    print(f"wrote {out_dir}")
+    print(f"wrote {out_dir / 'eval_metrics.json'} and the figures in {out_dir}")
+    if eval_cfg.checkpoint is not None and not eval_cfg.write_to_run:
+        print(f"(write_to_run=true writes them beside the run: {beside_the_run(eval_cfg)})")
     return metrics
+
+
+def beside_the_run(eval_cfg: EvalConfig) -> Path:
+    """``<run dir>/evaluations/seed<seed>_episodes<episodes>`` (plus the overrides, e.g.
+    ``_l_wave=4``) for ``checkpoint=`` (a run dir, or a checkpoint file inside one's
+    ``checkpoints/``)."""
+    source = Path(eval_cfg.checkpoint)
+    run = source if source.is_dir() else source.parent
+    if run.name == "checkpoints":
+        run = run.parent
+    name = f"seed{eval_cfg.seed}_episodes{eval_cfg.episodes}"
+    for key, value in sorted(eval_cfg.overrides.items()):
+        name += f"_{key}={value}".replace("/", "-").replace(" ", "")
+    if eval_cfg.yardstick:
+        name += "_yardstick"
+    return run / "evaluations" / name
+
+
+def set_eval_threads(requested: int) -> None:
+    """``experiment.torch_threads`` as training chooses it (0: auto), said on the console."""
+    check_range("experiment.torch_threads", requested, 0, integer=True)
+    load = CpuLoad()
+    other = load.other(START_WINDOW_S) if requested == 0 else None
+    choice = choose_threads(requested, cores=usable_cores(), other_load=other)
+    torch.set_num_threads(choice.threads)
+    print(f"torch threads {choice.threads} ({choice.reason})")
 
 
 def output_dir() -> Path:

@@ -8,6 +8,7 @@ or UAVs. Conventions are those of ``DESIGN.md``.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Mapping
 
 import torch
@@ -308,6 +309,15 @@ class UavSwarmEnv(EnvBase):
         Returns:
             The reset TensorDict, as :meth:`reset` returns it.
         """
+        with self.landmarks_at(landmark_position):
+            return self.reset()
+
+    @contextlib.contextmanager
+    def landmarks_at(self, landmark_position):
+        """Within the block, every reset (through any transforms around this env, e.g.
+        ``TransformedEnv.reset()``) puts the landmarks at ``landmark_position`` ``[B, m, 2]``
+        (or ``[m, 2]``) instead of the random ones: :meth:`reset_with_landmarks` for a
+        transformed env (the generator advances as at any reset)."""
         layout = torch.as_tensor(landmark_position, dtype=torch.float32, device=self.device)
         b, m = self.num_envs, self.n_landmarks
         if layout.shape == (m, 2):
@@ -319,7 +329,7 @@ class UavSwarmEnv(EnvBase):
             )
         self._layout = layout.clone()
         try:
-            return self.reset()
+            yield
         finally:
             self._layout = None
 

@@ -11,6 +11,8 @@ from uav_marl.objectives.multiagent_ppo import PerIterationIPPOLoss, PerIteratio
 from uav_marl.objectives.teacher import (
     TEACHER_ACTION_KEY,
     TeacherRegularisedLoss,
+    greedy_agreement,
+    own_greedy_actions,
     teacher_log_likelihood,
 )
 
@@ -23,5 +25,7 @@ __all__ = [
     "PerIterationMAPPOLoss",
     "default_chunk_frames",
     "default_workers",
+    "greedy_agreement",
+    "own_greedy_actions",
     "teacher_log_likelihood",
 ]

@@ -12,13 +12,14 @@ of the best return found so far, not a policy to deploy.
 """
 
 from uav_marl.planning.cem import PlannerConfig, PlanResult, plan_episodes, sequence_returns
-from uav_marl.planning.policy import PlannerPolicy
+from uav_marl.planning.policy import PlannerPolicy, SequencePolicy
 from uav_marl.planning.relay_bound import minimum_uavs, spanning_tree_relays
 
 __all__ = [
     "PlanResult",
     "PlannerConfig",
     "PlannerPolicy",
+    "SequencePolicy",
     "minimum_uavs",
     "plan_episodes",
     "sequence_returns",

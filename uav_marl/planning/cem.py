@@ -11,7 +11,18 @@ best candidates of its episode and smoothed with the old one (``smoothing`` of t
 ``init="relay"`` starts from the scripted relay's own sequence on each episode: that
 sequence is the first best, and the best is always a candidate, so the plan never returns
 less than the relay on any episode; its distribution puts ``init_confidence`` on the relay's
-action at every step and UAV. ``init="uniform"`` starts from uniform probabilities.
+action at every step and UAV. ``init="policy"`` does the same from sequences given by the
+caller (``init_actions``, e.g. a learned policy's own greedy episodes: expert iteration,
+``uav_marl.training.expert_iteration``), so the plan never returns less than that policy.
+``init="uniform"`` starts from uniform probabilities.
+
+``simplify_rounds`` (0: off) makes a plan *imitable*: CEM leaves random departures from its
+starting sequence wherever they barely change the return, and a student fitted to the plan
+must then learn noise. Each round tries, for every episode at once, to put back the starting
+sequence's actions in one window of ``simplify_window`` steps of one UAV (every window and
+UAV a candidate, all rolled out in one batched env), keeps every revert that returns no
+less, all of them together when that returns no less too, else the best single one. A
+revert is kept only when the return does not drop, so the guarantees above hold.
 
 Two options, off by default (measured in ``docs/planning.md``, section Cost):
 ``elite_memory`` lets the last iteration's elites compete again with their known returns
@@ -27,6 +38,7 @@ Batched tensor code throughout: the only Python loops are over the iterations an
 
 from __future__ import annotations
 
+import time
 from dataclasses import asdict, dataclass, field
 
 import torch
@@ -37,8 +49,9 @@ from uav_marl.envs.dynamics import N_ACTIONS
 
 ACTION_KEY = ("agents", "action")
 REWARD_KEY = ("next", "agents", "reward")
-INITS = ("relay", "uniform")
-_LATER_KEYS = {"elite_memory": False, "patience": 0}  # see PlannerConfig.key_fields
+INITS = ("relay", "policy", "uniform")
+# Keys added after the plan cache's first version, at their neutral values (key_fields).
+_LATER_KEYS = {"elite_memory": False, "patience": 0, "simplify_rounds": 0}
 
 
 @dataclass
@@ -49,10 +62,14 @@ class PlannerConfig:
     elites: int = 25  # the best candidates the distribution is refitted to
     iterations: int = 100
     smoothing: float = 0.5  # weight of the old distribution in each refit
-    init: str = "relay"  # "relay": its sequence first; "uniform"
-    init_confidence: float = 0.5  # probability of the relay's action at the start
+    init: str = "relay"  # "relay": its sequence first; "policy": given sequences; "uniform"
+    init_confidence: float = 0.5  # probability of the starting sequence's action at the start
     elite_memory: bool = False  # the last elites compete again (known returns, no rollout)
     patience: int = 0  # stop planning an episode after this many iterations unimproved; 0: never
+    # Rounds of putting the starting sequence's actions back wherever that costs no return
+    # (window by window of simplify_window steps, UAV by UAV); 0: off.
+    simplify_rounds: int = 0
+    simplify_window: int = 10
     seed: int = 0
 
     def key_fields(self) -> dict:
@@ -63,6 +80,8 @@ class PlannerConfig:
         for name, neutral in _LATER_KEYS.items():
             if fields[name] == neutral:
                 del fields[name]
+        if "simplify_rounds" not in fields:  # the window means nothing without rounds
+            del fields["simplify_window"]
         return fields
 
     def check(self) -> None:
@@ -72,8 +91,15 @@ class PlannerConfig:
         check_range("planner.smoothing", self.smoothing, 0, 1, high_open=True)
         check_range("planner.init_confidence", self.init_confidence, 0, 1)
         check_range("planner.patience", self.patience, 0, integer=True)
+        check_range("planner.simplify_rounds", self.simplify_rounds, 0, integer=True)
+        check_range("planner.simplify_window", self.simplify_window, 1, integer=True)
         if self.init not in INITS:
             raise ValueError(f"planner.init must be one of {list(INITS)}, got {self.init!r}")
+        if self.init == "uniform" and self.simplify_rounds:
+            raise ValueError(
+                "planner.simplify_rounds puts a starting sequence's actions back: it needs "
+                "planner.init=relay or policy, not uniform"
+            )
         if self.init == "uniform" and self.iterations < 1:
             raise ValueError(
                 "planner.iterations must be >= 1 with planner.init=uniform (no plan before "
@@ -89,10 +115,12 @@ class PlanResult:
         actions: the best sequence ``[E, T, n]`` (int64 action indices).
         returns: its team return ``[E]`` (the sum over UAVs and steps of the reward).
         init_returns: the return of the starting sequence ``[E]`` (the relay's with
-            ``init="relay"``; NaN for ``"uniform"``).
+            ``init="relay"``, the given sequences' with ``"policy"``; NaN for ``"uniform"``).
         curve: the best return so far after each iteration ``[iterations + 1, E]`` (row 0:
             the start).
-        candidates: sequences rolled out in all.
+        candidates: sequences rolled out in all (the simplification's included).
+        seconds: how long the planning took (a plan read from the cache keeps the seconds
+            it took when it was made: what a budget that uses it must count); NaN unknown.
     """
 
     actions: torch.Tensor
@@ -101,6 +129,7 @@ class PlanResult:
     curve: torch.Tensor
     candidates: int
     config: dict = field(default_factory=dict)
+    seconds: float = float("nan")
 
 
 def _env(env_kwargs: dict, num_envs: int, device) -> UavSwarmEnv:
@@ -146,6 +175,7 @@ def plan_episodes(
     *,
     device="cpu",
     progress=None,
+    init_actions: torch.Tensor | None = None,
 ) -> PlanResult:
     """Plan every episode of ``landmarks [E, m, 2]`` at once.
 
@@ -155,7 +185,10 @@ def plan_episodes(
         landmarks: the layouts ``[E, m, 2]``.
         config: the planner's keys (default :class:`PlannerConfig`).
         progress: called as ``progress(iteration, best_returns [E])`` after each iteration.
+        init_actions: the starting sequences ``[E, T, n]`` of ``config.init="policy"``
+            (and only then).
     """
+    started = time.perf_counter()
     config = config or PlannerConfig()
     config.check()
     landmarks = torch.as_tensor(landmarks, dtype=torch.float32, device=device)
@@ -165,8 +198,14 @@ def plan_episodes(
     pop, k = config.population, config.elites
     gen = torch.Generator(device=device).manual_seed(config.seed)
     memory = None  # with elite_memory: the last elites [E, k, T, n] and their returns [E, k]
-    if config.init == "relay":
-        best, best_return = relay_sequences(env_kwargs, landmarks, steps, device=device)
+    init_actions = check_init_actions(config, init_actions, (episodes, steps, n), device)
+    if config.init in ("relay", "policy"):
+        if config.init == "relay":
+            best, best_return = relay_sequences(env_kwargs, landmarks, steps, device=device)
+        else:
+            best = init_actions.clone()
+            best_return = sequence_returns(env_kwargs, landmarks, best, device=device)
+        start = best.clone()
         other = (1 - config.init_confidence) / (N_ACTIONS - 1)
         probs = torch.full((episodes, steps, n, N_ACTIONS), other, device=device)
         probs.scatter_(-1, best.unsqueeze(-1), config.init_confidence)
@@ -174,6 +213,7 @@ def plan_episodes(
         if config.elite_memory:
             memory = best.unsqueeze(1), best_return.unsqueeze(1)
     else:
+        start = None
         probs = torch.full((episodes, steps, n, N_ACTIONS), 1 / N_ACTIONS, device=device)
         best = torch.zeros(episodes, steps, n, dtype=torch.long, device=device)
         best_return = torch.full((episodes,), -torch.inf, device=device)
@@ -226,6 +266,11 @@ def plan_episodes(
         curve.append(best_return.clone())
         if progress is not None:
             progress(iteration + 1, best_return)
+    if config.simplify_rounds:
+        best, best_return, tried = simplify(
+            env_kwargs, landmarks, best, best_return, start, config, device=device
+        )
+        candidates_total += tried
     return PlanResult(
         actions=best,
         returns=best_return,
@@ -233,4 +278,89 @@ def plan_episodes(
         curve=torch.stack(curve),
         candidates=candidates_total,
         config=asdict(config),
+        seconds=time.perf_counter() - started,
     )
+
+
+def check_init_actions(config: PlannerConfig, init_actions, shape: tuple, device):
+    """``init_actions`` as int64 on ``device`` when ``config.init="policy"`` (refused when
+    missing, of another shape or out of the action range), else refused when given."""
+    if config.init != "policy":
+        if init_actions is not None:
+            raise ValueError(
+                f"init_actions are the start of planner.init=policy, not {config.init!r}"
+            )
+        return None
+    if init_actions is None:
+        raise ValueError(
+            "planner.init=policy plans from given sequences: pass init_actions [E, T, n]"
+        )
+    init_actions = torch.as_tensor(init_actions, device=device).long()
+    if tuple(init_actions.shape) != shape:
+        raise ValueError(
+            f"init_actions must have shape [episodes, max_steps, n_uavs] = {list(shape)}, "
+            f"got {list(init_actions.shape)}"
+        )
+    if init_actions.numel() and not bool(((init_actions >= 0) & (init_actions < N_ACTIONS)).all()):
+        raise ValueError(f"init_actions must be action indices in [0, {N_ACTIONS - 1}]")
+    return init_actions
+
+
+def simplify(
+    env_kwargs: dict,
+    landmarks: torch.Tensor,
+    plan: torch.Tensor,
+    returns: torch.Tensor,
+    start: torch.Tensor,
+    config: PlannerConfig,
+    *,
+    device="cpu",
+) -> tuple[torch.Tensor, torch.Tensor, int]:
+    """Put ``start``'s actions back into ``plan`` (both ``[E, T, n]``, returns ``[E]``) window
+    by window wherever that returns no less (the module's docstring); returns the simplified
+    plans, their returns (never below ``returns``) and the sequences rolled out."""
+    episodes, steps, n = plan.shape
+    window = config.simplify_window
+    windows = -(-steps // window)
+    # masks [C, T, n]: candidate c = (window w, UAV j) covers steps of w for UAV j
+    in_window = (torch.arange(steps, device=device) // window)[None, :] == torch.arange(
+        windows, device=device
+    )[:, None]  # [W, T]
+    masks = (
+        in_window[:, None, :, None]
+        & torch.eye(n, dtype=torch.bool, device=device)[None, :, None, :]
+    )
+    masks = masks.reshape(windows * n, steps, n)
+    chunks = masks.shape[0]
+    env = _env(env_kwargs, episodes * chunks, device)
+    layouts = landmarks.repeat_interleave(chunks, 0)
+    tried = 0
+    for _ in range(config.simplify_rounds):
+        departs = plan != start  # [E, T, n]
+        touched = (masks[None] & departs[:, None]).flatten(2).any(-1)  # [E, C]
+        if not bool(touched.any()):
+            break
+        reverted = torch.where(masks[None] & departs[:, None], start[:, None], plan[:, None])
+        got = _rollout_returns(env, layouts, reverted.reshape(-1, steps, n)).view(episodes, chunks)
+        tried += episodes * chunks
+        keep = touched & (got >= returns[:, None])  # [E, C]
+        together = (keep[:, :, None, None] & masks[None]).any(1) & departs  # [E, T, n]
+        joint = torch.where(together, start, plan)
+        joint_return = sequence_returns(env_kwargs, landmarks, joint, device=device)
+        tried += episodes
+        single = torch.where(keep, got, -torch.inf).argmax(1)  # [E]
+        single_plan = reverted[torch.arange(episodes, device=device), single]
+        single_return = got.gather(1, single[:, None]).squeeze(1)
+        use_joint = joint_return >= returns
+        use_single = ~use_joint & keep.any(1)
+        plan = torch.where(
+            use_joint.view(-1, 1, 1),
+            joint,
+            torch.where(use_single.view(-1, 1, 1), single_plan, plan),
+        )
+        returns = torch.where(
+            use_joint, joint_return, torch.where(use_single, single_return, returns)
+        )
+        if not bool(keep.any()):
+            break
+    return plan, returns, tried

@@ -4,9 +4,16 @@ The planner is deterministic under its seed, so a plan of the same landmark layo
 same env and planner keys is the same plan. :func:`cached_plan` stores each
 :class:`~uav_marl.planning.cem.PlanResult` under ``$UAV_MARL_CACHE`` (default
 ``~/.cache/uav_marl``) ``/plans/<key>.pt``, the key hashing every env key, every planner key,
-the layouts' values and the device type; ``uav-marl-eval policy=planner`` and the yardstick
-(``yardstick=true``) then plan a set of evaluation episodes once between them. The file holds
-plain tensors and numbers only (read with ``weights_only=True``).
+the layouts' values, the starting sequences of ``planner.init=policy`` and the device type;
+``uav-marl-eval policy=planner``, the yardstick (``yardstick=true``) and the planner teacher
+(``warm_start=planner``) then plan a set of episodes once between them. The file holds
+plain tensors and numbers only (read with ``weights_only=True``), among them the seconds the
+planning took, which a budget that reads the plan counts as if it had planned.
+
+Safe to share: each writer saves to a file of its own and renames it into place (atomic on
+one file system), so two jobs planning the same key at once (a joblib sweep over seeds)
+leave one whole file; a truncated or unreadable file is planned again with a warning naming
+it, never a crash.
 """
 
 from __future__ import annotations
@@ -15,6 +22,7 @@ import hashlib
 import json
 import logging
 import os
+import tempfile
 from dataclasses import asdict
 from pathlib import Path
 
@@ -51,10 +59,19 @@ def progress_log(prefix: str, iterations: int):
     return progress
 
 
-def plan_key(env_kwargs: dict, landmarks: torch.Tensor, config: PlannerConfig, device) -> str:
-    """A hash of every env key, every planner key, the layouts ``[E, m, 2]`` and the device
-    type (float sums may differ between devices)."""
+def plan_key(
+    env_kwargs: dict,
+    landmarks: torch.Tensor,
+    config: PlannerConfig,
+    device,
+    init_actions: torch.Tensor | None = None,
+) -> str:
+    """A hash of every env key, every planner key, the layouts ``[E, m, 2]``, the starting
+    sequences ``[E, T, n]`` of ``init="policy"`` and the device type (float sums may differ
+    between devices)."""
     layout = landmarks.detach().to("cpu", torch.float32).contiguous().numpy().tobytes()
+    if init_actions is not None:  # absent otherwise: the keys of plans made before stay
+        layout += torch.as_tensor(init_actions).to("cpu", torch.int8).contiguous().numpy().tobytes()
     spec = {
         "version": PLAN_CACHE_VERSION,
         "env": env_kwargs,
@@ -72,36 +89,67 @@ def cached_plan(
     device="cpu",
     progress=None,
     cache: Path | None = None,
+    init_actions: torch.Tensor | None = None,
 ) -> tuple[PlanResult, bool]:
-    """``(plan_episodes(...), cached)``: the plan of ``landmarks [E, m, 2]`` from the cache
-    when it was made before with the same keys (``progress`` is then not called), else planned
-    and stored. ``cache``: the folder of the plan files (default ``cache_root() / "plans"``)."""
+    """``(plan_episodes(...), cached)``: the plan of ``landmarks [E, m, 2]`` (from
+    ``init_actions [E, T, n]`` with ``config.init="policy"``) from the cache when it was made
+    before with the same keys (``progress`` is then not called), else planned and stored.
+    ``cache``: the folder of the plan files (default ``cache_root() / "plans"``)."""
     config = config or PlannerConfig()
     config.check()
     landmarks = torch.as_tensor(landmarks, dtype=torch.float32)
-    key = plan_key(env_kwargs, landmarks, config, device)
+    key = plan_key(env_kwargs, landmarks, config, device, init_actions)
     file = (cache or cache_root() / "plans") / f"{key}.pt"
-    if file.is_file():
-        found = torch.load(file, map_location=device, weights_only=True)
-        result = PlanResult(
-            actions=found["actions"].long(),
-            returns=found["returns"],
-            init_returns=found["init_returns"],
-            curve=found["curve"],
-            candidates=int(found["candidates"]),
-            config=asdict(config),
-        )
-        return result, True
-    result = plan_episodes(env_kwargs, landmarks, config, device=device, progress=progress)
+    found = read_plan(file, config, device)
+    if found is not None:
+        return found, True
+    result = plan_episodes(
+        env_kwargs, landmarks, config, device=device, progress=progress, init_actions=init_actions
+    )
     state = {
         "actions": result.actions.to(torch.int8).cpu(),
         "returns": result.returns.cpu(),
         "init_returns": result.init_returns.cpu(),
         "curve": result.curve.cpu(),
         "candidates": result.candidates,
+        "seconds": result.seconds,
     }
-    file.parent.mkdir(parents=True, exist_ok=True)
-    tmp = file.with_suffix(".tmp")
-    torch.save(state, tmp)
-    tmp.replace(file)
+    write_atomically(file, lambda tmp: torch.save(state, tmp))
     return result, False
+
+
+def read_plan(file: Path, config: PlannerConfig, device) -> PlanResult | None:
+    """The plan stored in ``file``, or None when there is none; a truncated or unreadable
+    file is left to be planned again, with a warning naming it."""
+    if not file.is_file():
+        return None
+    try:
+        found = torch.load(file, map_location=device, weights_only=True)
+        return PlanResult(
+            actions=found["actions"].long(),
+            returns=found["returns"],
+            init_returns=found["init_returns"],
+            curve=found["curve"],
+            candidates=int(found["candidates"]),
+            config=asdict(config),
+            seconds=float(found.get("seconds", float("nan"))),
+        )
+    except Exception as err:  # torch.load raises many kinds on a damaged file
+        log.warning("plan cache: %s is unreadable (%s: %s); planning it again",
+                    file, type(err).__name__, err)  # fmt: skip
+        return None
+
+
+def write_atomically(file: Path, write) -> None:
+    """``write(tmp)`` into a temporary file of this writer's own beside ``file``, then renamed
+    onto ``file``: readers see the old file or the whole new one, and concurrent writers of
+    the same key never share a temporary file (the last rename wins, every one is whole)."""
+    file.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(prefix=f".{file.stem}.", suffix=".tmp", dir=file.parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        write(tmp)
+        tmp.replace(file)
+    finally:
+        tmp.unlink(missing_ok=True)

@@ -64,3 +64,27 @@ class PlannerPolicy(TensorDictModuleBase):
         tensordict.set(ACTION_KEY, self.result.actions[:, self._t])
         self._t += 1
         return tensordict
+
+
+class SequencePolicy(TensorDictModuleBase):
+    """Replays fixed action sequences ``actions [B, T, n]``: at its ``t``-th call it writes
+    ``actions[:, t]`` (call :meth:`restart` before a new episode). What a plan looks like to
+    a rollout: the planner teacher replays its plans through the training env this way to
+    record the observations the student is fitted on."""
+
+    def __init__(self, actions: torch.Tensor):
+        super().__init__()
+        self.actions = actions
+        self.in_keys = []
+        self.out_keys = [ACTION_KEY]
+        self._t = 0
+
+    def restart(self) -> None:
+        self._t = 0
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        if self._t >= self.actions.shape[1]:
+            raise IndexError(f"the sequences have {self.actions.shape[1]} steps; restart() first")
+        tensordict.set(ACTION_KEY, self.actions[:, self._t].to(tensordict.device))
+        self._t += 1
+        return tensordict

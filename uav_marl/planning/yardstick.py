@@ -18,6 +18,7 @@ evaluating the planner and scoring against it plan the episodes once.
 from __future__ import annotations
 
 import json
+import logging
 from dataclasses import asdict
 from pathlib import Path
 
@@ -25,9 +26,16 @@ import torch
 
 from uav_marl.builders import env_keywords, make_env
 from uav_marl.planning.cem import PlannerConfig, relay_sequences, sequence_returns
-from uav_marl.planning.plan_cache import cache_root, cached_plan, progress_log, spec_digest
+from uav_marl.planning.plan_cache import (
+    cache_root,
+    cached_plan,
+    progress_log,
+    spec_digest,
+    write_atomically,
+)
 
 CACHE_VERSION = 1
+log = logging.getLogger("uav_marl.planning")
 
 
 def cache_dir() -> Path:
@@ -70,8 +78,8 @@ def best_returns(
     kwargs = env_keywords(env_cfg)
     key = cache_key(kwargs, config, episodes, seed)
     file = (cache or cache_dir()) / f"{key}.json"
-    if file.is_file():
-        found = json.loads(file.read_text())
+    found = read_json(file)
+    if found is not None:
         return {**found, "cached": True, "file": str(file)}
     landmarks = evaluation_layouts(env_cfg, episodes=episodes, seed=seed)
     plans = None if cache is None else Path(cache) / "plans"
@@ -92,8 +100,20 @@ def best_returns(
         "best": torch.maximum(torch.maximum(relay, result.returns), stay).tolist(),
         "planner_config": asdict(config),
     }
-    file.parent.mkdir(parents=True, exist_ok=True)
-    tmp = file.with_suffix(".tmp")
-    tmp.write_text(json.dumps(out))
-    tmp.replace(file)
+    write_atomically(file, lambda tmp: tmp.write_text(json.dumps(out)))
     return {**out, "cached": False, "file": str(file)}
+
+
+def read_json(file: Path) -> dict | None:
+    """The yardstick stored in ``file``, or None (none, or unreadable: computed again, with a
+    warning naming it)."""
+    if not file.is_file():
+        return None
+    try:
+        found = json.loads(file.read_text())
+        if not all(k in found for k in ("stay", "relay", "planner", "best")):
+            raise ValueError("missing entries")
+        return found
+    except ValueError as err:  # json.JSONDecodeError is one
+        log.warning("yardstick cache: %s is unreadable (%s); computing it again", file, err)
+        return None

@@ -38,6 +38,7 @@ from uav_marl.evaluation import teaching_record, write_evaluation
 from uav_marl.objectives import TeacherRegularisedLoss
 from uav_marl.training.checkpoint import CHECKPOINT_NAME, TrainingState
 from uav_marl.training.curriculum import Curriculum, stage_evaluation
+from uav_marl.training.expert_iteration import PlanDemonstrations
 from uav_marl.training.resume import resume_point, spent_time_budget
 from uav_marl.training.run_log import RunLog, iteration_metrics
 from uav_marl.training.signals import StopAtIterationEnd
@@ -53,9 +54,12 @@ from uav_marl.training.update import (
 )
 from uav_marl.training.validate import validate
 from uav_marl.training.warm_start import (
+    PLANNER_TEACHER,
     TeacherLabels,
     summary_scalars,
+    taught_by,
     teacher_coeff_at,
+    teacher_phrase,
     warm_start,
 )
 
@@ -80,13 +84,24 @@ class Learner:
 
     @classmethod
     def build(
-        cls, loss: PPOLoss, algo: AlgorithmConfig, device, frames: int, teacher=None
+        cls,
+        loss: PPOLoss,
+        algo: AlgorithmConfig,
+        device,
+        frames: int,
+        teacher=None,
+        decoder_inputs: str = "teacher",
     ) -> Learner:
         """Adam over ``loss.parameters()`` (in ``algo.param_groups``), the gradient of the
-        loss (or of the teacher term's objective around it, with a ``teacher``) and a buffer
-        of ``frames``."""
+        loss (or of the teacher term's objective around it, with a ``teacher``: a
+        :class:`TeacherLabels` or the planner's ``PlanDemonstrations``) and a buffer of
+        ``frames``. ``decoder_inputs``: MAT's earlier actions in the teacher term."""
         optimizer = torch.optim.Adam(algo.param_groups(loss), lr=algo.lr, eps=algo.adam_eps)
-        objective = None if teacher is None else TeacherRegularisedLoss(loss, algo.teacher_coeff)
+        objective = None
+        if teacher is not None:
+            objective = TeacherRegularisedLoss(
+                loss, algo.teacher_coeff, source=teacher.source, decoder_inputs=decoder_inputs
+            )
         gradient = make_gradient(loss, algo, device, objective)
         buffer = make_buffer(frames, algo.minibatches, device)
         return cls(loss, optimizer, gradient, buffer, algo, teacher, objective)
@@ -186,8 +201,11 @@ def build_run(cfg: Config, device, checkpoint: dict | None, run_dir: Path) -> Ru
     frames = cfg.collector.num_envs * cfg.collector.steps_per_env
     teacher = None
     if cfg.algo.teacher_coeff > 0:  # the teacher's cross-entropy on every PPO batch
-        teacher = TeacherLabels(cfg.warm_start.teacher, env, **cfg.warm_start.teacher_kwargs)
-    learner = Learner.build(loss, cfg.algo, device, frames, teacher)
+        if cfg.warm_start.teacher == PLANNER_TEACHER:  # on the plans' states
+            teacher = PlanDemonstrations.from_run(run_dir, cfg, loss.actor_network, device)
+        else:  # on the rollout's states, labelled by the scripted teacher
+            teacher = TeacherLabels(cfg.warm_start.teacher, env, **cfg.warm_start.teacher_kwargs)
+    learner = Learner.build(loss, cfg.algo, device, frames, teacher, cfg.warm_start.clone_inputs)
     curriculum = Curriculum(  # before the collector's first reset
         cfg.curriculum, env.base_env, stage_evaluation(loss.actor_network, cfg, device)
     )
@@ -212,8 +230,8 @@ def build_run(cfg: Config, device, checkpoint: dict | None, run_dir: Path) -> Ru
     if taught is not None:  # saved at once: a kill from here on does not redo the warm start
         run.run_log.write(summary_scalars(taught), 0)
         state.save(run.checkpoint_file)
-        log.warning("taught run: warm start from the scripted %s (warm_start.json), saved "
-                    "as iteration 0", cfg.warm_start.teacher)  # fmt: skip
+        log.warning("taught run (%s, not pure RL): warm start from the %s (warm_start.json), "
+                    "saved as iteration 0", taught_by(cfg), teacher_phrase(cfg))  # fmt: skip
     return run
 
 

@@ -40,11 +40,16 @@ from uav_marl.builders import make_env
 from uav_marl.checks import check_range
 from uav_marl.config import Config, WarmStartConfig
 from uav_marl.envs import RelayPolicy
-from uav_marl.evaluation.score import scored_metrics
-from uav_marl.objectives import TEACHER_ACTION_KEY, teacher_log_likelihood
+from uav_marl.evaluation.score import normalised_score, scored_metrics
+from uav_marl.objectives import TEACHER_ACTION_KEY, greedy_agreement, teacher_log_likelihood
+from uav_marl.objectives.teacher import DECODER_INPUTS
 
-# The scripted policies that can teach (any policy beside the env that writes actions).
+# The scripted policies that can teach by labelling any state (any policy beside the env
+# that writes actions), and the planner, which teaches by plans of whole episodes
+# (uav_marl.training.expert_iteration).
 TEACHERS = {"relay": RelayPolicy}
+PLANNER_TEACHER = "planner"
+ALL_TEACHERS = sorted([*TEACHERS, PLANNER_TEACHER])
 ACTION_KEY = ("agents", "action")
 SUMMARY_FILE = "warm_start.json"
 log = logging.getLogger("uav_marl.warm_start")
@@ -53,9 +58,14 @@ log = logging.getLogger("uav_marl.warm_start")
 def check_warm_start(cfg: Config) -> None:
     """Range checks of ``warm_start.*`` and of the teacher term's ``algo.teacher_*``."""
     ws = cfg.warm_start
-    if ws.teacher is not None and ws.teacher not in TEACHERS:
+    if ws.teacher is not None and ws.teacher not in ALL_TEACHERS:
         raise ValueError(
-            f"warm_start.teacher must be null or one of {sorted(TEACHERS)}, got {ws.teacher!r}"
+            f"warm_start.teacher must be null or one of {ALL_TEACHERS}, got {ws.teacher!r}"
+        )
+    if ws.clone_inputs not in DECODER_INPUTS:
+        raise ValueError(
+            f"warm_start.clone_inputs must be one of {list(DECODER_INPUTS)}, got "
+            f"{ws.clone_inputs!r}"
         )
     check_range("algo.teacher_coeff", cfg.algo.teacher_coeff, 0)
     check_range("algo.teacher_decay", cfg.algo.teacher_decay, 0, 1, low_open=True)
@@ -78,11 +88,39 @@ def check_warm_start(cfg: Config) -> None:
         check_range(f"warm_start.{name}", getattr(ws, name), minimum, integer=True)
     check_range("warm_start.lr", ws.lr, 0, low_open=True)
     check_range("warm_start.critic_coeff", ws.critic_coeff, 0)
+    if ws.teacher == PLANNER_TEACHER:
+        check_range("warm_start.round_iterations", ws.round_iterations, 0, integer=True)
+        check_range("warm_start.round_confidence", ws.round_confidence, 0, 1)
+        if ws.teacher_kwargs:
+            raise ValueError(
+                f"warm_start.teacher_kwargs {ws.teacher_kwargs} are a scripted teacher's: the "
+                "planner's keys are planner.*"
+            )
+        cfg.planner.check()
+        from uav_marl.training.expert_iteration import check_layout_seed
+
+        check_layout_seed(cfg)
 
 
 def is_taught(cfg: Config) -> bool:
     """Whether a run learns from a teacher (warm start, or the teacher term in PPO)."""
     return cfg.warm_start.teacher is not None
+
+
+def taught_by(cfg: Config) -> str:
+    """The label of a run's teacher: ``taught by the planner`` / ``taught by the relay``;
+    ``pure RL`` without one (logs, reports and READMEs say it so)."""
+    return (
+        "pure RL" if cfg.warm_start.teacher is None else f"taught by the {cfg.warm_start.teacher}"
+    )
+
+
+def teacher_phrase(cfg: Config) -> str:
+    """What taught it, in a sentence: ``scripted relay`` or ``planner, which knows the
+    layouts and the dynamics``."""
+    if cfg.warm_start.teacher == PLANNER_TEACHER:
+        return "planner, which knows the layouts and the dynamics,"
+    return f"scripted {cfg.warm_start.teacher}"
 
 
 def teacher_coeff_at(algo: AlgorithmConfig, iteration: int) -> float:
@@ -95,6 +133,8 @@ class TeacherLabels:
     """Writes a scripted teacher's actions ``[*B, n]`` at ``key`` into rollouts ``[*B]`` (any
     leading dims: one batched call, the teacher reads the env's state keys). ``kwargs`` go to
     the teacher's constructor (``warm_start.teacher_kwargs``)."""
+
+    source = None  # the teacher term is on the rollout's own frames
 
     def __init__(self, name: str, env, key=TEACHER_ACTION_KEY, **kwargs):
         try:
@@ -123,13 +163,7 @@ def _rollout(env, policy, steps: int, frames: int, greedy: bool) -> TensorDictBa
     return torch.cat(parts, 0)
 
 
-@torch.no_grad()
-def _greedy_agreement(actor, data: TensorDictBase, key=TEACHER_ACTION_KEY) -> float:
-    """Share of UAV decisions in ``data`` where the policy's greedy action (decoded on its
-    own, for MAT agent after agent) is the teacher's."""
-    with set_exploration_type(ExplorationType.DETERMINISTIC):
-        acted = actor(data.select(*actor.in_keys).clone(False))
-    return float((acted.get(ACTION_KEY) == data.get(key)).float().mean())
+_greedy_agreement = greedy_agreement  # the held-out agreement of every round
 
 
 class _Fit:
@@ -158,7 +192,7 @@ class _Fit:
         stats = {"loss": [], "loss_critic": []}
         for _ in range(self.ws.steps):
             batch = labels[torch.randint(labels.shape[0], (self.ws.minibatch,))]
-            log_prob, _ = teacher_log_likelihood(actor, batch)
+            log_prob, _ = teacher_log_likelihood(actor, batch, decoder_inputs=self.ws.clone_inputs)
             total = -log_prob.mean()
             stats["loss"].append(total.detach())
             if critic_data is not None and self.ws.critic_coeff > 0:
@@ -192,6 +226,8 @@ def warm_start(loss, cfg: Config, device, run_dir: Path | None = None) -> dict:
     global generator, so a warm start is repeatable from the run's seed."""
     check_warm_start(cfg)
     ws, started = cfg.warm_start, time.perf_counter()
+    if ws.teacher == PLANNER_TEACHER:
+        return _planner_warm_start(loss, cfg, device, run_dir, started)
     steps = cfg.env.max_steps
     num_envs = max(1, min(cfg.collector.num_envs, -(-ws.round_frames // steps)))
     env = make_env(
@@ -256,7 +292,33 @@ def warm_start(loss, cfg: Config, device, run_dir: Path | None = None) -> dict:
     return summary
 
 
-def greedy_score(policy, cfg: Config, episodes: int, device) -> dict[str, float]:
+def _planner_warm_start(loss, cfg: Config, device, run_dir: Path | None, started) -> dict:
+    """``warm_start=planner``: expert iteration (:mod:`uav_marl.training.expert_iteration`)
+    with this module's fitting step and greedy score; its seconds are training time less the
+    per-round evaluations (as the loop's periodic evaluations are not training time)."""
+    from uav_marl.training.expert_iteration import planner_warm_start
+
+    ws = cfg.warm_start
+    fit = _Fit(loss, ws, cfg.algo.max_grad_norm)
+
+    def evaluate(actor, yardstick) -> dict:
+        return greedy_score(actor, cfg, ws.eval_episodes, device, yardstick)
+
+    summary = planner_warm_start(loss, cfg, device, run_dir, fit, evaluate)
+    rounds = summary.pop("rounds")
+    summary["seconds"] = time.perf_counter() - started - summary["eval_s"]
+    summary["rounds"] = rounds
+    if run_dir is not None:
+        (run_dir / SUMMARY_FILE).write_text(json.dumps(summary, indent=2))
+    log.info("warm start (taught by the planner) done in %.0f s (%.0f s planning): %s",
+             summary["seconds"], summary["plan_s"],
+             {k: v for k, v in summary.items() if k not in ("rounds", "planner")})  # fmt: skip
+    return summary
+
+
+def greedy_score(
+    policy, cfg: Config, episodes: int, device, yardstick: dict | None = None
+) -> dict[str, float]:
     """``score``, ``coverage_final`` and ``connected_rate`` of ``policy``'s greedy episodes on
     the evaluation seeds (:func:`~uav_marl.evaluation.scored_metrics`; the training's generators
     untouched)."""
@@ -265,7 +327,12 @@ def greedy_score(policy, cfg: Config, episodes: int, device) -> dict[str, float]
             policy, cfg, episodes=episodes, seed=cfg.experiment.eval_seed, device=device,
             sampled=False,
         )  # fmt: skip
-    return {k: metrics[k] for k in ("score", "coverage_final", "connected_rate")}
+    out = {k: metrics[k] for k in ("score", "coverage_final", "connected_rate")}
+    if yardstick is not None:  # best-known returns of the same episodes: score_best
+        best = sum(yardstick["best"]) / len(yardstick["best"])
+        stay = metrics["stay/team_return_mean"]
+        out["score_best"] = normalised_score(metrics["team_return_mean"], stay, best)
+    return out
 
 
 def summary_scalars(summary: dict) -> dict[str, float]:
