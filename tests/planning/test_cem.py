@@ -280,6 +280,21 @@ def test_a_truncated_cache_file_is_planned_again_with_a_warning(tmp_path, caplog
     assert cached_plan(env_kwargs, landmarks, config, cache=tmp_path)[1]  # whole again
 
 
+def test_planning_leaves_the_global_generator_as_a_cache_hit_does(tmp_path):
+    """A taught run's plans are made on its first run and read on a resume or a repeat: both
+    must leave torch's generator where it was, or the two runs sample different rollouts."""
+    from uav_marl.planning.plan_cache import cached_plan
+
+    env_kwargs, landmarks = quick_kwargs(), layouts(2, 1, 4.0)
+    config = PlannerConfig(population=16, elites=4, iterations=2)
+    for expect_cached in (False, True):
+        torch.manual_seed(3)
+        _, cached = cached_plan(env_kwargs, landmarks, config, cache=tmp_path)
+        drawn = torch.rand(4)
+        torch.manual_seed(3)
+        assert cached == expect_cached and torch.equal(drawn, torch.rand(4))
+
+
 def test_concurrent_writers_of_one_key_leave_a_readable_file(tmp_path, monkeypatch):
     """Two jobs planning the same key at once (a joblib sweep over seeds): both writes
     overlap (each saves slowly, in two halves, while the other writes), yet both finish and

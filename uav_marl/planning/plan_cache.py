@@ -94,6 +94,7 @@ def cached_plan(
     """``(plan_episodes(...), cached)``: the plan of ``landmarks [E, m, 2]`` (from
     ``init_actions [E, T, n]`` with ``config.init="policy"``) from the cache when it was made
     before with the same keys (``progress`` is then not called), else planned and stored.
+    Either way torch's global generators are left as they were.
     ``cache``: the folder of the plan files (default ``cache_root() / "plans"``)."""
     config = config or PlannerConfig()
     config.check()
@@ -103,9 +104,14 @@ def cached_plan(
     found = read_plan(file, config, device)
     if found is not None:
         return found, True
-    result = plan_episodes(
-        env_kwargs, landmarks, config, device=device, progress=progress, init_actions=init_actions
-    )
+    # Planning leaves the caller's generators as a cache hit does (a taught run resumes and
+    # repeats exactly whether its plans were made or read).
+    forked = [device] if torch.device(device).type == "cuda" else []
+    with torch.random.fork_rng(devices=forked):
+        result = plan_episodes(
+            env_kwargs, landmarks, config, device=device, progress=progress,
+            init_actions=init_actions,
+        )  # fmt: skip
     state = {
         "actions": result.actions.to(torch.int8).cpu(),
         "returns": result.returns.cpu(),
