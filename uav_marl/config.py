@@ -87,6 +87,9 @@ class EnvConfig:
     w_base: Optional[float] = None
     w_capacity: float = 0.0
     capacity_rate: float = 1e8
+    w_visit: float = 0.0
+    w_delivery: float = 0.0
+    delivery_rate: float = 0.0
     shared_reward: bool = False
     agent_id: bool = True
     normalize_observations: bool = False

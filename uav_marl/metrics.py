@@ -27,7 +27,7 @@ from tensordict import TensorDictBase
 from uav_marl.envs import REWARD_TERMS
 from uav_marl.envs.links import LinkModel
 from uav_marl.envs.network import network_state
-from uav_marl.envs.rewards import CAPACITY_TERM
+from uav_marl.envs.rewards import OPTIONAL_TERMS
 from uav_marl.planning.relay_bound import minimum_uavs
 
 EPISODE_REWARD_KEY = ("agents", "episode_reward")  # written by the env's RewardSum transform
@@ -164,11 +164,14 @@ METRICS: tuple[Metric, ...] = (
         Metric(f"term_per_step/{term}", f"{term} term (unweighted, per UAV and step)", _term(term))
         for term in REWARD_TERMS
     ),
-    Metric(
-        f"term_per_step/{CAPACITY_TERM}",
-        f"{CAPACITY_TERM} term (unweighted, per UAV and step; with w_capacity)",
-        _term(CAPACITY_TERM),
-        requires=("agents", "reward_terms", CAPACITY_TERM),
+    *(
+        Metric(
+            f"term_per_step/{term}",
+            f"{term} term (unweighted, per UAV and step; with w_{term})",
+            _term(term),
+            requires=("agents", "reward_terms", term),
+        )
+        for term in OPTIONAL_TERMS
     ),
     Metric(
         "reward_per_step",

@@ -23,6 +23,13 @@ w_base: null          # paper: L_wave
 # Not in the paper: R_cap, each landmark's rate to the BS short of capacity_rate (bit/s)
 w_capacity: 0.0
 capacity_rate: 1.0e8
+# Not in the paper: R_v, each landmark once, at its first visit (w_visit paid to every UAV);
+# R_d, per step the landmarks heard at the BS (served by their nearest UAV, within range of
+# it, routed to the BS): 1 each with delivery_rate 0, else min(rate, delivery_rate) /
+# delivery_rate (bit/s)
+w_visit: 0.0
+w_delivery: 0.0
+delivery_rate: 0.0
 # false: each UAV its own reward (the paper's text); true: every UAV the team's mean reward
 # (MPE's cooperative scenarios). Team returns and the score are the same either way.
 shared_reward: false

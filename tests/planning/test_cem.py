@@ -184,6 +184,22 @@ def test_new_planner_keys_at_their_neutral_values_keep_the_cache_keys():
     assert len(keys) == 3
 
 
+def test_the_mission_terms_switched_off_keep_the_cache_keys_of_earlier_plans():
+    """Env keys added after the caches' first version (the mission terms) are left out of the
+    hashed spec at their neutral values: a config of before them hashes as one of now."""
+    from uav_marl.planning.plan_cache import plan_key
+    from uav_marl.planning.yardstick import cache_key
+
+    now, landmarks = quick_kwargs(), layouts(2, 1, 6.0)
+    before = {k: v for k, v in now.items() if k not in ("w_visit", "w_delivery", "delivery_rate")}
+    assert set(now) - set(before) == {"w_visit", "w_delivery", "delivery_rate"}
+    config = PlannerConfig()
+    assert plan_key(now, landmarks, config, "cpu") == plan_key(before, landmarks, config, "cpu")
+    assert cache_key(now, config, 8, 1) == cache_key(before, config, 8, 1)
+    keys = {plan_key({**now, k: 1.0}, landmarks, config, "cpu") for k in set(now) - set(before)}
+    assert len(keys) == 3 and plan_key(now, landmarks, config, "cpu") not in keys
+
+
 def test_elite_memory_with_one_elite_keeps_planning_the_episodes_that_improve():
     """elites=1 with elite_memory and a relay start: the memory is the first elite set, not a
     view of the best plan (writing it there made every improvement look like none, so

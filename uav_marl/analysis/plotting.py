@@ -22,7 +22,7 @@ from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
 from uav_marl.envs import REWARD_TERMS  # noqa: E402
 from uav_marl.envs.links import LinkModel, make_link  # noqa: E402
 from uav_marl.envs.render import CAPACITY_CMAP, capacity_scale, draw_state  # noqa: E402
-from uav_marl.envs.rewards import CAPACITY_TERM  # noqa: E402
+from uav_marl.envs.rewards import OPTIONAL_TERMS  # noqa: E402
 from uav_marl.metrics import METRICS  # noqa: E402
 
 SCALARS = Path("logs") / "scalars"
@@ -122,10 +122,10 @@ def plot_training_metrics(run_dir: str | Path, out: str | Path) -> Path:
     rows = -(-(len(panels) + len(diagnostics) + 1) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(10, 3.5 * rows), squeeze=False)
     flat = list(axes.flat)
-    for term in (*REWARD_TERMS, CAPACITY_TERM):
+    for term in (*REWARD_TERMS, *OPTIONAL_TERMS):
         try:
             steps, values = read_scalar(run_dir, f"train/term_per_step/{term}")
-        except FileNotFoundError:  # the capacity term: logged only with w_capacity
+        except FileNotFoundError:  # an optional term: logged only with its weight
             continue
         flat[0].plot(steps, values, label=term)
     flat[0].set(title="reward terms (unweighted, per UAV and step)", xlabel="iteration")

@@ -7,9 +7,17 @@ to say (:mod:`uav_marl.envs.links`; the paper's unit disc links nodes closer tha
 each from the graph quantities the env step computes once (distances, adjacency, at-BS
 flags); :func:`reward_terms` computes them from positions.
 
-Beyond the paper, an optional fifth term, :func:`capacity_reward` (``CAPACITY_TERM``), scores
-the rate each landmark can send to the BS; it is computed only when asked for
-(``capacity_rate``), so the paper's reward costs what it did.
+Beyond the paper, optional terms (``OPTIONAL_TERMS``, in this order after the paper's four),
+each computed only when asked for, so the paper's reward costs what it did:
+
+- :func:`capacity_reward` (``capacity``, with ``capacity_rate``): the shortfall of each
+  landmark's rate to the BS;
+- :func:`visit_reward` (``visit``, with ``newly_visited``): the landmarks visited for the first
+  time this step, so that each landmark pays once per episode (a one-time bonus per newly
+  covered target: Theile et al. 2020);
+- :func:`delivery_reward` (``delivery``, with ``delivery_rate``): the landmarks whose data is
+  heard at the BS this step (data collected per step: Bayerlein et al. 2021), or under a rate
+  the share of it each sends.
 """
 
 from __future__ import annotations
@@ -27,7 +35,10 @@ from uav_marl.envs.links import LinkModel, UnitDisc
 from uav_marl.envs.network import routes
 
 REWARD_TERMS = ("landmark", "separation", "connectivity", "base")
-CAPACITY_TERM = "capacity"  # the optional fifth term (w_capacity)
+CAPACITY_TERM = "capacity"  # w_capacity
+VISIT_TERM = "visit"  # w_visit
+DELIVERY_TERM = "delivery"  # w_delivery
+OPTIONAL_TERMS = (CAPACITY_TERM, VISIT_TERM, DELIVERY_TERM)
 
 
 def landmark_reward(nearest: torch.Tensor, visited: torch.Tensor) -> torch.Tensor:
@@ -102,6 +113,44 @@ def capacity_reward(landmark_capacity: torch.Tensor, rate: float) -> torch.Tenso
     return -(1.0 - landmark_capacity.clamp(max=rate) / rate).mean(dim=-1)
 
 
+def visit_reward(newly_visited: torch.Tensor) -> torch.Tensor:
+    """R_v: the number of landmarks visited for the first time this step.
+
+    A landmark stays visited for the rest of the episode, so over an episode R_v sums to the
+    landmarks visited (each paid once, at its first visit; one visited at the reset itself,
+    within ``visit_radius`` of a UAV at the BS, is never paid).
+
+    Args:
+        newly_visited: ``[*B, m]`` bool, visited now and not before this step.
+
+    Returns:
+        ``[*B]`` (shared by all UAVs).
+    """
+    return newly_visited.sum(dim=-1).to(torch.float32)
+
+
+def delivery_reward(landmark_capacity: torch.Tensor, rate: float) -> torch.Tensor:
+    """R_d: the landmarks whose data reaches the BS this step.
+
+    A landmark is served by its nearest UAV; it is heard when that UAV is within the link
+    range of it and has a route to the BS (``landmark_capacity > 0``,
+    :func:`~uav_marl.envs.network.routes`). ``rate = 0``: each heard landmark counts 1;
+    ``rate > 0``: each counts ``min(C_l, rate) / rate``, the share of ``rate`` it sends
+    (under ``sinr`` the rate falls with interference; under the unit disc every link carries
+    at least the full range's rate, 49 Mbit/s by default).
+
+    Args:
+        landmark_capacity: ``[*B, m]`` bit/s (:func:`~uav_marl.envs.network.routes`).
+        rate: 0, or the rate asked of each landmark, bit/s.
+
+    Returns:
+        ``[*B]`` in ``[0, m]`` (shared by all UAVs).
+    """
+    if rate == 0:
+        return (landmark_capacity > 0).sum(dim=-1).to(torch.float32)
+    return (landmark_capacity.clamp(max=rate) / rate).sum(dim=-1)
+
+
 def base_reward(at_bs: torch.Tensor) -> torch.Tensor:
     """R_b: -1 for a flying UAV, 0 at the BS.
 
@@ -124,10 +173,13 @@ def reward_term_tensors(
     bs_pos: torch.Tensor | None = None,
     nearest: torch.Tensor | None = None,
     capacity_rate: float | None = None,
+    newly_visited: torch.Tensor | None = None,
+    delivery_rate: float | None = None,
 ) -> tuple[torch.Tensor, ...]:
-    """:func:`reward_terms` as a tuple of tensors in ``REWARD_TERMS`` order (then R_cap with
-    ``capacity_rate``), each ``[*B, n]`` (plain tensors, so that ``torch.compile`` can fuse
-    the whole step).
+    """:func:`reward_terms` as a tuple of tensors in ``REWARD_TERMS`` order, then those of
+    ``OPTIONAL_TERMS`` asked for (R_cap with ``capacity_rate``, R_v with ``newly_visited``,
+    R_d with ``delivery_rate``), each ``[*B, n]`` (plain tensors, so that ``torch.compile``
+    can fuse the whole step).
 
     ``nearest`` optionally gives the ``[*B, m]`` distance from each landmark to its nearest
     UAV, when the caller has it already (the env step does, to update ``visited``).
@@ -138,7 +190,8 @@ def reward_term_tensors(
     at_bs = node_dist[..., 0, 1:] <= bs_radius
     shared_shape = (*batch, n)
     landmark_uav = None
-    if capacity_rate is not None:
+    routed = capacity_rate is not None or delivery_rate is not None
+    if routed:
         landmark_uav = pairwise_distance(landmark_pos, uav_pos)  # [*B, m, n]
         nearest = landmark_uav.amin(dim=-1)
     elif nearest is None:
@@ -151,10 +204,26 @@ def reward_term_tensors(
         connectivity_reward(adj).unsqueeze(-1).expand(shared_shape),
         base_reward(at_bs),
     )
-    if capacity_rate is None:
+    if not routed and newly_visited is None:
         return terms
-    capacity = routes(node_dist, landmark_uav, link, adj)["landmark_capacity"]
-    return (*terms, capacity_reward(capacity, capacity_rate).unsqueeze(-1).expand(shared_shape))
+    capacity = routes(node_dist, landmark_uav, link, adj)["landmark_capacity"] if routed else None
+    extra = []
+    if capacity_rate is not None:
+        extra.append(capacity_reward(capacity, capacity_rate))
+    if newly_visited is not None:
+        extra.append(visit_reward(newly_visited))
+    if delivery_rate is not None:
+        extra.append(delivery_reward(capacity, delivery_rate))
+    return (*terms, *(term.unsqueeze(-1).expand(shared_shape) for term in extra))
+
+
+def term_names(
+    capacity: bool = False, visit: bool = False, delivery: bool = False
+) -> tuple[str, ...]:
+    """The names of :func:`reward_term_tensors`' terms, in its order, for the optional terms
+    asked for."""
+    asked = (capacity, visit, delivery)
+    return (*REWARD_TERMS, *(t for t, on in zip(OPTIONAL_TERMS, asked, strict=True) if on))
 
 
 def reward_terms(
@@ -167,6 +236,8 @@ def reward_terms(
     bs_pos: torch.Tensor | None = None,
     link: LinkModel | None = None,
     capacity_rate: float | None = None,
+    newly_visited: torch.Tensor | None = None,
+    delivery_rate: float | None = None,
 ) -> TensorDict:
     """The unweighted reward terms of every UAV.
 
@@ -179,11 +250,14 @@ def reward_terms(
         bs_pos: ``[*B, 2]`` BS position, or None for the origin.
         link: the link model (:mod:`uav_marl.envs.links`); None: ``UnitDisc(l_wave)``.
         capacity_rate: also R_cap (``"capacity"``) for this required rate, bit/s.
+        newly_visited: ``[*B, m]`` bool, the landmarks first visited this step: also R_v
+            (``"visit"``).
+        delivery_rate: also R_d (``"delivery"``) for this rate, bit/s (0: heard at all).
 
     Returns:
         TensorDict of batch size ``[*B, n]`` with ``landmark``, ``separation``,
-        ``connectivity`` and ``base`` (and ``capacity``), each ``[*B, n]`` (shared terms
-        broadcast to every UAV).
+        ``connectivity`` and ``base`` (then ``capacity``, ``visit``, ``delivery`` when asked
+        for), each ``[*B, n]`` (shared terms broadcast to every UAV).
     """
     if link is None:
         if l_wave is None:
@@ -197,8 +271,12 @@ def reward_terms(
         bs_radius=bs_radius,
         bs_pos=bs_pos,
         capacity_rate=capacity_rate,
+        newly_visited=newly_visited,
+        delivery_rate=delivery_rate,
     )
-    names = REWARD_TERMS if capacity_rate is None else (*REWARD_TERMS, CAPACITY_TERM)
+    names = term_names(
+        capacity_rate is not None, newly_visited is not None, delivery_rate is not None
+    )
     return TensorDict(
         dict(zip(names, terms, strict=True)),
         batch_size=uav_pos.shape[:-1],

@@ -25,7 +25,7 @@ from uav_marl.envs.dynamics import (
     within_reach,
 )
 from uav_marl.envs.links import LinkModel, make_link
-from uav_marl.envs.rewards import CAPACITY_TERM, reward_terms
+from uav_marl.envs.rewards import CAPACITY_TERM, DELIVERY_TERM, VISIT_TERM, reward_terms
 from uav_marl.envs.transition import transition
 
 
@@ -50,8 +50,9 @@ class UavSwarmEnv(EnvBase):
     - ``("agents", "reward")`` ``[B, n, 1]``: ``w_l R_l + w_u R_u + w_c R_c + w_b R_b``, each
       UAV's own, or with ``shared_reward=True`` the team's mean of them for every UAV.
     - ``("agents", "reward_terms", k)`` ``[B, n, 1]`` for ``k`` in ``landmark``,
-      ``separation``, ``connectivity``, ``base`` (and ``capacity`` when ``w_capacity`` is
-      not 0: :attr:`reward_term_names`): the unweighted terms of the current state.
+      ``separation``, ``connectivity``, ``base`` (then ``capacity``, ``visit``, ``delivery``
+      when ``w_capacity``, ``w_visit``, ``w_delivery`` are not 0: :attr:`reward_term_names`):
+      the unweighted terms of the current state.
     - State: ``("agents", "position")`` / ``("agents", "velocity")`` ``[B, n, 2]``,
       ``"landmark_position"`` ``[B, m, 2]``, ``"landmark_visited"`` ``[B, m]`` bool.
     - Metrics: ``"connected"`` ``[B]`` bool (every UAV reaches the BS), ``"coverage"`` ``[B]``
@@ -89,6 +90,17 @@ class UavSwarmEnv(EnvBase):
         capacity_rate: the rate R_cap asks of each landmark, bit/s (> 0). Default 1e8
             (100 Mbit/s: a link of the default radio budget carries 49 Mbit/s at the full
             range and about 100 at 0.7 of it).
+        w_visit: weight of R_v (``visit``, not in the paper; >= 0): the landmarks visited for the
+            first time this step, so each landmark pays ``w_visit`` to every UAV once per
+            episode (:func:`~uav_marl.envs.rewards.visit_reward`). 0 (the default): not
+            computed.
+        w_delivery: weight of R_d (``delivery``, not in the paper; >= 0): per step, the landmarks
+            heard at the BS (served by their nearest UAV, within the link range of it, with
+            a route to the BS; :func:`~uav_marl.envs.rewards.delivery_reward`). 0 (the
+            default): not computed.
+        delivery_rate: what R_d counts per landmark, bit/s (>= 0): 0 (the default) counts
+            each heard landmark 1; a rate counts ``min(C_l, rate) / rate`` (under ``sinr``
+            the rate falls with interference).
         shared_reward: False (the paper's text): each UAV gets its own reward (R_l and R_c
             are the same for all, R_u and R_b its own). True (MPE's cooperative scenarios):
             every UAV gets the team's *mean* reward, so the team return (the sum over UAVs)
@@ -133,6 +145,9 @@ class UavSwarmEnv(EnvBase):
         w_base: float | None = None,
         w_capacity: float = 0.0,
         capacity_rate: float = 1e8,
+        w_visit: float = 0.0,
+        w_delivery: float = 0.0,
+        delivery_rate: float = 0.0,
         shared_reward: bool = False,
         agent_id: bool = True,
         normalize_observations: bool = False,
@@ -167,6 +182,15 @@ class UavSwarmEnv(EnvBase):
         if w_capacity != 0:
             self.weights[CAPACITY_TERM] = w_capacity
         self._rate = self.capacity_rate if w_capacity != 0 else None  # None: no R_cap
+        w_visit = check_range("w_visit", w_visit, 0)
+        w_delivery = check_range("w_delivery", w_delivery, 0)
+        self.delivery_rate = check_range("delivery_rate", delivery_rate, 0)
+        if w_visit != 0:
+            self.weights[VISIT_TERM] = w_visit
+        if w_delivery != 0:
+            self.weights[DELIVERY_TERM] = w_delivery
+        self._visit = w_visit != 0
+        self._delivery_rate = self.delivery_rate if w_delivery != 0 else None  # None: no R_d
         self.shared_reward = bool(shared_reward)
         self.agent_id = bool(agent_id)
         self.normalize_observations = bool(normalize_observations)
@@ -227,14 +251,14 @@ class UavSwarmEnv(EnvBase):
 
     @property
     def reward_weights(self) -> Mapping[str, float]:
-        """The weights (w_l, w_u, w_c, w_b, then w_capacity when not 0) in use, keyed like
-        the reward terms."""
+        """The weights (w_l, w_u, w_c, w_b, then w_capacity, w_visit, w_delivery when not 0)
+        in use, keyed like the reward terms."""
         return dict(self.weights)
 
     @property
     def reward_term_names(self) -> tuple[str, ...]:
-        """The reward terms this env computes: ``REWARD_TERMS``, then ``capacity`` when
-        ``w_capacity`` is not 0."""
+        """The reward terms this env computes: ``REWARD_TERMS``, then ``capacity``, ``visit``
+        and ``delivery`` when their weights are not 0."""
         return tuple(self.weights)
 
     # ------------------------------------------------------------------ specs
@@ -393,6 +417,9 @@ class UavSwarmEnv(EnvBase):
                 link=self.link,
                 bs_radius=self.bs_radius,
                 capacity_rate=self._rate,
+                # Nothing is visited *by a step* at a reset: R_v is 0 there.
+                newly_visited=torch.zeros_like(self._visited) if self._visit else None,
+                delivery_rate=self._delivery_rate,
             )
         )
         out.update({"done": done, "terminated": done.clone(), "truncated": done.clone()})
@@ -488,6 +515,8 @@ class UavSwarmEnv(EnvBase):
             weights=tuple(self.weights.values()),
             obs_scale=self._obs_scale,
             capacity_rate=self._rate,
+            visit=self._visit,
+            delivery_rate=self._delivery_rate,
             observe=observe,
         )
         self._step_count = self._step_count + 1

@@ -33,6 +33,8 @@ def transition(
     weights: tuple[float, ...],
     obs_scale: tuple[float, float] | None = None,
     capacity_rate: float | None = None,
+    visit: bool = False,
+    delivery_rate: float | None = None,
     observe: bool = True,
 ):
     """Apply one step of actions and score the new state.
@@ -43,10 +45,12 @@ def transition(
         others, agent_ids: as :func:`~uav_marl.envs.dynamics.observation` takes them.
         accel, velocity_decay, dt: kinematics (:func:`~uav_marl.envs.dynamics.integrate`).
         visit_radius: a landmark within this distance of a UAV becomes visited.
-        link, bs_radius, capacity_rate: as :func:`~uav_marl.envs.rewards.reward_terms`
-            takes them (the link model, :mod:`uav_marl.envs.links`).
-        weights: ``(w_l, w_u, w_c, w_b)``, in ``REWARD_TERMS`` order (then ``w_capacity``
-            with ``capacity_rate``).
+        link, bs_radius, capacity_rate, delivery_rate: as
+            :func:`~uav_marl.envs.rewards.reward_terms` takes them (the link model,
+            :mod:`uav_marl.envs.links`).
+        visit: also R_v, the landmarks this step visits first.
+        weights: ``(w_l, w_u, w_c, w_b)``, in ``REWARD_TERMS`` order, then the weights of the
+            optional terms asked for (``w_capacity``, ``w_visit``, ``w_delivery``).
         obs_scale: the observation's ``scale`` (:func:`~uav_marl.envs.dynamics.observation`).
         observe: False skips the observation (returned as None): a rollout that needs only
             the rewards (the planner's) saves about a quarter of the step.
@@ -59,7 +63,9 @@ def transition(
     pos, vel = integrate(pos, vel, direction, accel=accel, velocity_decay=velocity_decay, dt=dt)
     # One landmark-UAV distance matrix serves the visited flags and R_l (which must see them).
     nearest = nearest_distance(landmarks, pos)  # [B, m]
-    visited = visited | (nearest <= visit_radius)
+    reached = nearest <= visit_radius
+    newly = reached & ~visited if visit else None
+    visited = visited | reached
     terms = reward_term_tensors(
         pos,
         landmarks,
@@ -68,6 +74,8 @@ def transition(
         bs_radius=bs_radius,
         nearest=nearest,
         capacity_rate=capacity_rate,
+        newly_visited=newly,
+        delivery_rate=delivery_rate,
     )
     reward = sum(w * term for w, term in zip(weights, terms, strict=True))
     obs = (

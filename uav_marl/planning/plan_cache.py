@@ -39,6 +39,18 @@ def cache_root() -> Path:
     return Path(os.environ.get("UAV_MARL_CACHE", Path.home() / ".cache" / "uav_marl"))
 
 
+# Env keys added after the caches' first version, at their neutral values (env_key_fields).
+_LATER_ENV_KEYS = {"w_visit": 0.0, "w_delivery": 0.0, "delivery_rate": 0.0}
+
+
+def env_key_fields(env_kwargs: dict) -> dict:
+    """``env_kwargs`` as the cache keys hash them: keys added after the caches' first version
+    are left out at their neutral values (the mission terms off), so plans and yardsticks
+    made before those keys existed stay valid."""
+    neutral = _LATER_ENV_KEYS
+    return {k: v for k, v in env_kwargs.items() if not (k in neutral and v == neutral[k])}
+
+
 def spec_digest(spec: dict, length: int, extra: bytes = b"") -> str:
     """The first ``length`` hex digits of the SHA-256 of ``spec`` (JSON, keys sorted) and
     ``extra``: the cache keys of the plans and of the yardstick."""
@@ -74,7 +86,7 @@ def plan_key(
         layout += torch.as_tensor(init_actions).to("cpu", torch.int8).contiguous().numpy().tobytes()
     spec = {
         "version": PLAN_CACHE_VERSION,
-        "env": env_kwargs,
+        "env": env_key_fields(env_kwargs),
         "planner": config.key_fields(),
         "device": torch.device(device).type,
     }

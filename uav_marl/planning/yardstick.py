@@ -29,6 +29,7 @@ from uav_marl.planning.cem import PlannerConfig, relay_sequences, sequence_retur
 from uav_marl.planning.plan_cache import (
     cache_root,
     cached_plan,
+    env_key_fields,
     progress_log,
     spec_digest,
     write_atomically,
@@ -52,7 +53,7 @@ def evaluation_layouts(env_cfg, *, episodes: int, seed: int) -> torch.Tensor:
 def cache_key(env_kwargs: dict, config: PlannerConfig, episodes: int, seed: int) -> str:
     spec = {
         "version": CACHE_VERSION,
-        "env": env_kwargs,
+        "env": env_key_fields(env_kwargs),
         "planner": config.key_fields(),
         "episodes": episodes,
         "seed": seed,
