@@ -8,7 +8,7 @@ import torch
 from uav_marl.envs import RelayPolicy, UavSwarmEnv
 from uav_marl.envs.links import Sinr, UnitDisc
 from uav_marl.envs.network import network_state
-from uav_marl.envs.rewards import reward_terms
+from uav_marl.envs.rewards import REWARD_TERMS, reward_terms
 
 MISSION = {"w_visit": 3.0, "w_delivery": 0.5}
 
@@ -22,7 +22,7 @@ def relay_episode(**kwargs):
 def test_the_mission_terms_off_leave_the_papers_reward_bit_for_bit():
     _, paper = relay_episode()
     env, off = relay_episode(w_visit=0.0, w_delivery=0.0, delivery_rate=5e7)
-    assert env.reward_term_names == ("landmark", "separation", "connectivity", "base")
+    assert env.reward_term_names == REWARD_TERMS
     assert torch.equal(paper["next", "agents", "reward"], off["next", "agents", "reward"])
     assert set(off["next", "agents", "reward_terms"].keys()) == set(env.reward_term_names)
 
@@ -33,7 +33,7 @@ def test_the_mission_terms_add_their_weighted_values_to_the_papers_reward():
     assert env.reward_term_names[-2:] == ("visit", "delivery")
     assert env.reward_weights["visit"] == 3.0 and env.reward_weights["delivery"] == 0.5
     terms = on["next", "agents", "reward_terms"]
-    for name in paper["next", "agents", "reward_terms"]:  # the paper's terms untouched
+    for name in REWARD_TERMS:  # the paper's terms untouched
         assert torch.equal(terms[name], paper["next", "agents", "reward_terms", name])
     extra = 3.0 * terms["visit"] + 0.5 * terms["delivery"]
     torch.testing.assert_close(
