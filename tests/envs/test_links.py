@@ -176,17 +176,43 @@ def test_a_config_picks_the_link_model():
 
 
 def test_sinr_cuts_the_relays_network_as_activity_grows():
-    """The scripted relay on the paper's swarm (MPE actuation): its chain holds under the unit
-    disc and loses links as more nodes transmit at once."""
+    """The unit disc's relay chains (spaced by l_wave) flown on the paper's swarm (MPE
+    actuation): they hold under the unit disc and lose links as more nodes transmit at once."""
     rates = []
+    unit_disc_relay = RelayPolicy(UavSwarmEnv(num_envs=32, accel=5.0, seed=0))
     for link in (
         "unit_disc",
         {"name": "sinr", "activity": 0.02},
         {"name": "sinr", "activity": 0.3},
     ):
         env = UavSwarmEnv(num_envs=32, accel=5.0, link=link, seed=0)
-        rates.append(float(env.rollout(100, RelayPolicy(env))["next", "connected"].float().mean()))
+        rates.append(float(env.rollout(100, unit_disc_relay)["next", "connected"].float().mean()))
     assert rates[0] == 1.0 and rates[0] > rates[1] > rates[2]
+
+
+def test_a_chain_range_is_the_spacing_below_which_a_straight_chain_keeps_its_links():
+    """Under the unit disc (and sinr without interference) it is the range; under sinr with
+    carrier sensing at activity 0.5 a chain holds below half the range (nodes two hops apart
+    hear each other), checked against the adjacency of chains just below and above it; the
+    relay spaces its chains by it and keeps more of its network under interference."""
+    assert UnitDisc(5.0).chain_range(6) == Sinr(5.0, activity=0.0).chain_range(6) == 5.0
+    busy = Sinr(5.0, activity=0.5)
+    chain = busy.chain_range(6)
+    assert chain == pytest.approx(2.5, abs=0.01) and busy.chain_range(1) == 5.0
+    for spacing, holds in ((0.99 * chain, True), (1.01 * chain, False)):
+        line = torch.arange(7.0) * spacing  # the BS, then six UAVs
+        adj = busy.adjacency((line.view(-1, 1) - line.view(1, -1)).abs())
+        assert bool(adj.diagonal(offset=1).all()) == holds
+    assert Sinr(5.0, activity=1.0, carrier_sense=0.0).chain_range(6) == 0.0
+    with pytest.raises(ValueError, match="no chain of UAVs keeps its links"):
+        RelayPolicy(UavSwarmEnv(num_envs=1, link={"name": "sinr", "activity": 1.0,
+                                                 "carrier_sense": 0.0}))  # fmt: skip
+    env = UavSwarmEnv(num_envs=32, accel=5.0, link={"name": "sinr", "activity": 0.5}, seed=0)
+    relay = RelayPolicy(env)
+    assert relay.link_length == pytest.approx(0.9 * chain)
+    fixed = RelayPolicy(UavSwarmEnv(num_envs=32, accel=5.0, seed=0))
+    rates = [float(env.rollout(100, p)["next", "connected"].float().mean()) for p in (fixed, relay)]
+    assert rates[1] > rates[0] + 0.2
 
 
 def test_the_capacity_term_rewards_the_landmarks_rate():

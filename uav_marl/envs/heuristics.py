@@ -91,8 +91,10 @@ class RelayPolicy(_ScriptedPolicy):
       a chain of ``k_l = ceil(D_l / (spacing * range))`` UAVs, placed at ``j / k_l`` of the
       way for ``j = 1..k_l`` (the last one on the landmark), so consecutive UAVs, and the
       first one and the BS, are less than ``spacing * range`` apart: linked (``range``: the
-      env's link model's range without interference, ``l_wave`` under the unit disc;
-      interference may still cut such a link under ``sinr``);
+      link model's :meth:`~uav_marl.envs.links.LinkModel.chain_range`, the spacing below
+      which a straight chain of the swarm's UAVs keeps its links: ``l_wave`` under the unit
+      disc, shorter under ``sinr``'s interference, half of it at activity 0.5; the other
+      chain and the UAVs at the BS may still cut a link there);
     - the unvisited landmarks are served in that order while their chains fit in the swarm;
       a landmark whose chain would not fit waits until a served one is visited and frees
       its UAVs;
@@ -116,18 +118,24 @@ class RelayPolicy(_ScriptedPolicy):
 
     Args:
         env: the ``UavSwarmEnv`` (or a ``TransformedEnv`` over one): its link model's
-            ``range``, ``accel``, ``velocity_decay``, ``dt`` and ``n_uavs``.
-        spacing: chain spacing as a fraction of the link range, in (0, 1): links need a
+            ``chain_range``, ``accel``, ``velocity_decay``, ``dt`` and ``n_uavs``.
+        spacing: chain spacing as a fraction of the chain range, in (0, 1): links need a
             distance below it. Default 0.9.
     """
 
     def __init__(self, env, spacing: float = 0.9):
         super().__init__(env, [POSITION_KEY, VELOCITY_KEY, "landmark_position", "landmark_visited"])
         check_range(
-            "spacing (a fraction of the link range)", spacing, 0, 1, low_open=True, high_open=True
+            "spacing (a fraction of the chain range)", spacing, 0, 1, low_open=True, high_open=True
         )
         swarm = _swarm(env)
-        self.link_length = spacing * swarm.link.range
+        chain = swarm.link.chain_range(swarm.n_uavs)
+        if chain == 0:
+            raise ValueError(
+                f"no chain of UAVs keeps its links under {swarm.link!r} at any spacing: the "
+                "relay cannot form one (lower link.activity, or raise link.carrier_sense)"
+            )
+        self.link_length = spacing * chain
         self.accel, self.decay, self.dt = swarm.accel, swarm.velocity_decay, swarm.dt
         # Half of what one step of thrust moves the coasting point (without decay: the step).
         coast_gain = 1.0 / (1.0 - self.decay) if self.decay < 1.0 else 1.0

@@ -198,6 +198,37 @@ class LinkModel:
         -> :class:`LinkQuality`."""
         raise NotImplementedError
 
+    def chain_range(self, n_uavs: int, resolution: int = 2000) -> float:
+        """The spacing (env units) below which a straight chain of ``k`` UAVs from the BS
+        keeps every one of its ``k`` links, for every ``k`` in ``1..n_uavs``: the spacing a
+        relay chain can count on (:class:`~uav_marl.envs.heuristics.RelayPolicy`).
+        :attr:`range` when nothing interferes (the unit disc, ``sinr`` at activity 0);
+        under interference the chain's own nodes shorten it (``sinr`` at activity 0.5 with
+        carrier sensing: half the range, where nodes two hops apart hear each other and
+        defer); 0 when no chain holds at any spacing.
+
+        The first failing spacing of ``resolution`` spacings ``range * i / resolution``,
+        from the model's own :meth:`adjacency` (cached per ``n_uavs``)."""
+        check_range("n_uavs", n_uavs, 1, integer=True)
+        cache = self.__dict__.setdefault("_chain_ranges", {})
+        if (n_uavs, resolution) not in cache:
+            spacing = torch.linspace(self.range / resolution, self.range, resolution)
+            offsets = torch.arange(n_uavs + 1, dtype=spacing.dtype)  # the BS, then the chain
+            line = spacing.view(-1, 1) * offsets  # [S, N] along one axis
+            node_dist = (line.unsqueeze(-1) - line.unsqueeze(-2)).abs()
+            ok = torch.ones(resolution, dtype=torch.bool)
+            for k in range(1, n_uavs + 1):  # chains of k UAVs: n_uavs calls, not per step
+                adj = self.adjacency(node_dist[:, : k + 1, : k + 1])
+                ok &= adj.diagonal(offset=1, dim1=-2, dim2=-1).all(-1)
+            bad = (~ok).nonzero()
+            first = None if len(bad) == 0 else int(bad[0, 0])
+            cache[(n_uavs, resolution)] = (
+                self.range if first in (None, resolution - 1)  # only the range itself fails
+                else 0.0 if first == 0
+                else float(spacing[first])
+            )  # fmt: skip
+        return cache[(n_uavs, resolution)]
+
     def config(self) -> dict:
         """The keyword arguments that rebuild this model with :func:`make_link` (its ``name``
         included, ``l_wave`` not)."""
