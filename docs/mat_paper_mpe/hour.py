@@ -4,7 +4,7 @@
 ``python docs/mat_paper_mpe/hour.py [--out docs/mat_paper_mpe]`` reads
 
 - MAT: ``docs/mat_paper_mpe/runs_60min/{pure,taught}_s{0,1,2}`` (full run directories: CSV
-  logs, checkpoint, ``.hydra``);
+  logs, ``.hydra``; no checkpoint: issue 39 keeps only shipped or resumed ones);
 - MAPPO: ``docs/paper_mpe_budget/runs/{pure_s0,pure_s1,pure_s2,taught_s1,taught_s2}`` (their
   periodic greedy scores, ``eval_score.csv``: iteration, score; 64 envs x 100 steps an
   iteration; the taught runs' 230,400 warm-start frames from ``warm_start.json``) and
