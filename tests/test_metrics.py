@@ -191,9 +191,16 @@ def test_excess_uavs_counts_the_uavs_away_beyond_the_spanning_trees_need():
         data["next", "agents", "episode_reward"] = rewards.cumsum(1)  # the RewardSum's key
         metrics = episode_metrics(data, env.link)
         assert metrics["excess_uavs"] == pytest.approx(excess), policy.__name__
+        # The mission's bound holds a chain to both landmarks, visited or not: 3 UAVs.
+        flying_at_end = data["next", "n_flying"][:, -1].float().mean().item()
+        assert metrics["excess_uavs_mission"] == pytest.approx(flying_at_end - 3.0)
+    # The relay visited both and flew home: nothing open is left (0), the mission's chains
+    # are gone (-3).
+    assert (metrics["excess_uavs"], metrics["excess_uavs_mission"]) == (0.0, -3.0)
     # Never more than the swarm: 2 UAVs cannot serve the 3 this layout needs.
     env = UavSwarmEnv(num_envs=1, n_uavs=2, n_landmarks=2, accel=5.0, max_steps=5)
     data = env.rollout(5, StayPolicy(env), tensordict=env.reset_with_landmarks(layout),
                        auto_reset=False)  # fmt: skip
     data["next", "agents", "episode_reward"] = data["next", "agents", "reward"].cumsum(1)
-    assert episode_metrics(data, env.link)["excess_uavs"] == pytest.approx(-2.0)
+    small = episode_metrics(data, env.link)
+    assert small["excess_uavs"] == small["excess_uavs_mission"] == pytest.approx(-2.0)

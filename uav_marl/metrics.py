@@ -250,6 +250,17 @@ METRICS: tuple[Metric, ...] = (
         short="excess UAVs",
     ),
     Metric(
+        "excess_uavs_mission",
+        "UAVs away at the end beyond what holding a chain to every landmark needs (a UAV at "
+        "each, relays on the spanning tree over all of them and the BS; at most the swarm): "
+        "the whole mission's relay-placement bound, where excess_uavs counts the open landmarks",
+        lambda nxt, done: (nxt.get("n_flying") - nxt.get(("network", "mission_uavs")))[
+            done
+        ].float(),
+        over="episodes",
+        network=True,
+    ),
+    Metric(
         "team_return_mean",
         "team return",
         lambda nxt, done: _episode_rewards(nxt, done).sum((-2, -1)),
@@ -294,6 +305,8 @@ def episode_metrics(
         open_ = None if visited is None else ~visited.flatten(0, 1)
         need = minimum_uavs(landmarks.flatten(0, 1), link.range, open_=open_).clamp(max=n)
         nxt.set(("network", "min_uavs"), need.view(landmarks.shape[:2]))
+        mission = minimum_uavs(landmarks.flatten(0, 1), link.range).clamp(max=n)
+        nxt.set(("network", "mission_uavs"), mission.view(landmarks.shape[:2]))
     metrics: dict[str, float | list[float]] = {}
     for metric in METRICS:
         if (metric.over == "episodes" and not finished) or (metric.network and link is None):

@@ -8,7 +8,8 @@ import pytest
 import torch
 import yaml
 
-from tests.helpers import run
+from tests.helpers import assert_image, run
+from uav_marl.analysis.sweep_heatmap import HEATMAP_NAME, sweep_grid, write_heatmap
 from uav_marl.analysis.sweep_summary import group_name, job_dirs, summarise
 from uav_marl.config import Config
 from uav_marl.envs import RelayPolicy, StayPolicy
@@ -142,14 +143,22 @@ def test_launchers_share_the_cores():
     assert launcher_share({"_target_": basic}, cores=2) is None
 
 
+def fake_job(root, num, overrides, metrics):
+    """A finished (``metrics`` given) or running multirun job folder under ``root``."""
+    d = root / f"{num}_job"
+    (d / ".hydra").mkdir(parents=True)
+    (d / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(overrides))
+    if metrics is not None:
+        (d / "eval_metrics.json").write_text(json.dumps(metrics))
+
+
 def test_sweep_summary_groups_jobs_by_overrides_and_pools_seeds(tmp_path):
     def job(num, overrides, score):
-        d = tmp_path / f"{num}_job"
-        (d / ".hydra").mkdir(parents=True)
-        (d / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(overrides))
-        if score is not None:
-            metrics = {"score": score, "table2/score": score / 2, "coverage_final": 0.5}
-            (d / "eval_metrics.json").write_text(json.dumps(metrics))
+        finished = score is not None
+        metrics = (
+            {"score": score, "table2/score": score / 2, "coverage_final": 0.5} if finished else None
+        )
+        fake_job(tmp_path, num, overrides, metrics)
 
     job(0, ["env.w_base=1", "experiment.seed=0", "experiment.progress=false"], 0.2)
     job(1, ["env.w_base=1", "experiment.seed=1"], 0.4)
@@ -162,6 +171,50 @@ def test_sweep_summary_groups_jobs_by_overrides_and_pools_seeds(tmp_path):
     assert first.endswith("| 0 |")
     assert second.startswith("| `env.w_base=5` | 0 | 0.90 | 0.45 |") and second.endswith("| 1 |")
     assert group_name(["experiment.seed=3", "hydra.launcher.n_jobs=2"]) == "(no overrides)"
+
+
+def test_a_two_key_sweep_is_drawn_as_a_grid_of_its_means(tmp_path):
+    """Cells hold the mean over a setting's seeds, rows and columns ascend numerically (300
+    after 30, not before), a missing setting is NaN, and the relay's figure is averaged."""
+    num = 0
+    for visit in ("0", "300", "30"):
+        for delivery in ("0", "10"):
+            for seed in (0, 1):
+                cov = float(visit) / 1000 + float(delivery) / 100 + seed / 10
+                if (visit, delivery) == ("30", "10"):
+                    continue  # never finished
+                fake_job(
+                    tmp_path,
+                    num,
+                    [
+                        f"env.w_visit={visit}",
+                        f"env.w_delivery={delivery}",
+                        f"experiment.seed={seed}",
+                        "experiment.torch_threads=1",
+                    ],
+                    {"coverage_final": cov, "relay/coverage_final": 0.9 + seed / 100},
+                )
+                num += 1
+    grid = sweep_grid(tmp_path)
+    assert (grid.x_key, grid.y_key) == ("env.w_visit", "env.w_delivery")
+    assert grid.x_values == [0.0, 30.0, 300.0] and grid.y_values == [0.0, 10.0]
+    cov = grid.values["coverage_final"]
+    assert cov.shape == (2, 3)
+    assert cov[0, 2] == pytest.approx(0.3 + 0.05) and cov[1, 0] == pytest.approx(0.1 + 0.05)
+    assert math.isnan(cov[1, 1]) and math.isnan(grid.values["score"][0, 0])
+    assert grid.relay == {"coverage_final": pytest.approx(0.905)}
+    assert_image(write_heatmap(tmp_path), "PNG")
+    assert (tmp_path / HEATMAP_NAME).is_file()
+
+
+def test_a_sweep_over_one_key_or_a_word_has_no_heatmap(tmp_path):
+    one, word = tmp_path / "one", tmp_path / "word"
+    for i, w in enumerate((1, 5)):
+        fake_job(one, i, [f"env.w_base={w}", "experiment.seed=0"], {"coverage_final": 0.5})
+    for i, (w, link) in enumerate(((1, "sinr"), (5, "unit_disc"))):
+        fake_job(word, i, [f"env.w_base={w}", f"env/link={link}"], {"coverage_final": 0.5})
+    assert sweep_grid(one) is None and write_heatmap(one) is None
+    assert sweep_grid(word) is None and not (word / HEATMAP_NAME).exists()
 
 
 def test_the_objective_is_measured_with_table_two_weights():

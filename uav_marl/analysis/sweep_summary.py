@@ -5,7 +5,8 @@ Written at the end of every ``uav-marl-train -m ...`` by the :class:`SweepSummar
 (``conf/config.yaml``), whatever the launcher (basic, joblib, submitit, ray) or sweeper
 (basic, Optuna); ``uav-marl-sweep-summary <multirun dir>`` (or ``python -m
 uav_marl.cli.sweep_summary``) redraws it, e.g. while jobs still run. A job counts once its
-``eval_metrics.json`` exists; the others are counted as unfinished.
+``eval_metrics.json`` exists; the others are counted as unfinished. A sweep over two numeric
+keys also gets ``sweep_heatmap.png`` (:mod:`uav_marl.analysis.sweep_heatmap`).
 """
 
 from __future__ import annotations
@@ -125,3 +126,8 @@ class SweepSummary(Callback):
         sweep_dir = Path(config.hydra.sweep.dir)
         if sweep_dir.is_dir():
             print(f"sweep summary: {write_summary(sweep_dir)}")
+            from uav_marl.analysis.sweep_heatmap import write_heatmap
+
+            heatmap = write_heatmap(sweep_dir)
+            if heatmap is not None:
+                print(f"sweep heatmap: {heatmap}")

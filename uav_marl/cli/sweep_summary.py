@@ -1,11 +1,13 @@
 """``uav-marl-sweep-summary <multirun dir>``: (re)write a multirun's ``sweep_summary.md``
-(:mod:`uav_marl.analysis.sweep_summary`), e.g. while its jobs still run."""
+(:mod:`uav_marl.analysis.sweep_summary`), e.g. while its jobs still run, and its
+``sweep_heatmap.png`` when it sweeps two numeric keys (:mod:`uav_marl.analysis.sweep_heatmap`)."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
+from uav_marl.analysis.sweep_heatmap import write_heatmap
 from uav_marl.analysis.sweep_summary import job_dirs, write_summary
 
 
@@ -18,6 +20,9 @@ def main(argv=None) -> None:
     path = write_summary(args.sweep_dir)
     print(path.read_text())
     print(f"wrote {path}")
+    heatmap = write_heatmap(args.sweep_dir)
+    if heatmap is not None:
+        print(f"wrote {heatmap}")
 
 
 if __name__ == "__main__":

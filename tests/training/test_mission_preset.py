@@ -1,0 +1,79 @@
+"""The mission presets (issue 38): ``experiment=mission`` and ``experiment=mission_sinr`` are the
+paper's swarm with the mission terms added, compose, and smoke-train with those terms in the
+reward the run logs."""
+
+import pytest
+import torch
+
+from tests.helpers import compose_config
+from uav_marl.builders import make_env, make_loss
+from uav_marl.envs.rewards import DELIVERY_TERM, VISIT_TERM
+from uav_marl.training.checkpoint import load_checkpoint
+from uav_marl.training.loop import train
+
+SMALL = (
+    "collector.num_envs=8",
+    "collector.steps_per_env=20",
+    "env.max_steps=20",
+    "experiment.iterations=3",
+    "experiment.eval_episodes=2",
+    "algo.epochs=2",
+    "algo.minibatches=2",
+    "experiment.figures=false",
+    "experiment.progress=false",
+    "experiment.gif=false",
+    "experiment.torch_threads=1",
+)
+MISSION = (VISIT_TERM, DELIVERY_TERM)
+PAPER_KEYS = ("n_uavs", "n_landmarks", "l_wave", "limit", "accel", "max_steps", "w_landmark",
+              "w_separation", "w_connectivity", "w_base", "shared_reward")  # fmt: skip
+
+
+@pytest.mark.parametrize("preset", ["mission", "mission_sinr"])
+def test_a_mission_preset_is_the_papers_swarm_with_the_mission_terms_added(preset):
+    mission, paper = compose_config(f"experiment={preset}"), compose_config("experiment=paper_mpe")
+    for key in PAPER_KEYS:
+        assert getattr(mission.env, key) == getattr(paper.env, key), key
+    assert mission.collector == paper.collector and mission.algo == paper.algo
+    assert mission.env.w_visit > 0 or mission.env.w_delivery > 0
+    assert (paper.env.w_visit, paper.env.w_delivery) == (0.0, 0.0)
+    env = make_env(mission.env, num_envs=2, device=torch.device("cpu"), seed=0).base_env
+    weights = (env.weights.get(VISIT_TERM, 0.0), env.weights.get(DELIVERY_TERM, 0.0))
+    assert weights == (mission.env.w_visit, mission.env.w_delivery)
+    link = type(env.link).__name__
+    assert link == ("Sinr" if preset == "mission_sinr" else "UnitDisc")
+    if preset == "mission_sinr":
+        assert mission.env.link.activity == 0.5
+
+
+@pytest.mark.filterwarnings("ignore:score is NaN")  # 20-step episodes: the relay cannot pay
+def test_the_mission_preset_smoke_trains_with_its_terms_in_the_reward(tmp_path):
+    cfg = compose_config("experiment=mission", *SMALL)
+    torch.manual_seed(cfg.experiment.seed)  # the run's initial weights
+    initial = make_loss(
+        cfg.algo, cfg.model, obs_dim=36, n_agents=cfg.env.n_uavs, device=torch.device("cpu")
+    ).state_dict()
+    train(cfg, tmp_path)
+    checkpoint = load_checkpoint(tmp_path)
+    assert checkpoint["iteration"] == 3 and checkpoint["obs_dim"] == 36
+    assert checkpoint["config"]["env"]["w_visit"] == cfg.env.w_visit
+    moved = [k for k, v in checkpoint["loss"].items() if k in initial and v.is_floating_point()
+             and not torch.equal(v, initial[k])]  # fmt: skip
+    assert any("actor_network" in k for k in moved), "no actor weight changed: nothing trained"
+    # The reward the run logs is the weighted sum of its logged terms, the mission's among
+    # them: without them the sum misses it (landmarks heard from the BS pay R_d at once).
+    logs = tmp_path / "logs" / "scalars" / "train"
+    weights = make_env(cfg.env, num_envs=1, device=torch.device("cpu"), seed=0).base_env.weights
+    assert {"visit", "delivery"} <= set(weights)
+    terms = {name: logged(logs / "term_per_step" / f"{name}.csv") for name in weights}
+    reward = logged(logs / "reward_per_step.csv")
+    assert len(reward) == 3  # every iteration
+    paper = sum(weights[k] * torch.tensor(terms[k]) for k in weights if k not in MISSION)
+    mission = sum(weights[k] * torch.tensor(terms[k]) for k in MISSION)
+    assert torch.allclose(torch.tensor(reward), paper + mission, rtol=1e-5, atol=1e-4)
+    assert not torch.allclose(torch.tensor(reward), paper, rtol=1e-5, atol=1e-4)
+
+
+def logged(path) -> list[float]:
+    """The values of a scalar CSV log (``step,value`` rows)."""
+    return [float(row.split(",")[1]) for row in path.read_text().split()]
