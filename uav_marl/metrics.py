@@ -233,6 +233,14 @@ METRICS: tuple[Metric, ...] = (
         panel=True,
     ),
     Metric(
+        "net/landmark_heard",
+        "share of landmark-steps heard at the BS (the landmark's nearest UAV within reach of it "
+        "and routed to the BS: what R_d pays)",
+        lambda nxt, done: (nxt.get(("network", "landmark_capacity")) > 0).float(),
+        network=True,
+        summary=True,
+    ),
+    Metric(
         "net/landmark_route_mbps",
         "route of each landmark's nearest UAV to the BS, Mbit/s",
         _network("landmark_route", MBIT),

@@ -3,9 +3,10 @@
 # swarm under the MPE actuation and paper_mpe's training settings, Table II's four terms, and
 # the mission terms that planner sweeps chose (uav-marl-plan -m; the sweep, its heatmaps and
 # the 64-episode check in docs/reward_design.md): R_v pays each landmark once, at its first
-# visit (w_visit to every UAV), R_d pays per step each landmark heard at the BS through its
-# nearest UAV's route (w_delivery). Not the paper's reward: Table II's weights are kept, the
-# two terms are added.
+# visit (w_visit to every UAV: 6 x 300 to the team). R_v alone moves the best-known plan's
+# coverage to the relay's; R_d (w_delivery, per step each landmark heard at the BS) moved it
+# little and kept more UAVs out, so it stays 0 here. Not the paper's reward: Table II's
+# weights are kept, R_v is added.
 defaults:
   - paper_mpe
 
@@ -13,4 +14,4 @@ experiment:
   name: mission
 env:
   w_visit: 300.0
-  w_delivery: 10.0
+  w_delivery: 0.0

@@ -116,3 +116,18 @@ def test_the_delivery_term_is_each_landmarks_share_of_the_rate_under_sinr():
 def test_bad_mission_weights_are_refused_by_name_with_their_range(key, value, message):
     with pytest.raises(ValueError, match=message):
         UavSwarmEnv(**{key: value})
+
+
+@pytest.mark.parametrize("link", [UnitDisc(5.0), Sinr(5.0, activity=0.5)], ids=["unit", "sinr"])
+def test_the_share_of_landmarks_heard_is_what_the_delivery_term_counts(link):
+    """net/landmark_heard (every evaluation) is R_d's count per step over the m landmarks:
+    the metric and the reward measure one thing."""
+    from uav_marl.metrics import episode_metrics
+
+    env = UavSwarmEnv(num_envs=8, n_uavs=6, n_landmarks=2, accel=5.0, link=link, w_delivery=1.0,
+                      shared_reward=True, seed=4)  # fmt: skip
+    data = env.rollout(100, RelayPolicy(env), tensordict=env.reset(), auto_reset=False)
+    data["next", "agents", "episode_reward"] = data["next", "agents", "reward"].cumsum(1)
+    metrics = episode_metrics(data, env.link)
+    assert 0 < metrics["net/landmark_heard"] < 1
+    assert metrics["net/landmark_heard"] == pytest.approx(metrics["term_per_step/delivery"] / 2)

@@ -297,6 +297,55 @@ def plot_snapshots(episode: dict, out: str | Path, steps: Sequence[int] | None =
     return save_figure(fig, out, tight=False)
 
 
+REACH_CLASSES = ("reached by the first", "reached by another only", "reached by none")
+
+
+def reach_classes(visited_by: dict[str, np.ndarray]) -> np.ndarray:
+    """Each landmark's class ``[episodes, m]`` (index into :data:`REACH_CLASSES`) from every
+    policy's visited flags (``name -> [episodes, m]``, the first policy first: 0 where it
+    visits, 1 where only another does, 2 where none does)."""
+    flags = [np.asarray(v, dtype=bool) for v in visited_by.values()]
+    if not flags:
+        raise ValueError("visited_by must name at least one policy")
+    first, any_ = flags[0], np.logical_or.reduce(flags)
+    return np.where(first, 0, np.where(any_, 1, 2))
+
+
+def plot_reachability(
+    landmarks: np.ndarray,
+    visited_by: dict[str, np.ndarray],
+    out: str | Path,
+    *,
+    l_wave: float,
+    limit: float,
+    title: str | None = None,
+) -> Path:
+    """A reachability map: every landmark of every episode (``landmarks [episodes, m, 2]``)
+    where it lies, marked by :func:`reach_classes` of ``visited_by`` (e.g. ``{"planner": ...,
+    "relay": ...}`` from ``per_episode/landmark_visited``), with rings every ``l_wave`` around
+    the BS (the hops a chain needs)."""
+    landmarks = np.asarray(landmarks, dtype=float)
+    classes = reach_classes(visited_by)
+    names = list(visited_by)
+    fig, ax = plt.subplots(figsize=(6.2, 6.2))
+    for ring in np.arange(l_wave, np.hypot(limit, limit) + l_wave, l_wave):
+        ax.add_patch(plt.Circle((0, 0), ring, fill=False, color="0.85", lw=0.8))
+    ax.scatter([0], [0], marker="s", s=70, color="black", label="BS", zorder=3)
+    others = " or ".join(names[1:]) or "another"
+    labels = (f"reached by {names[0]}", f"reached by {others} only", "reached by none")
+    styles = (("o", "tab:green"), ("^", "tab:orange"), ("x", "tab:red"))
+    for k, (label, (marker, color)) in enumerate(zip(labels, styles, strict=True)):
+        points = landmarks[classes == k]
+        ax.scatter(points[:, 0], points[:, 1], marker=marker, color=color, s=28, zorder=2,
+                   label=f"{label} ({len(points)} of {classes.size})")  # fmt: skip
+    ax.set_xlim(-limit - 0.5, limit + 0.5)
+    ax.set_ylim(-limit - 0.5, limit + 0.5)
+    ax.set_aspect("equal")
+    ax.legend(loc="lower left", fontsize="small")
+    ax.set_title(title or f"landmarks by who reaches them (rings every L_wave = {l_wave:g})")
+    return save_figure(fig, out)
+
+
 def animate_episode(episode: dict, out: str | Path, fps: int = 10) -> Path:
     """An animated GIF of the whole episode."""
     fig, ax = plt.subplots(figsize=(5, 5))

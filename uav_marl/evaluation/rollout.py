@@ -39,7 +39,9 @@ def run_episodes(
         ``(metrics, episode)``: :func:`~uav_marl.metrics.episode_metrics` over the episodes plus
         ``per_episode/<team_return|coverage_final|connected_rate>``, one figure per episode in
         env order (the first k of them are what ``episodes=k`` with the same seed gives under
-        greedy decoding: the landmarks are drawn row by row), and the trajectory of the first
+        greedy decoding: the landmarks are drawn row by row), ``per_episode/landmark_position``
+        (``[episodes, m, 2]``) and ``per_episode/landmark_visited`` (``[episodes, m]``, 1 once
+        visited by the end) in the same order, and the trajectory of the first
         episode for the figures (``position [T+1, n, 2]``,
         ``landmark_position``, ``landmark_visited [T+1, m]``, ``l_wave``, ``limit``, ``link``:
         the link model's :meth:`~uav_marl.envs.links.LinkModel.config`).
@@ -61,6 +63,10 @@ def run_episodes(
     metrics["per_episode/team_return"] = nxt["agents", "reward"].sum((1, 2, 3)).tolist()
     metrics["per_episode/coverage_final"] = nxt["coverage"][:, -1].tolist()
     metrics["per_episode/connected_rate"] = nxt["connected"].float().mean(1).tolist()
+    # Each landmark's place and whether it was visited by the end ([episodes, m, 2], [episodes,
+    # m]): which landmarks a policy reaches (uav_marl.analysis.plotting.plot_reachability).
+    metrics["per_episode/landmark_position"] = reset["landmark_position"].tolist()
+    metrics["per_episode/landmark_visited"] = nxt["landmark_visited"][:, -1].int().tolist()
     first = data[0]
     episode = {
         "position": torch.cat(
