@@ -31,6 +31,9 @@ HEATMAP_METRICS = (
     ("excess_uavs", "excess UAVs"),
     ("score", "score"),
 )
+# Shares are coloured on their whole range [0, 1] (0.998 connected is not dark); the other
+# metrics on the range of their cells.
+FIXED_RANGE = {"coverage_final": (0.0, 1.0), "connected_rate": (0.0, 1.0)}
 
 
 @dataclass
@@ -126,8 +129,9 @@ def plot_sweep_heatmap(
     for ax, (name, label) in zip(np.atleast_1d(axes), metrics, strict=True):
         values = grid.values[name]
         finite = values[np.isfinite(values)]
-        ax.imshow(values, cmap="viridis", origin="lower", aspect="auto")
         low, high = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+        low, high = FIXED_RANGE.get(name, (low, high))
+        ax.imshow(values, cmap="viridis", origin="lower", aspect="auto", vmin=low, vmax=high)
         for i in range(values.shape[0]):
             for j in range(values.shape[1]):
                 v = values[i, j]

@@ -1,0 +1,7 @@
+- preset=paper_mpe
+- episodes=8
+- planner.iterations=80
+- env.w_visit=300
+- env.w_delivery=0
+- experiment.torch_threads=1
+- figures=False
