@@ -217,12 +217,19 @@ def test_a_sweep_over_one_key_or_a_word_has_no_heatmap(tmp_path):
     assert sweep_grid(word) is None and not (word / HEATMAP_NAME).exists()
 
 
-def test_the_objective_is_measured_with_table_two_weights():
-    """A run trained (and scored) with other weights is ranked under the paper's: the relay
-    stays at score 1 and hovering at 0 under any weights, and table2/team_return_mean is what
-    an evaluation with Table II's weights gives."""
+@pytest.mark.parametrize(
+    "weights",
+    [{"w_base": 0.5, "w_connectivity": 3.0}, {"w_visit": 300.0, "w_delivery": 10.0}],
+    ids=["table2-weights", "mission-terms"],
+)
+def test_the_objective_is_measured_with_table_two_weights(weights):
+    """A run trained (and scored) with other weights, or with terms the paper does not have,
+    is ranked under the paper's: the relay stays at score 1 and hovering at 0 under any
+    weights, and table2/team_return_mean is what an evaluation with Table II's weights gives."""
     cfg = Config()
-    cfg.env.accel, cfg.env.w_base, cfg.env.w_connectivity = 5.0, 0.5, 3.0
+    cfg.env.accel = 5.0
+    for key, value in weights.items():
+        setattr(cfg.env, key, value)
     kwargs = dict(episodes=8, seed=4, device=torch.device("cpu"))
     paper = Config()
     paper.env.accel = 5.0
@@ -232,7 +239,7 @@ def test_the_objective_is_measured_with_table_two_weights():
         assert ranked["table2/score"] == pytest.approx(score, abs=1e-6)
         reference, _ = scored_metrics(policy, paper, sampled=False, **kwargs)
         assert ranked["table2/team_return_mean"] == pytest.approx(reference["team_return_mean"])
-        if policy is RelayPolicy:  # it flies: the weights change its return (hovering's not)
+        if policy is RelayPolicy:  # it flies: the weights change its return
             assert not math.isclose(own["team_return_mean"], reference["team_return_mean"])
 
 

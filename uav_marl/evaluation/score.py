@@ -37,7 +37,17 @@ def normalised_score(team_return: float, stay_return: float, relay_return: float
 
 
 # The paper's weights (Table II): w_c and w_b derived from limit, n and L_wave (None).
-TABLE_II_WEIGHTS = {"w_landmark": 1.0, "w_separation": 1.0, "w_connectivity": None, "w_base": None}
+# The paper's weights (None: derived from the swarm, as Table II does) and none of the terms
+# it does not have (capacity, visit, delivery).
+TABLE_II_WEIGHTS = {
+    "w_landmark": 1.0,
+    "w_separation": 1.0,
+    "w_connectivity": None,
+    "w_base": None,
+    "w_capacity": 0.0,
+    "w_visit": 0.0,
+    "w_delivery": 0.0,
+}
 
 TABLE_II_KEYS = ("score", "team_return_mean", "coverage_final", "connected_rate")
 
