@@ -13,5 +13,5 @@ defaults:
 experiment:
   name: mission
 env:
-  w_visit: 300.0
+  w_visit: 3000.0
   w_delivery: 0.0

@@ -327,7 +327,7 @@ def plot_reachability(
     landmarks = np.asarray(landmarks, dtype=float)
     classes = reach_classes(visited_by)
     names = list(visited_by)
-    fig, ax = plt.subplots(figsize=(6.2, 6.2))
+    fig, ax = plt.subplots(figsize=(6.4, 7.0))
     for ring in np.arange(l_wave, np.hypot(limit, limit) + l_wave, l_wave):
         ax.add_patch(plt.Circle((0, 0), ring, fill=False, color="0.85", lw=0.8))
     ax.scatter([0], [0], marker="s", s=70, color="black", label="BS", zorder=3)
@@ -341,8 +341,9 @@ def plot_reachability(
     ax.set_xlim(-limit - 0.5, limit + 0.5)
     ax.set_ylim(-limit - 0.5, limit + 0.5)
     ax.set_aspect("equal")
-    ax.legend(loc="lower left", fontsize="small")
-    ax.set_title(title or f"landmarks by who reaches them (rings every L_wave = {l_wave:g})")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.06), ncol=2, fontsize="small")
+    ax.set_title(title or f"landmarks by who reaches them (rings every L_wave = {l_wave:g})",
+                 fontsize="medium")  # fmt: skip
     return save_figure(fig, out)
 
 

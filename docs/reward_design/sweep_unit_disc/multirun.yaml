@@ -2,7 +2,7 @@ hydra:
   run:
     dir: outputs/plan/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:
-    dir: runs/mission_sweep_unit
+    dir: runs/mission_sweep_unit2
     subdir: ${hydra.job.num}_${hydra.job.override_dirname}
   launcher:
     _target_: hydra._internal.core_plugins.basic_launcher.BasicLauncher
@@ -112,7 +112,7 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.sweep.dir=runs/mission_sweep_unit
+    - hydra.sweep.dir=runs/mission_sweep_unit2
     - hydra.mode=MULTIRUN
     task:
     - preset=paper_mpe

@@ -2,7 +2,7 @@ hydra:
   run:
     dir: outputs/plan/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:
-    dir: runs/mission_sweep_unit
+    dir: runs/mission_sweep_unit2
     subdir: ${hydra.job.num}_${hydra.job.override_dirname}
   launcher:
     _target_: hydra._internal.core_plugins.basic_launcher.BasicLauncher
@@ -112,7 +112,7 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.sweep.dir=runs/mission_sweep_unit
+    - hydra.sweep.dir=runs/mission_sweep_unit2
     - hydra.mode=MULTIRUN
     task:
     - preset=paper_mpe
@@ -153,7 +153,7 @@ hydra:
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /work/main/runs/mission_sweep_unit/6_env.w_delivery=0,env.w_visit=3000,episodes=8,experiment.torch_threads=1,planner.iterations=80,preset=paper_mpe
+    output_dir: /work/main/runs/mission_sweep_unit2/6_env.w_delivery=0,env.w_visit=3000,episodes=8,experiment.torch_threads=1,planner.iterations=80,preset=paper_mpe
     choices:
       planner: cem
       env: paper
