@@ -27,16 +27,16 @@ def normalised_score(team_return: float, stay_return: float, relay_return: float
         warnings.warn(
             f"score is NaN: the scripted relay (team return {relay_return:.1f}) does not beat "
             f"hovering at the BS ({stay_return:.1f}) on these episodes, so there is no scale "
-            "from 'staying home' to 'relaying': flying does not pay on this task (under the "
-            "paper's actuation no UAV reaches a landmark, env=mpe is the one that flies; "
-            "landmarks near the BS are not worth w_b per step in the air)",
+            "from 'staying home' to 'relaying': flying does not pay on this task (e.g. under the "
+            "paper's actuation no UAV reaches a landmark: env=mpe is the one that flies; "
+            "under an interference link model such as env/link=sinr the relay's chain loses "
+            "links and pays w_c; landmarks near the BS are not worth w_b per step in the air)",
             stacklevel=2,
         )
         return float("nan")
     return (team_return - stay_return) / (relay_return - stay_return)
 
 
-# The paper's weights (Table II): w_c and w_b derived from limit, n and L_wave (None).
 # The paper's weights (None: derived from the swarm, as Table II does) and none of the terms
 # it does not have (capacity, visit, delivery).
 TABLE_II_WEIGHTS = {
