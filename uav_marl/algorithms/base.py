@@ -53,6 +53,13 @@ class AlgorithmConfig:
     value_norm_beta: float = 0.9
     normalize_advantage: bool = True
     lr: float = 7e-4
+    # The learning rate per iteration (uav_marl.training.lr_schedule): "constant" (the MAPPO
+    # and MAT code's default), or "linear" from lr at iteration 1 to lr_final at iteration
+    # lr_decay_iterations + 1 (null: experiment.iterations), then held (their
+    # use_linear_lr_decay, which decays to 0).
+    lr_schedule: str = "constant"
+    lr_final: float = 0.0
+    lr_decay_iterations: Optional[int] = None
     adam_eps: float = 1e-5
     max_grad_norm: float = 10.0
     epochs: int = 10

@@ -39,6 +39,7 @@ from uav_marl.objectives import TeacherRegularisedLoss
 from uav_marl.training.checkpoint import CHECKPOINT_NAME, TrainingState
 from uav_marl.training.curriculum import Curriculum, stage_evaluation
 from uav_marl.training.expert_iteration import PlanDemonstrations
+from uav_marl.training.lr_schedule import lr_at, set_lr
 from uav_marl.training.resume import resume_point, spent_time_budget
 from uav_marl.training.run_log import RunLog, iteration_metrics
 from uav_marl.training.signals import StopAtIterationEnd
@@ -81,6 +82,7 @@ class Learner:
     algo: AlgorithmConfig
     teacher: TeacherLabels | None = None
     objective: TeacherRegularisedLoss | None = None
+    decay_iterations: int = 1  # the lr schedule's K (uav_marl.training.lr_schedule)
 
     @classmethod
     def build(
@@ -91,12 +93,17 @@ class Learner:
         frames: int,
         teacher=None,
         decoder_inputs: str = "teacher",
+        iterations: int = 1,
     ) -> Learner:
         """Adam over ``loss.parameters()`` (in ``algo.param_groups``), the gradient of the
         loss (or of the teacher term's objective around it, with a ``teacher``: a
         :class:`TeacherLabels` or the planner's ``PlanDemonstrations``) and a buffer of
-        ``frames``. ``decoder_inputs``: MAT's earlier actions in the teacher term."""
+        ``frames``. ``decoder_inputs``: MAT's earlier actions in the teacher term;
+        ``iterations``: the run's, over which ``algo.lr_schedule`` decays unless
+        ``algo.lr_decay_iterations`` says otherwise."""
         optimizer = torch.optim.Adam(algo.param_groups(loss), lr=algo.lr, eps=algo.adam_eps)
+        for group in optimizer.param_groups:  # what set_lr scales
+            group["initial_lr"] = group["lr"]
         objective = None
         if teacher is not None:
             objective = TeacherRegularisedLoss(
@@ -104,12 +111,18 @@ class Learner:
             )
         gradient = make_gradient(loss, algo, device, objective)
         buffer = make_buffer(frames, algo.minibatches, device)
-        return cls(loss, optimizer, gradient, buffer, algo, teacher, objective)
+        decay = algo.lr_decay_iterations or iterations
+        return cls(loss, optimizer, gradient, buffer, algo, teacher, objective, decay)
+
+    def lr(self, iteration: int) -> float:
+        """The learning rate of PPO iteration ``iteration`` (1-based)."""
+        return lr_at(self.algo, iteration, self.decay_iterations)
 
     def update(self, data: TensorDictBase, iteration: int) -> dict[str, float]:
         """PPO on the rollout ``data`` of iteration ``iteration`` (1-based): the teacher labels
         its states first when there is one. Returns the update's loss terms."""
         extra = ()
+        set_lr(self.optimizer, self.lr(iteration), self.algo.lr)
         if self.teacher is not None:
             self.objective.coeff = teacher_coeff_at(self.algo, iteration)
             self.teacher(data)
@@ -171,6 +184,8 @@ class Run:
         metrics = iteration_metrics(data, update, self.frames, times, self.link)
         if self.learner.objective is not None:  # the teacher term's weight this iteration
             metrics["loss/teacher_coeff"] = self.learner.objective.coeff
+        if self.learner.algo.lr_schedule != "constant":  # the lr this iteration trained at
+            metrics["loss/lr"] = self.learner.lr(state.iteration)
         metrics.update(self.curriculum.step(metrics))
         if "time/curriculum_eval_s" in metrics:  # a greedy stage evaluation is training time
             state.elapsed_s += metrics["time/curriculum_eval_s"]
@@ -205,7 +220,10 @@ def build_run(cfg: Config, device, checkpoint: dict | None, run_dir: Path) -> Ru
             teacher = PlanDemonstrations.from_run(run_dir, cfg, loss.actor_network, device)
         else:  # on the rollout's states, labelled by the scripted teacher
             teacher = TeacherLabels(cfg.warm_start.teacher, env, **cfg.warm_start.teacher_kwargs)
-    learner = Learner.build(loss, cfg.algo, device, frames, teacher, cfg.warm_start.clone_inputs)
+    learner = Learner.build(
+        loss, cfg.algo, device, frames, teacher, cfg.warm_start.clone_inputs,
+        iterations=cfg.experiment.iterations,
+    )  # fmt: skip
     curriculum = Curriculum(  # before the collector's first reset
         cfg.curriculum, env.base_env, stage_evaluation(loss.actor_network, cfg, device)
     )

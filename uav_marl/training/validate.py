@@ -9,6 +9,7 @@ from uav_marl.analysis.time_to_score import OBJECTIVES as TIME_OBJECTIVES
 from uav_marl.checks import check_range
 from uav_marl.config import Config
 from uav_marl.training.curriculum import Curriculum
+from uav_marl.training.lr_schedule import check_lr_schedule
 from uav_marl.training.warm_start import check_warm_start
 
 LOGGER_BACKENDS = ("csv", "tensorboard", "wandb")
@@ -44,6 +45,7 @@ def validate(cfg: Config) -> None:
         ("algo.gradient_workers", cfg.algo.gradient_workers, 0),
     ):
         check_range(name, value, minimum, integer=True)
+    check_lr_schedule(cfg.algo)
     stop = cfg.experiment.stop_at_score
     if stop is not None and not cfg.experiment.eval_every:
         raise ValueError(
