@@ -92,6 +92,7 @@ class EnvConfig:
     delivery_rate: float = 0.0
     shared_reward: bool = False
     agent_id: bool = True
+    time_feature: bool = False
     normalize_observations: bool = False
     check_actions: bool = True
 

@@ -34,6 +34,8 @@ delivery_rate: 0.0
 # (MPE's cooperative scenarios). Team returns and the score are the same either way.
 shared_reward: false
 agent_id: true
+# true: t / max_steps appended to each observation (how long the episode has left)
+time_feature: false
 # true: positions / limit and velocities / terminal speed in the observation (order 1, like
 # the flags and ids); false: world units.
 normalize_observations: false

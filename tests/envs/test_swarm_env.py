@@ -221,6 +221,31 @@ def test_observation_layout():
     assert UavSwarmEnv(n_uavs=3, agent_id=False).obs_dim == 4 + 6 + 8
 
 
+def test_the_time_feature_is_the_elapsed_share_of_the_episode_and_restarts_at_each_reset():
+    """time_feature=True appends t / max_steps (0 at reset, 1 at the last step, 0 again in a
+    reset env); the rest of the observation, the state and the reward stay as without it."""
+    kw = dict(num_envs=3, n_uavs=3, n_landmarks=2, max_steps=4, seed=5)
+    plain, timed = UavSwarmEnv(**kw), UavSwarmEnv(time_feature=True, **kw)
+    assert timed.obs_dim == plain.obs_dim + 1
+    check_env_specs(UavSwarmEnv(time_feature=True, **kw))
+    actions = torch.randint(0, 5, (6, 3, 3), generator=torch.Generator().manual_seed(1))
+    td_p, td_t = plain.reset(), timed.reset()
+    assert torch.equal(td_t["agents", "observation"][..., -1], torch.zeros(3, 3))
+    for t in range(6):
+        td_p["agents", "action"] = td_t["agents", "action"] = actions[t]
+        out_p, out_t = plain.step_and_maybe_reset(td_p), timed.step_and_maybe_reset(td_t)
+        next_p, next_t = out_p[0]["next"], out_t[0]["next"]
+        assert torch.equal(
+            next_t["agents", "observation"][..., :-1], next_p["agents", "observation"]
+        )
+        assert torch.equal(next_t["agents", "reward"], next_p["agents", "reward"])
+        elapsed = next_t["agents", "observation"][..., -1]
+        assert torch.allclose(elapsed, torch.full((3, 3), (t % 4 + 1) / 4))
+        td_p, td_t = out_p[1], out_t[1]  # after step 4 every env was reset: back to 0
+        wanted = 0.0 if t % 4 == 3 else (t % 4 + 1) / 4
+        assert torch.allclose(td_t["agents", "observation"][..., -1], torch.full((3, 3), wanted))
+
+
 @pytest.mark.parametrize("decay", [0.75, 1.0])
 def test_normalized_observations_divide_positions_by_limit_and_velocities_by_top_speed(decay):
     kw = dict(num_envs=4, n_uavs=3, n_landmarks=2, accel=5.0, velocity_decay=decay, seed=3)

@@ -43,8 +43,9 @@ class UavSwarmEnv(EnvBase):
       own velocity (2), own position relative to the BS (2), landmark positions relative to
       the UAV (2m, landmark-major ``x, y``), landmark visited flags (m), positions of the
       other UAVs relative to the UAV (2(n-1)), velocities of the other UAVs relative to the
-      UAV (2(n-1)), and, with ``agent_id=True``, a one-hot UAV index (n). Other UAVs come in
-      index order, skipping ``i``. ``obs_dim = 4 + 3m + 4(n-1) (+ n)``.
+      UAV (2(n-1)), with ``agent_id=True`` a one-hot UAV index (n), and with
+      ``time_feature=True`` the episode's elapsed share ``t / max_steps`` (1). Other UAVs come
+      in index order, skipping ``i``. ``obs_dim = 4 + 3m + 4(n-1) (+ n) (+ 1)``.
     - ``("agents", "action")``: ``[B, n]`` int in ``0..4`` (``[B, n, 5]`` with
       ``one_hot_actions=True``).
     - ``("agents", "reward")`` ``[B, n, 1]``: ``w_l R_l + w_u R_u + w_c R_c + w_b R_b``, each
@@ -109,6 +110,11 @@ class UavSwarmEnv(EnvBase):
             stay home.
         agent_id: append a one-hot UAV index to each observation (MAT has no positional
             embedding; the index is how it tells agents apart).
+        time_feature: append ``t / max_steps`` (0 at reset, 1 at the last step) to each
+            observation, so a policy or critic can tell how long the episode has left: the
+            env truncates at ``max_steps``, and a value that bootstraps in mid-episode (a
+            rollout shorter than the episode) or an open-loop plan's timing need it. False
+            (the default, the paper's observation) leaves it out.
         normalize_observations: divide every position feature of the observation by
             ``limit`` and every velocity feature by the terminal speed
             (:meth:`observation_scale`), so that they are of order 1 like the flags and ids;
@@ -150,6 +156,7 @@ class UavSwarmEnv(EnvBase):
         delivery_rate: float = 0.0,
         shared_reward: bool = False,
         agent_id: bool = True,
+        time_feature: bool = False,
         normalize_observations: bool = False,
         one_hot_actions: bool = False,
         check_actions: bool = True,
@@ -193,6 +200,7 @@ class UavSwarmEnv(EnvBase):
         self._delivery_rate = self.delivery_rate if w_delivery != 0 else None  # None: no R_d
         self.shared_reward = bool(shared_reward)
         self.agent_id = bool(agent_id)
+        self.time_feature = bool(time_feature)
         self.normalize_observations = bool(normalize_observations)
         self.one_hot_actions = bool(one_hot_actions)
         self.check_actions = bool(check_actions)
@@ -200,6 +208,7 @@ class UavSwarmEnv(EnvBase):
 
         m = self.n_landmarks
         self.obs_dim = 4 + 3 * m + 4 * (n - 1) + (n if self.agent_id else 0)
+        self.obs_dim += 1 if self.time_feature else 0
         dev = self.device
         self._directions = torch.tensor(ACTION_DIRECTIONS, device=dev)
         self._others = others_index(n, dev)
@@ -555,6 +564,9 @@ class UavSwarmEnv(EnvBase):
                 self._agent_ids,
                 self._obs_scale,
             )
+        if self.time_feature:  # the new state's step, [B] -> [B, n, 1]
+            elapsed = (self._step_count.to(obs.dtype) / self.max_steps)[:, None, None]
+            obs = torch.cat([obs, elapsed.expand(b, n, 1)], dim=-1)
         agents = TensorDict(
             {
                 "observation": obs,
