@@ -110,6 +110,26 @@ def test_every_round_plans_from_the_students_own_episodes_and_never_asks_for_les
     assert json.loads((run_dir / "warm_start.json").read_text())["plans"] == summary["plans"]
 
 
+def test_plans_read_from_the_cache_count_the_seconds_they_took_to_make(tmp_path, monkeypatch):
+    """A warm start whose plans all come from the cache costs its budget what planning them
+    did: its seconds include the plans' own (before, a cache hit made a run look 10x cheaper
+    than the planning it trained on)."""
+    monkeypatch.setenv("UAV_MARL_CACHE", str(tmp_path / "cache"))
+    cfg = compose_config(*SMOKE, "warm_start.rounds=1", "warm_start.critic_rounds=0")
+    summaries = []
+    for attempt in ("made", "read"):
+        torch.manual_seed(0)
+        (run_dir := tmp_path / attempt).mkdir()
+        summaries.append(warm_start(loss_of(cfg), cfg, "cpu", run_dir))
+    made, read = summaries
+    assert made["cached_plan_s"] == 0.0  # every plan was made by this run
+    # The seconds they took to make (the planner's own: the made run's also hold its writes).
+    assert read["plan_s"] == pytest.approx(made["plan_s"], rel=0.05)
+    assert read["cached_plan_s"] > 0 and read["cached_plan_s"] <= read["plan_s"]
+    for summary in summaries:
+        assert summary["seconds"] >= summary["plan_s"] + summary["fit_s"] - 1e-6
+
+
 def test_the_teacher_term_keeps_the_plans_in_play_on_the_plans_own_states(smoke_expert_iteration):
     """With the planner, the teacher term of PPO is the cross-entropy to the plans' actions on
     the plans' replayed states (carried beside each PPO frame under "plan"), not on the

@@ -183,7 +183,9 @@ def planner_warm_start(loss, cfg: Config, device, run_dir: Path | None, fit, eva
             cfg.env, episodes=ws.eval_episodes, seed=cfg.experiment.eval_seed, config=cfg.planner
         )
     store, labels, rounds = PlanStore(), None, []
-    totals = {"plan_s": 0.0, "fit_s": 0.0, "eval_s": 0.0, "frames": 0}
+    # cached_plan_s: the seconds the plans read from the cache took to make less the read,
+    # added to the run's wall time so that a cache hit costs its run what planning did.
+    totals = {"plan_s": 0.0, "cached_plan_s": 0.0, "fit_s": 0.0, "eval_s": 0.0, "frames": 0}
 
     def plan(layouts, config, init_actions=None):
         started = time.perf_counter()
@@ -198,6 +200,7 @@ def planner_warm_start(loss, cfg: Config, device, run_dir: Path | None, fit, eva
         # A cached plan counts the seconds it took to make (when known), not the read.
         seconds = result.seconds if cached and math.isfinite(result.seconds) else spent
         totals["plan_s"] += seconds
+        totals["cached_plan_s"] += seconds - spent
         return result, seconds
 
     def add_labels(data):
@@ -292,6 +295,7 @@ def planner_warm_start(loss, cfg: Config, device, run_dir: Path | None, fit, eva
         "agreement": last.get("agreement", float("nan")),
         "loss": last.get("loss", float("nan")),
         "plan_s": totals["plan_s"],
+        "cached_plan_s": totals["cached_plan_s"],
         "fit_s": sum(r["fit_s"] for r in rounds),
         "eval_s": totals["eval_s"],
         "planner": asdict(cfg.planner),

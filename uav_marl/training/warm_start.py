@@ -295,7 +295,9 @@ def warm_start(loss, cfg: Config, device, run_dir: Path | None = None) -> dict:
 def _planner_warm_start(loss, cfg: Config, device, run_dir: Path | None, started) -> dict:
     """``warm_start=planner``: expert iteration (:mod:`uav_marl.training.expert_iteration`)
     with this module's fitting step and greedy score; its seconds are training time less the
-    per-round evaluations (as the loop's periodic evaluations are not training time)."""
+    per-round evaluations (as the loop's periodic evaluations are not training time), plus the
+    seconds the plans read from the cache took to make (``cached_plan_s``): a cache hit costs
+    the run's budget what planning them did."""
     from uav_marl.training.expert_iteration import planner_warm_start
 
     ws = cfg.warm_start
@@ -306,7 +308,8 @@ def _planner_warm_start(loss, cfg: Config, device, run_dir: Path | None, started
 
     summary = planner_warm_start(loss, cfg, device, run_dir, fit, evaluate)
     rounds = summary.pop("rounds")
-    summary["seconds"] = time.perf_counter() - started - summary["eval_s"]
+    wall = time.perf_counter() - started
+    summary["seconds"] = wall - summary["eval_s"] + summary["cached_plan_s"]
     summary["rounds"] = rounds
     if run_dir is not None:
         (run_dir / SUMMARY_FILE).write_text(json.dumps(summary, indent=2))
