@@ -110,6 +110,10 @@ class CollectorConfig:
 
     num_envs: int = 256
     steps_per_env: int = 100
+    # Start the training envs out of phase (UavSwarmEnv.stagger_starts: env i's first episode
+    # begins at step i * max_steps // num_envs), so that a rollout shorter than an episode
+    # holds every phase of it. False: every env starts at step 0 (the paper's).
+    stagger: bool = False
 
 
 @dataclass

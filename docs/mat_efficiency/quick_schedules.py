@@ -75,7 +75,7 @@ def plot(groups: dict[str, dict[int, Path]], out: Path) -> Path:
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for colour, (schedule, seeds) in zip(colours, groups.items(), strict=False):
-        for i, (seed, path) in enumerate(sorted(seeds.items())):
+        for i, path in enumerate(p for _, p in sorted(seeds.items())):
             points = np.array([(f / 1e3, score) for f, _, score in evaluations(path)])
             if len(points):
                 ax.plot(points[:, 0], points[:, 1], color=colour, lw=1.2, alpha=0.85,

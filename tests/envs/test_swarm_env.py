@@ -246,6 +246,31 @@ def test_the_time_feature_is_the_elapsed_share_of_the_episode_and_restarts_at_ea
         assert torch.allclose(td_t["agents", "observation"][..., -1], torch.full((3, 3), wanted))
 
 
+def test_staggered_envs_start_out_of_phase_and_then_run_whole_episodes():
+    """stagger_starts: env i's first episode begins at step i * max_steps // num_envs (the
+    time feature says so), truncates at max_steps, and every episode after it is whole; a
+    rollout of half an episode then holds every phase of it."""
+    env = UavSwarmEnv(num_envs=4, n_uavs=3, n_landmarks=2, max_steps=8, time_feature=True, seed=2)
+    env.stagger_starts()
+    td = env.reset()
+    assert torch.equal(env.carried_state()["step_count"], torch.tensor([0, 2, 4, 6]))
+    assert torch.allclose(td["agents", "observation"][:, 0, -1], torch.tensor([0, 2, 4, 6]) / 8)
+    assert torch.equal(td["agents", "position"], torch.zeros(4, 3, 2))  # at the BS, as at t 0
+    ends, gen = [], torch.Generator().manual_seed(0)
+    for _ in range(24):
+        td["agents", "action"] = torch.randint(0, 5, (4, 3), generator=gen)
+        out, td = env.step_and_maybe_reset(td)
+        ends.append(out["next", "truncated"].reshape(4))
+    ends = torch.stack(ends)  # [t, env]
+    first_end = [int(ends[:, i].nonzero()[0]) + 1 for i in range(4)]
+    assert first_end == [8, 6, 4, 2]  # the first episode short by the env's start step
+    for i in range(4):  # then every 8 steps: whole episodes from step 0
+        gaps = torch.diff(ends[:, i].nonzero().flatten())
+        assert torch.equal(gaps, torch.full_like(gaps, 8))
+    # Still out of phase after 3 episodes (synchronised envs: all at one step).
+    assert env.carried_state()["step_count"].unique().numel() == 4
+
+
 @pytest.mark.parametrize("decay", [0.75, 1.0])
 def test_normalized_observations_divide_positions_by_limit_and_velocities_by_top_speed(decay):
     kw = dict(num_envs=4, n_uavs=3, n_landmarks=2, accel=5.0, velocity_decay=decay, seed=3)

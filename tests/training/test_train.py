@@ -416,3 +416,29 @@ def test_the_old_module_spellings_still_run(old):
     """``python -m uav_marl.<name>`` from before the entry points moved to ``uav_marl.cli``."""
     proc = run(f"uav_marl.{old}", "--help")
     assert "usage" in proc.stdout.lower() or "powered by hydra" in proc.stdout.lower()
+
+
+def test_a_staggered_collector_batch_holds_every_phase_of_the_episode(tmp_path):
+    """collector.stagger=true: the training envs start out of phase, so a batch of half an
+    episode holds steps from all of it (synchronised, the first batch holds steps 0-9 only),
+    and the run trains on it."""
+    from uav_marl.training.loop import build_run
+
+    phases = {}
+    for stagger in (False, True):
+        cfg = compose_config(
+            "experiment=smoke", "env.time_feature=true", "collector.steps_per_env=10",
+            f"collector.stagger={str(stagger).lower()}",
+        )  # fmt: skip
+        run_ = build_run(cfg, torch.device("cpu"), None, tmp_path / str(stagger))
+        batch = next(iter(run_.collector))
+        steps = batch["agents", "observation"][..., 0, -1] * cfg.env.max_steps  # [env, t]
+        phases[stagger] = set(steps.round().long().flatten().tolist())
+        run_.collector.shutdown()
+    assert phases[False] == set(range(10))
+    assert phases[True] == set(range(20))  # 8 envs started at steps 0, 2, ..., 18
+    out = tmp_path / "trained"
+    run("uav_marl.cli.train", "experiment=smoke", "collector.stagger=true",
+        "env.time_feature=true", "experiment.iterations=2", "experiment.eval_episodes=0",
+        "experiment.figures=false", "experiment.gif=false", f"hydra.run.dir={out}")  # fmt: skip
+    assert load_checkpoint(out / "checkpoints" / "checkpoint.pt")["iteration"] == 2

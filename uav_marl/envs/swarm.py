@@ -222,6 +222,8 @@ class UavSwarmEnv(EnvBase):
         self._landmarks = torch.zeros(*batch, m, 2, device=dev)
         self._visited = torch.zeros(*batch, m, dtype=torch.bool, device=dev)
         self._step_count = torch.zeros(*batch, dtype=torch.long, device=dev)
+        # The step each env starts at on a full reset (stagger_starts); 0 by default.
+        self._start_step = torch.zeros(*batch, dtype=torch.long, device=dev)
         self._layout: torch.Tensor | None = None
         self._landmark_range = self.limit
         self._set_seed(seed)
@@ -406,7 +408,7 @@ class UavSwarmEnv(EnvBase):
             self._landmarks = landmarks
             self._pos = torch.zeros_like(self._pos)
             self._vel = torch.zeros_like(self._vel)
-            self._step_count = torch.zeros_like(self._step_count)
+            self._step_count = self._start_step.clone()
         else:
             keep = ~mask.reshape(b)
             k3 = keep.view(b, 1, 1)
@@ -433,6 +435,17 @@ class UavSwarmEnv(EnvBase):
         )
         out.update({"done": done, "terminated": done.clone(), "truncated": done.clone()})
         return out
+
+    def stagger_starts(self) -> None:
+        """Start env ``i`` of every later full reset at step ``i * max_steps // num_envs``
+        (from the BS, as at step 0), so its first episode is that many steps short and every
+        episode after it (each env's own resets) is whole. A training env's envs then run
+        out of phase: a rollout shorter than an episode holds every phase of it, where
+        synchronised envs give each batch one phase only (steps 0-49, then 50-99, ...).
+        ``collector.stagger`` of ``uav-marl-train``; an evaluation env is never staggered."""
+        self._start_step = (
+            torch.arange(self.num_envs, device=self.device) * self.max_steps
+        ) // self.num_envs
 
     CARRIED = ("_pos", "_vel", "_landmarks", "_visited", "_step_count")
 

@@ -228,6 +228,8 @@ def build_run(cfg: Config, device, checkpoint: dict | None, run_dir: Path) -> Ru
         cfg.curriculum, env.base_env, stage_evaluation(loss.actor_network, cfg, device)
     )
     start = 0 if checkpoint is None else checkpoint["iteration"]
+    if cfg.collector.stagger:  # before the collector's first reset (a resume loads its steps)
+        env.base_env.stagger_starts()
     collector = Collector(
         env, loss.actor_network, frames_per_batch=frames,
         total_frames=frames * (cfg.experiment.iterations - start),
