@@ -26,11 +26,12 @@ RUN_NAME = re.compile(r"^(?P<schedule>.+)_s(?P<seed>\d+)$")
 
 
 def runs(root: Path) -> dict[str, dict[int, Path]]:
-    """``{schedule: {seed: run dir}}`` of the finished runs under ``root``."""
+    """``{schedule: {seed: run dir}}`` of the runs under ``root`` with an evaluation logged
+    (a run stopped before a score counts as not reaching it within its frames)."""
     out: dict[str, dict[int, Path]] = defaultdict(dict)
     for run_dir in sorted(root.iterdir()):
         match = RUN_NAME.match(run_dir.name)
-        if match and (run_dir / "logs").is_dir() and (run_dir / "eval_metrics.json").is_file():
+        if match and (run_dir / "logs").is_dir() and evaluations(run_dir):
             out[match["schedule"]][int(match["seed"])] = run_dir
     return dict(out)
 
@@ -45,8 +46,9 @@ def seconds(value: float) -> str:
 
 def table(groups: dict[str, dict[int, Path]]) -> str:
     lines = [
-        "| schedule | seed | frames to 0.5 | s to 0.5 | frames to 1.0 | s to 1.0 |",
-        "|---|---:|---:|---:|---:|---:|",
+        "| schedule | seed | frames to 0.5 | s to 0.5 | frames to 1.0 | s to 1.0 | frames run "
+        "| best score |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     medians = []
     for schedule, seeds in groups.items():
@@ -55,7 +57,8 @@ def table(groups: dict[str, dict[int, Path]]) -> str:
             lines.append(
                 f"| {schedule} | {seed} | {thousands(t['frames_to_score_0.5'])} | "
                 f"{seconds(t['seconds_to_score_0.5'])} | {thousands(t['frames_to_score_1.0'])} "
-                f"| {seconds(t['seconds_to_score_1.0'])} |"
+                f"| {seconds(t['seconds_to_score_1.0'])} | {thousands(t['total_frames'])} "
+                f"| {max(score for _, _, score in evaluations(seeds[seed])):.2f} |"
             )
         # A run that never got there counts as its whole run (a lower bound on its time).
         f1 = [t["frames_to_score_1.0"] if not math.isnan(t["frames_to_score_1.0"])
@@ -64,7 +67,7 @@ def table(groups: dict[str, dict[int, Path]]) -> str:
               else math.inf for t in times.values()]  # fmt: skip
         medians.append(
             f"| **{schedule}, median of {len(times)}** | | | | "
-            f"**{thousands(float(np.median(f1)))}** | **{seconds(float(np.median(s1)))}** |"
+            f"**{thousands(float(np.median(f1)))}** | **{seconds(float(np.median(s1)))}** | | |"
         )
     return "\n".join(lines + medians).replace("infk", "not reached").replace("inf", "-")
 

@@ -48,7 +48,9 @@ def test_a_mission_preset_is_the_papers_swarm_with_the_mission_terms_added(prese
 
 @pytest.mark.filterwarnings("ignore:score is NaN")  # 20-step episodes: the relay cannot pay
 def test_the_mission_preset_smoke_trains_with_its_terms_in_the_reward(tmp_path):
-    cfg = compose_config("experiment=mission", *SMALL)
+    # The preset pays R_v alone (w_delivery 0); R_d at a small weight beside it, so that both
+    # mission terms are checked in the logged reward.
+    cfg = compose_config("experiment=mission", "env.w_delivery=1.0", *SMALL)
     torch.manual_seed(cfg.experiment.seed)  # the run's initial weights
     initial = make_loss(
         cfg.algo, cfg.model, obs_dim=36, n_agents=cfg.env.n_uavs, device=torch.device("cpu")
