@@ -4,9 +4,13 @@ and 1.0 per schedule and seed, and every run's greedy score against its env fram
 Reads run directories named ``<schedule>_s<seed>`` under ``ROOT`` (each a ``uav-marl-train
 experiment=quick ... experiment.stop_at_score=1.0`` run; the commands are in
 docs/results.md), prints a markdown table (one row per run, then the median per schedule)
-and writes ``quick_schedules.png``:
+and writes ``quick_schedules.png`` (the greedy score and the PPO diagnostics against frames
+of the schedules run on 3 seeds or more); ``--keep DIR`` copies what it reads of each run
+(logs, config, evaluation; no checkpoint) to ``DIR/<run name>``:
 
-    python docs/mat_efficiency/quick_schedules.py runs/q39 --out docs/mat_efficiency
+    python docs/mat_efficiency/quick_schedules.py runs/q39 --out docs/mat_efficiency \
+        --keep docs/mat_efficiency/runs
+    python docs/mat_efficiency/quick_schedules.py docs/mat_efficiency/runs   # from the kept
 """
 
 from __future__ import annotations
@@ -14,12 +18,13 @@ from __future__ import annotations
 import argparse
 import math
 import re
+import shutil
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
-from uav_marl.analysis.plotting import save_figure
+from uav_marl.analysis.plotting import read_scalar, save_figure
 from uav_marl.analysis.time_to_score import evaluations, time_to_score
 
 RUN_NAME = re.compile(r"^(?P<schedule>.+)_s(?P<seed>\d+)$")
@@ -72,34 +77,102 @@ def table(groups: dict[str, dict[int, Path]]) -> str:
     return "\n".join(lines + medians).replace("infk", "not reached").replace("inf", "-")
 
 
-def plot(groups: dict[str, dict[int, Path]], out: Path) -> Path:
+# The PPO diagnostics drawn beside the score (loss/* of every iteration).
+DIAGNOSTICS = (
+    ("loss/kl_approx", "approximate KL per update"),
+    ("loss/clip_fraction", "clipped ratio fraction"),
+    ("loss/entropy", "policy entropy (nats per UAV)"),
+)
+# The files of a run that the table, the figure and time_to_score read (copied by --keep).
+KEPT = (
+    ".hydra/overrides.yaml",
+    ".hydra/config.yaml",
+    "train.log",
+    "eval_metrics.json",
+    "logs/scalars/eval/score.csv",
+    "logs/scalars/time/total_frames.csv",
+    "logs/scalars/time/elapsed_s.csv",
+    *(f"logs/scalars/{name}.csv" for name, _ in DIAGNOSTICS),
+)
+
+
+def frames_of(run_dir: Path, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(env frames, values)`` of a scalar logged per iteration."""
+    steps, values = read_scalar(run_dir, name)
+    frame_steps, frames = read_scalar(run_dir, "time/total_frames")
+    by_step = dict(zip(frame_steps.tolist(), frames.tolist(), strict=True))
+    keep = [i for i, step in enumerate(steps.tolist()) if step in by_step]
+    return np.array([by_step[steps[i]] for i in keep]), values[keep]
+
+
+def smooth(
+    frames: np.ndarray, values: np.ndarray, window: int = 9
+) -> tuple[np.ndarray, np.ndarray]:
+    """A running mean of ``window`` iterations, at the frames of each window's middle."""
+    if len(values) < window:
+        return frames, values
+    half = window // 2
+    mean = np.convolve(values, np.ones(window) / window, mode="valid")
+    return frames[half : half + len(mean)], mean
+
+
+def plot(groups: dict[str, dict[int, Path]], out: Path, min_seeds: int = 3) -> Path:
+    """The greedy score and the PPO diagnostics against frames, one line per run, for the
+    schedules with at least ``min_seeds`` seeds (the others are in the table only)."""
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    shown = {k: v for k, v in groups.items() if len(v) >= min_seeds}
+    fig, axes = plt.subplots(2, 2, figsize=(12, 7.5), sharex=True)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    for colour, (schedule, seeds) in zip(colours, groups.items(), strict=False):
-        for i, path in enumerate(p for _, p in sorted(seeds.items())):
-            points = np.array([(f / 1e3, score) for f, _, score in evaluations(path)])
-            if len(points):
-                ax.plot(points[:, 0], points[:, 1], color=colour, lw=1.2, alpha=0.85,
-                        label=schedule if i == 0 else None)  # fmt: skip
+    panels = (("eval/score", "greedy score, 32 held-out episodes"), *DIAGNOSTICS)
+    for ax, (name, title) in zip(axes.flat, panels, strict=True):
+        for colour, (schedule, seeds) in zip(colours, shown.items(), strict=False):
+            for i, path in enumerate(p for _, p in sorted(seeds.items())):
+                label = f"{schedule} ({len(seeds)} seeds)" if i == 0 else None
+                if name == "eval/score":
+                    points = np.array([(f / 1e3, score) for f, _, score in evaluations(path)])
+                    ax.plot(points[:, 0], points[:, 1], color=colour, lw=1.1, alpha=0.85,
+                            label=label)  # fmt: skip
+                else:
+                    frames, values = smooth(*frames_of(path, name))
+                    ax.plot(frames / 1e3, values, color=colour, lw=1, alpha=0.8)
+        ax.set_title(title, fontsize="medium")
+        ax.grid(alpha=0.3)
+    score_ax = axes.flat[0]
     for level in (0.0, 0.5, 1.0):
-        ax.axhline(level, color="grey", lw=0.8, ls="--" if level == 0 else ":")
-    ax.set_ylim(-2, 1.4)
-    ax.set_xlabel("env frames (thousands)")
-    ax.set_ylabel("greedy score, 32 held-out episodes")
-    ax.set_title("quick: MAT's update schedules (one line per seed)", fontsize="medium")
-    ax.legend(fontsize="small", loc="lower right")
-    ax.grid(alpha=0.3)
+        score_ax.axhline(level, color="grey", lw=0.8, ls="--" if level == 0 else ":")
+    score_ax.set_ylim(-2, 1.4)
+    score_ax.legend(fontsize="small", loc="lower right")
+    for ax in axes[-1]:
+        ax.set_xlabel("env frames (thousands)")
+    fig.suptitle("quick: MAT's update schedules, pure RL (one line per seed; diagnostics: "
+                 "running means of 9 iterations)", fontsize="medium")  # fmt: skip
+    fig.tight_layout()
     return save_figure(fig, out / "quick_schedules.png")
+
+
+def keep(groups: dict[str, dict[int, Path]], dest: Path) -> None:
+    """Copy the :data:`KEPT` files of every run to ``dest/<run name>`` (no checkpoint)."""
+    for seeds in groups.values():
+        for path in seeds.values():
+            for name in KEPT:
+                if (path / name).is_file():
+                    target = dest / path.name / name
+                    target.parent.mkdir(parents=True, exist_ok=True)
+                    shutil.copyfile(path / name, target)
 
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("root", type=Path)
     parser.add_argument("--out", type=Path, default=Path("docs/mat_efficiency"))
+    parser.add_argument(
+        "--keep", type=Path, default=None, help="copy what the table reads of each run here"
+    )
     args = parser.parse_args(argv)
     groups = runs(args.root)
+    if args.keep is not None:
+        keep(groups, args.keep)
     print(table(groups))
     print(f"wrote {plot(groups, args.out)}")
 
