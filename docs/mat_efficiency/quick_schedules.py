@@ -3,7 +3,8 @@ and 1.0 per schedule and seed, and every run's greedy score against its env fram
 
 Reads run directories named ``<schedule>_s<seed>`` under ``ROOT`` (each a ``uav-marl-train
 experiment=quick ... experiment.stop_at_score=1.0`` run; the commands are in
-docs/results.md), prints a markdown table (one row per run, then the median per schedule)
+docs/results.md), prints a markdown table (one row per run, then the median per schedule of
+2+ seeds)
 and writes ``quick_schedules.png`` (the greedy score and the PPO diagnostics against frames
 of the schedules run on 3 seeds or more); ``--keep DIR`` copies what it reads of each run
 (logs, config, evaluation; no checkpoint) to ``DIR/<run name>``:
@@ -65,6 +66,8 @@ def table(groups: dict[str, dict[int, Path]]) -> str:
                 f"| {seconds(t['seconds_to_score_1.0'])} | {thousands(t['total_frames'])} "
                 f"| {max(score for _, _, score in evaluations(seeds[seed])):.2f} |"
             )
+        if len(times) < 2:  # a median of one run is that run's row
+            continue
         # A run that never got there counts as its whole run (a lower bound on its time).
         f1 = [t["frames_to_score_1.0"] if not math.isnan(t["frames_to_score_1.0"])
               else math.inf for t in times.values()]  # fmt: skip
