@@ -1,0 +1,11 @@
+- experiment=quick
+- experiment.torch_threads=1
+- experiment.eval_episodes=32
+- experiment.gif=false
+- experiment.figures=false
+- experiment.stop_at_score=1.0
+- experiment.seed=0
+- experiment.iterations=300
+- experiment.eval_every=4
+- collector.num_envs=32
+- algo.minibatches=2
