@@ -201,9 +201,10 @@ def test_without_a_teacher_the_logs_are_those_of_the_code_before_it(algo, tmp_pa
     )
     rows = logged_rows(run_dir)
     # Metrics that came later: routing (issue 21), the closest approach to a landmark (19),
-    # the UAVs beyond a spanning tree's need (30).
+    # the UAVs beyond a spanning tree's need (30) and beyond the mission's (38).
     later = {name for name in rows if name.startswith("train/net/")}
     later |= {"train/landmark_approach.csv", "train/excess_uavs.csv"}
+    later |= {"train/excess_uavs_mission.csv"}
     assert later <= set(rows) and set(rows) - later == set(golden)
     for name, text in golden.items():
         expected = [r.split(",") for r in text.split()]
