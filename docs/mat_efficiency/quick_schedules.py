@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from uav_marl.analysis.plotting import read_scalar, save_figure
-from uav_marl.analysis.time_to_score import evaluations, time_to_score
+from uav_marl.analysis.plotting import read_scalar, save_figure, trailing_mean
+from uav_marl.analysis.time_to_score import cost_curves, evaluations, time_to_score
 
 RUN_NAME = re.compile(r"^(?P<schedule>.+)_s(?P<seed>\d+)$")
 
@@ -102,8 +102,7 @@ KEPT = (
 def frames_of(run_dir: Path, name: str) -> tuple[np.ndarray, np.ndarray]:
     """``(env frames, values)`` of a scalar logged per iteration."""
     steps, values = read_scalar(run_dir, name)
-    frame_steps, frames = read_scalar(run_dir, "time/total_frames")
-    by_step = dict(zip(frame_steps.tolist(), frames.tolist(), strict=True))
+    by_step = cost_curves(run_dir)[0]
     keep = [i for i, step in enumerate(steps.tolist()) if step in by_step]
     return np.array([by_step[steps[i]] for i in keep]), values[keep]
 
@@ -115,7 +114,7 @@ def smooth(
     if len(values) < window:
         return frames, values
     half = window // 2
-    mean = np.convolve(values, np.ones(window) / window, mode="valid")
+    mean = trailing_mean(values, window)[window - 1 :]
     return frames[half : half + len(mean)], mean
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uav_marl.analysis.plotting import read_scalar, save_figure
+from uav_marl.analysis.plotting import read_scalar, save_figure, trailing_mean
 
 ROOT = Path(__file__).resolve().parents[2]
 RUNS = ROOT / "docs" / "mat_paper_mpe" / "runs_60min"
@@ -49,10 +49,8 @@ def series(run_dir: Path, name: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def running_mean(values: np.ndarray, window: int) -> np.ndarray:
-    if len(values) < window:
-        return values
-    kernel = np.ones(window) / window
-    return np.convolve(values, kernel, mode="valid")
+    """The mean of each full window of ``window`` values (``len(values) - window + 1``)."""
+    return trailing_mean(values, window)[window - 1 :]
 
 
 def window_means(run_dir: Path) -> dict[str, list[float]]:

@@ -51,7 +51,9 @@ def read_scalar(run_dir: str | Path, name: str) -> tuple[np.ndarray, np.ndarray]
     return steps, np.array([rows[s] for s in steps])
 
 
-def _smooth(values: np.ndarray, window: int) -> np.ndarray:
+def trailing_mean(values: np.ndarray, window: int) -> np.ndarray:
+    """The mean of the last ``window`` values at each point ``[T]`` (the first ``window - 1``
+    padded with the first value), or ``values`` when they are fewer than ``window``."""
     if window <= 1 or len(values) < window:
         return values
     kernel = np.ones(window) / window
@@ -69,7 +71,7 @@ def plot_episode_reward(run_dir: str | Path, out: str | Path) -> Path:
     steps, values = read_scalar(run_dir, "train/episode_reward_mean")
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(steps, values, alpha=0.35, color="C0", label="per iteration")
-    ax.plot(steps, _smooth(values, max(1, len(values) // 20)), color="C0", label="smoothed")
+    ax.plot(steps, trailing_mean(values, max(1, len(values) // 20)), color="C0", label="smoothed")
     evaluation = Path(run_dir) / "eval_metrics.json"
     if evaluation.is_file():
         metrics = json.loads(evaluation.read_text())
@@ -88,7 +90,7 @@ def plot_individual_rewards(run_dir: str | Path, n_uavs: int, out: str | Path) -
     fig, ax = plt.subplots(figsize=(6, 4))
     for i in range(n_uavs):
         steps, values = read_scalar(run_dir, f"train/uav_{i}/episode_reward")
-        ax.plot(steps, _smooth(values, max(1, len(values) // 20)), label=f"UAV {i + 1}")
+        ax.plot(steps, trailing_mean(values, max(1, len(values) // 20)), label=f"UAV {i + 1}")
     ax.set(xlabel="iteration (episode)", ylabel="episode reward", title="Individual rewards")
     ax.grid(alpha=0.3)
     ax.legend(ncol=2, fontsize="small")
