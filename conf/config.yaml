@@ -2,7 +2,7 @@
 # Groups mirror the package: env -> UavSwarmEnv, algo -> the algorithm's loss, policy and
 # optimiser (uav_marl.algorithms: mat, mappo, ippo), model -> the networks it builds (picked
 # by the algo's YAML), collector -> rollout size, logger, experiment, warm_start -> a scripted
-# teacher before PPO (uav_marl.training.warm_start), curriculum -> the landmark range over the run.
+# teacher before PPO (uav_marl.training.teaching), curriculum -> the landmark range over the run.
 defaults:
   - base_config
   - env: paper

@@ -12,7 +12,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from uav_marl.algorithms import ALGORITHMS, AlgorithmConfig
-from uav_marl.analysis import plotting, sweep_summary
+from uav_marl.analysis import plotting, sweep_jobs
 from uav_marl.config import CONF_DIR, LINK_CONFIGS, Config, EnvConfig, UnitDiscConfig
 from uav_marl.envs import UavSwarmEnv
 from uav_marl.envs.links import LINK_MODELS, LinkModel
@@ -100,6 +100,6 @@ def test_the_sweep_summary_ignores_what_hydra_leaves_out_of_job_names():
     for name in ("config.yaml", "plan.yaml"):
         cfg = OmegaConf.load(Path(CONF_DIR) / name)
         excluded += [k for k in cfg.hydra.job.config.override_dirname.exclude_keys]
-    assert list(sweep_summary.COSMETIC) == list(dict.fromkeys(excluded))
-    kept = sweep_summary.group_name([f"{key}=1" for key in excluded] + ["env.l_wave=4"])
+    assert list(sweep_jobs.COSMETIC) == list(dict.fromkeys(excluded))
+    kept = sweep_jobs.group_name([f"{key}=1" for key in excluded] + ["env.l_wave=4"])
     assert kept == "env.l_wave=4"

@@ -163,11 +163,11 @@ class ExperimentConfig:
 @dataclass
 class WarmStartConfig:
     """A warm start from a scripted teacher before the first PPO iteration
-    (``uav_marl.training.warm_start``; ``warm_start=relay``). ``teacher: null``
+    (``uav_marl.training.teaching``; ``warm_start=relay``). ``teacher: null``
     (``warm_start=none``, the default) runs none. A run that used a teacher says so in its
     checkpoint, its ``eval_metrics.json`` and its report rows."""
 
-    teacher: Optional[str] = None  # a scripted policy of uav_marl.training.warm_start.TEACHERS
+    teacher: Optional[str] = None  # a scripted policy of uav_marl.training.teaching.TEACHERS
     # Keyword arguments of the teacher, e.g. {spacing: 0.98} for RelayPolicy's chain spacing
     # (the score's reference stays the default relay).
     teacher_kwargs: dict[str, Any] = field(default_factory=dict)
@@ -184,7 +184,7 @@ class WarmStartConfig:
     # the teacher's earlier actions) or "student" (its own greedy earlier actions, the
     # inputs it acts on). Also the teacher term's in PPO. No effect on an MLP actor.
     clone_inputs: str = "teacher"
-    # teacher=planner (expert iteration, uav_marl.training.expert_iteration): the seed of the
+    # teacher=planner (expert iteration, training.teaching.expert_iteration): the seed of the
     # training layouts it plans (null: experiment.seed + 7919, the warm start's own stream;
     # never experiment.eval_seed), and the CEM iterations that improve the student's own
     # episodes each round (planner.init=policy; the first plans use planner.* as they are).

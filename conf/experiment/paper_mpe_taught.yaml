@@ -1,6 +1,6 @@
 # @package _global_
 # The paper's swarm (paper_mpe: Table II swarm and weights, MPE actuation) *taught* by the
-# scripted relay: a warm start (clone + DAgger rounds + critic, uav_marl/training/warm_start.py), then
+# scripted relay: a warm start (clone + DAgger rounds + critic, uav_marl/training/teaching/dagger.py), then
 # PPO with the relay's cross-entropy on every batch, its weight decaying so that PPO can
 # pass the teacher. Every result of it is a taught result, never pure RL (README, "Teachers").
 defaults:

@@ -1,5 +1,5 @@
 # @package _global_
-# Warm start from the planner (uav_marl/training/expert_iteration.py): expert iteration.
+# Warm start from the planner (uav_marl/training/teaching/expert_iteration.py): expert iteration.
 # Round 0 plans training layouts (drawn from warm_start.layout_seed's stream, never the
 # evaluation seeds) with planner.* (from the relay's sequence) and fits the policy to the
 # plans replayed through the env; every later round flies the student greedily on fresh

@@ -1,4 +1,4 @@
-# Warm start from the scripted RelayPolicy (uav_marl/training/warm_start.py): fit the policy to the
+# Warm start from the scripted RelayPolicy (uav_marl/training/teaching/dagger.py): fit the policy to the
 # relay's actions on its own rollouts, then DAgger rounds (roll out the student, the relay
 # labels its states, fit on everything so far) with the critic fitted to the student's
 # returns (the run's gamma and lambda). Every run with it is a *taught* run, never pure RL.

@@ -32,7 +32,7 @@ from uav_marl.builders import make_env
 from uav_marl.envs.network import network_state
 from uav_marl.objectives.teacher import own_greedy_actions
 from uav_marl.training.checkpoint import load_checkpoint, load_policy
-from uav_marl.training.expert_iteration import PLANS_FILE, fly, replay_plans
+from uav_marl.training.teaching.expert_iteration import PLANS_FILE, fly, replay_plans
 
 ACTION = ("agents", "action")
 

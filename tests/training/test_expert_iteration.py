@@ -1,6 +1,6 @@
-"""The planner as a teacher (warm_start=planner, uav_marl.training.expert_iteration): training
-layouts never evaluation ones, plans replayed exactly, rounds that never ask the student for
-less than it does, the plans kept in play by the teacher term, and a taught run that says it
+"""The planner as a teacher (warm_start=planner, uav_marl.training.teaching.expert_iteration):
+training layouts never evaluation ones, plans replayed exactly, rounds that never ask the student
+for less than it does, the plans kept in play by the teacher term, and a taught run that says it
 was taught by the planner everywhere."""
 
 import json
@@ -13,14 +13,14 @@ from uav_marl.builders import env_keywords, make_env, make_loss
 from uav_marl.objectives import TEACHER_ACTION_KEY, TeacherRegularisedLoss, teacher_log_likelihood
 from uav_marl.planning.cem import PlannerConfig, plan_episodes
 from uav_marl.training.checkpoint import load_checkpoint
-from uav_marl.training.expert_iteration import (
+from uav_marl.training.teaching import check_warm_start, warm_start
+from uav_marl.training.teaching.expert_iteration import (
     PlanDemonstrations,
     evaluation_guard,
     layout_seed,
     refuse_evaluation_layouts,
     replay_plans,
 )
-from uav_marl.training.warm_start import check_warm_start, warm_start
 
 SMOKE = ["experiment=smoke", "warm_start=planner"]
 

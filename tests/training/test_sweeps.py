@@ -10,7 +10,8 @@ import yaml
 
 from tests.helpers import assert_image, run
 from uav_marl.analysis.sweep_heatmap import HEATMAP_NAME, sweep_grid, write_heatmap
-from uav_marl.analysis.sweep_summary import group_name, job_dirs, summarise
+from uav_marl.analysis.sweep_jobs import group_name, job_dirs
+from uav_marl.analysis.sweep_summary import summarise
 from uav_marl.config import Config
 from uav_marl.envs import RelayPolicy, StayPolicy
 from uav_marl.evaluation import scored_metrics, table_two_metrics

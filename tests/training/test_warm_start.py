@@ -13,15 +13,14 @@ from uav_marl.builders import make_env, make_loss
 from uav_marl.envs import RelayPolicy
 from uav_marl.objectives import TEACHER_ACTION_KEY, TeacherRegularisedLoss, teacher_log_likelihood
 from uav_marl.training.checkpoint import load_checkpoint
-from uav_marl.training.warm_start import (
+from uav_marl.training.teaching import (
     TeacherLabels,
-    _greedy_agreement,
-    _rollout,
     check_warm_start,
     greedy_score,
     teacher_coeff_at,
     warm_start,
 )
+from uav_marl.training.teaching.fit import greedy_agreement, rollout
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 # A warm start of a few seconds (smoke swarm, 20-step episodes).
@@ -67,8 +66,8 @@ def test_the_warm_started_policy_imitates_the_relay_on_held_out_states_and_score
     # evaluation used, labelled by the relay.
     env = make_env(cfg.env, cfg.algo, cfg.model, num_envs=64, device="cpu", seed=987)
     torch.manual_seed(987)
-    data = TeacherLabels("relay", env)(_rollout(env, loss.actor_network, 100, 6400, greedy=True))
-    agreement = _greedy_agreement(loss.actor_network, data)
+    data = TeacherLabels("relay", env)(rollout(env, loss.actor_network, 100, 6400, greedy=True))
+    agreement = greedy_agreement(loss.actor_network, data)
     assert agreement >= 0.9, agreement
     score = greedy_score(loss.actor_network, cfg, 32, "cpu")
     assert score["score"] >= 0.8, score
@@ -86,7 +85,7 @@ def test_after_critic_pretraining_the_first_ppo_epoch_explains_the_returns(quick
     fresh = loss_of(cfg, env)
 
     def first_epoch_explained_variance(candidate) -> float:
-        data = _rollout(env, loss.actor_network, 100, 6400, greedy=False)  # the clone acts
+        data = rollout(env, loss.actor_network, 100, 6400, greedy=False)  # the clone acts
         candidate.compute_advantage(data, normalize=True)
         candidate.update_value_norm(data)
         return float(candidate(data.reshape(-1))["explained_variance"])

@@ -35,7 +35,7 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from uav_marl.analysis.plotting import read_scalar
-from uav_marl.analysis.sweep_summary import group_name, job_dirs
+from uav_marl.analysis.sweep_jobs import group_name, job_dirs
 from uav_marl.analysis.time_to_score import LEVELS, time_to_score
 from uav_marl.envs.heuristics import REFERENCES
 from uav_marl.metrics import COLUMNS as METRIC_COLUMNS

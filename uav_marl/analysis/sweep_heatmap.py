@@ -19,9 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from omegaconf import OmegaConf
 
-from uav_marl.analysis.sweep_summary import COSMETIC, POOLED, _key, job_dirs
+from uav_marl.analysis.sweep_jobs import is_ignored, job_dirs, job_overrides, override_key
 
 HEATMAP_NAME = "sweep_heatmap.png"
 # (metric key in eval_metrics.json, panel title): what a reward-design sweep is judged on.
@@ -64,11 +63,10 @@ def sweep_grid(sweep_dir: str | Path, metrics=HEATMAP_METRICS) -> SweepGrid | No
     output keys and Hydra's own settings aside), else ``None``."""
     jobs = []
     for job in job_dirs(Path(sweep_dir)):
-        overrides = OmegaConf.to_container(OmegaConf.load(job / ".hydra" / "overrides.yaml"))
         kept = {}
-        for override in overrides:
-            key = _key(override)
-            if key in {*POOLED, *COSMETIC} or key.startswith("hydra."):
+        for override in job_overrides(job):
+            key = override_key(override)
+            if is_ignored(key):
                 continue
             kept[key] = override.split("=", 1)[1] if "=" in override else ""
         metrics_file = job / "eval_metrics.json"

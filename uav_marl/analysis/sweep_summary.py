@@ -17,54 +17,19 @@ import statistics
 from pathlib import Path
 
 from hydra.experimental.callback import Callback
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
-from uav_marl.config import CONF_DIR
+from uav_marl.analysis.sweep_heatmap import write_heatmap
+from uav_marl.analysis.sweep_jobs import group_name, job_dirs, job_overrides, override_key
 from uav_marl.metrics import COLUMNS as METRIC_COLUMNS
 
 SUMMARY_NAME = "sweep_summary.md"
-# Overrides that do not change what a job learns: pooled (seeds) or ignored (speed, outputs:
-# Hydra's exclude_keys in conf/config.yaml, the one list of them).
-POOLED = ("experiment.seed",)
-
-
-def cosmetic_keys() -> tuple[str, ...]:
-    """The keys ``conf/config.yaml`` (training) and ``conf/plan.yaml`` (planning) exclude from
-    Hydra's job folder names (speed and output keys): a job differs from another by what it
-    learns or plans, never by these."""
-    keys: list[str] = []
-    for name in ("config.yaml", "plan.yaml"):
-        cfg = OmegaConf.load(Path(CONF_DIR) / name)
-        keys += cfg.hydra.job.config.override_dirname.exclude_keys
-    return tuple(dict.fromkeys(keys))
-
-
-COSMETIC = cosmetic_keys()
 # The table's columns: the score (under the run's weights and Table II's), then the registry's.
 COLUMNS = (
     ("score", "score"),
     ("table2/score", "score, Table II weights"),
     *((m.name, m.header) for m in METRIC_COLUMNS),
 )
-
-
-def job_dirs(sweep_dir: Path) -> list[Path]:
-    """Job directories of a multirun (those with ``.hydra/overrides.yaml``), in job order."""
-    jobs = [p.parent.parent for p in Path(sweep_dir).glob("*/.hydra/overrides.yaml")]
-    return sorted(jobs, key=lambda p: (len(p.name.split("_")[0]), p.name))
-
-
-def _key(override: str) -> str:
-    return override.split("=", 1)[0].lstrip("+~")
-
-
-def group_name(overrides: list[str], pool: tuple[str, ...] = ()) -> str:
-    """The overrides that define a group: all but seeds, speed / output keys
-    (:data:`COSMETIC`), Hydra's own settings (``hydra.*``: launcher, sweeper) and the keys of
-    ``pool`` (pooled like the seed)."""
-    ignored = {*POOLED, *COSMETIC, *pool}
-    kept = [o for o in overrides if _key(o) not in ignored and not _key(o).startswith("hydra.")]
-    return " ".join(sorted(kept)) or "(no overrides)"
 
 
 def _cell(values: list[float]) -> str:
@@ -82,9 +47,11 @@ def summarise(sweep_dir: str | Path) -> str:
     sweep_dir = Path(sweep_dir)
     groups: dict[str, dict] = {}
     for job in job_dirs(sweep_dir):
-        overrides = OmegaConf.to_container(OmegaConf.load(job / ".hydra" / "overrides.yaml"))
+        overrides = job_overrides(job)
         group = groups.setdefault(group_name(overrides), {"seeds": [], "metrics": [], "open": 0})
-        seed = next((o.split("=", 1)[1] for o in overrides if _key(o) == "experiment.seed"), "0")
+        seed = next(
+            (o.split("=", 1)[1] for o in overrides if override_key(o) == "experiment.seed"), "0"
+        )
         metrics_file = job / "eval_metrics.json"
         if metrics_file.is_file():
             group["seeds"].append(seed)
@@ -126,8 +93,6 @@ class SweepSummary(Callback):
         sweep_dir = Path(config.hydra.sweep.dir)
         if sweep_dir.is_dir():
             print(f"sweep summary: {write_summary(sweep_dir)}")
-            from uav_marl.analysis.sweep_heatmap import write_heatmap
-
             heatmap = write_heatmap(sweep_dir)
             if heatmap is not None:
                 print(f"sweep heatmap: {heatmap}")

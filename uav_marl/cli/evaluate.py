@@ -29,8 +29,8 @@ from uav_marl.evaluation import teaching_record, write_evaluation
 from uav_marl.planning import PlannerPolicy
 from uav_marl.planning.yardstick import best_returns
 from uav_marl.training.checkpoint import load_checkpoint, load_policy
+from uav_marl.training.teaching import taught_by
 from uav_marl.training.threads import START_WINDOW_S, choose_threads
-from uav_marl.training.warm_start import taught_by
 
 register_configs()
 

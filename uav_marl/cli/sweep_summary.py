@@ -8,7 +8,8 @@ import argparse
 from pathlib import Path
 
 from uav_marl.analysis.sweep_heatmap import write_heatmap
-from uav_marl.analysis.sweep_summary import job_dirs, write_summary
+from uav_marl.analysis.sweep_jobs import job_dirs
+from uav_marl.analysis.sweep_summary import write_summary
 
 
 def main(argv=None) -> None:

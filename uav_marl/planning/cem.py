@@ -13,7 +13,7 @@ sequence is the first best, and the best is always a candidate, so the plan neve
 less than the relay on any episode; its distribution puts ``init_confidence`` on the relay's
 action at every step and UAV. ``init="policy"`` does the same from sequences given by the
 caller (``init_actions``, e.g. a learned policy's own greedy episodes: expert iteration,
-``uav_marl.training.expert_iteration``), so the plan never returns less than that policy.
+``uav_marl.training.teaching.expert_iteration``), so the plan never returns less than that policy.
 ``init="uniform"`` starts from uniform probabilities.
 
 ``simplify_rounds`` (0: off) makes a plan *imitable*: CEM leaves random departures from its

@@ -3,7 +3,7 @@ loss (:mod:`~uav_marl.training.update`), checkpoints (:mod:`~uav_marl.training.c
 resume (:mod:`~uav_marl.training.resume`), stopping on signals
 (:mod:`~uav_marl.training.signals`), the logs (:mod:`~uav_marl.training.run_log`), the
 config checks (:mod:`~uav_marl.training.validate`), the warm start from a scripted teacher
-(:mod:`~uav_marl.training.warm_start`) and the curriculum
+(:mod:`~uav_marl.training.teaching`) and the curriculum
 (:mod:`~uav_marl.training.curriculum`)."""
 
 from uav_marl.training.checkpoint import TrainingState, load_checkpoint, load_policy

@@ -38,11 +38,20 @@ from uav_marl.evaluation import teaching_record, write_evaluation
 from uav_marl.objectives import TeacherRegularisedLoss
 from uav_marl.training.checkpoint import CHECKPOINT_NAME, TrainingState
 from uav_marl.training.curriculum import Curriculum, stage_evaluation
-from uav_marl.training.expert_iteration import PlanDemonstrations
 from uav_marl.training.lr_schedule import lr_at, set_lr
 from uav_marl.training.resume import resume_point, spent_time_budget
 from uav_marl.training.run_log import RunLog, iteration_metrics
 from uav_marl.training.signals import StopAtIterationEnd
+from uav_marl.training.teaching import (
+    PLANNER_TEACHER,
+    TeacherLabels,
+    summary_scalars,
+    taught_by,
+    teacher_coeff_at,
+    teacher_phrase,
+    warm_start,
+)
+from uav_marl.training.teaching.expert_iteration import PlanDemonstrations
 from uav_marl.training.threads import START_WINDOW_S, choose_threads
 from uav_marl.training.update import (
     NonFiniteUpdate,
@@ -54,15 +63,6 @@ from uav_marl.training.update import (
     warn_if_compiled_on_cpu,
 )
 from uav_marl.training.validate import validate
-from uav_marl.training.warm_start import (
-    PLANNER_TEACHER,
-    TeacherLabels,
-    summary_scalars,
-    taught_by,
-    teacher_coeff_at,
-    teacher_phrase,
-    warm_start,
-)
 
 log = logging.getLogger("uav_marl.train")  # the name train.log lines carry, from every module
 

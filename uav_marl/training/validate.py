@@ -10,7 +10,7 @@ from uav_marl.checks import check_range
 from uav_marl.config import Config
 from uav_marl.training.curriculum import Curriculum
 from uav_marl.training.lr_schedule import check_lr_schedule
-from uav_marl.training.warm_start import check_warm_start
+from uav_marl.training.teaching import check_warm_start
 
 LOGGER_BACKENDS = ("csv", "tensorboard", "wandb")
 

@@ -35,6 +35,7 @@ evaluation episode's, is refused by name: the planner never sees an evaluation e
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 import time
@@ -46,17 +47,19 @@ from tensordict import TensorDictBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from uav_marl.builders import env_keywords, make_env
+from uav_marl.checks import check_range
 from uav_marl.config import Config
 from uav_marl.objectives import TEACHER_ACTION_KEY, greedy_agreement
 from uav_marl.planning import SequencePolicy
 from uav_marl.planning.cem import relay_sequences, sequence_returns
 from uav_marl.planning.plan_cache import cached_plan, progress_log
 from uav_marl.planning.yardstick import best_returns, evaluation_layouts
+from uav_marl.training.teaching.fit import SUMMARY_FILE, Fit, greedy_score
 
 ACTION_KEY = ("agents", "action")
 REWARD_KEY = ("next", "agents", "reward")
 PLANS_FILE = "teacher_plans.pt"
-LAYOUT_SEED_OFFSET = 7919  # the warm start's own stream (uav_marl.training.warm_start)
+LAYOUT_SEED_OFFSET = 7919  # the warm start's own stream (as teaching.dagger's)
 log = logging.getLogger("uav_marl.warm_start")
 
 
@@ -80,6 +83,21 @@ def check_layout_seed(cfg: Config) -> None:
             f"{named} = {seed} is experiment.eval_seed: the planner teacher plans training "
             "layouts only, never the evaluation episodes; pick another warm_start.layout_seed"
         )
+
+
+def check(cfg: Config) -> None:
+    """The planner teacher's own keys: ``warm_start.round_*``, ``planner.*`` and the training
+    layouts' seed (never the evaluation seed)."""
+    ws = cfg.warm_start
+    check_range("warm_start.round_iterations", ws.round_iterations, 0, integer=True)
+    check_range("warm_start.round_confidence", ws.round_confidence, 0, 1)
+    if ws.teacher_kwargs:
+        raise ValueError(
+            f"warm_start.teacher_kwargs {ws.teacher_kwargs} are a scripted teacher's: the "
+            "planner's keys are planner.*"
+        )
+    cfg.planner.check()
+    check_layout_seed(cfg)
 
 
 def evaluation_guard(cfg: Config) -> torch.Tensor:
@@ -162,12 +180,18 @@ class PlanStore:
         }
 
 
-def planner_warm_start(loss, cfg: Config, device, run_dir: Path | None, fit, evaluate) -> dict:
-    """Expert iteration into ``loss``'s policy (the module docstring); ``fit(labels,
-    critic_data)`` is the warm start's fitting step, ``evaluate(actor)`` its greedy score on
-    the evaluation seeds. Returns the summary (``warm_start.json``)."""
+def expert_iteration(loss, cfg: Config, device, run_dir: Path | None = None) -> dict:
+    """Expert iteration into ``loss``'s policy (the module docstring) with the shared fitting
+    step (:class:`~uav_marl.training.teaching.fit.Fit`) and greedy score; returns the summary
+    of :func:`planner_warm_start` without its seconds (the plans go to
+    ``run_dir/teacher_plans.pt``)."""
     check_layout_seed(cfg)
     ws, steps = cfg.warm_start, cfg.env.max_steps
+    fit = Fit(loss, ws, cfg.algo.max_grad_norm)
+
+    def evaluate(actor, yardstick) -> dict:
+        return greedy_score(actor, cfg, ws.eval_episodes, device, yardstick)
+
     per_round = max(1, math.ceil(ws.round_frames / steps))
     first = math.ceil(ws.teacher_frames / steps)
     env = make_env(
@@ -310,6 +334,25 @@ def planner_warm_start(loss, cfg: Config, device, run_dir: Path | None, fit, eva
         if key in last:
             summary[key] = last[key]
     summary["rounds"] = rounds
+    return summary
+
+
+def planner_warm_start(loss, cfg: Config, device, run_dir: Path | None, started: float) -> dict:
+    """``warm_start=planner``: :func:`expert_iteration` (counted from ``started``, a
+    ``time.perf_counter()``), its summary written to ``run_dir/warm_start.json``; its seconds
+    are training time less the per-round evaluations (as the loop's periodic evaluations are
+    not training time), plus the seconds the plans read from the cache took to make
+    (``cached_plan_s``): a cache hit costs the run's budget what planning them did."""
+    summary = expert_iteration(loss, cfg, device, run_dir)
+    rounds = summary.pop("rounds")
+    wall = time.perf_counter() - started
+    summary["seconds"] = wall - summary["eval_s"] + summary["cached_plan_s"]
+    summary["rounds"] = rounds
+    if run_dir is not None:
+        (run_dir / SUMMARY_FILE).write_text(json.dumps(summary, indent=2))
+    log.info("warm start (taught by the planner) done in %.0f s (%.0f s planning): %s",
+             summary["seconds"], summary["plan_s"],
+             {k: v for k, v in summary.items() if k not in ("rounds", "planner")})  # fmt: skip
     return summary
 
 

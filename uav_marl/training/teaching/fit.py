@@ -1,0 +1,108 @@
+"""The fitting step every teacher shares: rollouts of whole episodes, the gradient steps on a
+teacher's labels and on the critic's targets (:class:`Fit`), the critic's explained variance,
+and the student's greedy score on the evaluation seeds. A teacher module
+(:mod:`~uav_marl.training.teaching.dagger`, :mod:`~uav_marl.training.teaching.expert_iteration`)
+decides *what* the labels are; this module fits them."""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from uav_marl.config import Config, WarmStartConfig
+from uav_marl.evaluation.score import normalised_score, scored_metrics
+from uav_marl.objectives import greedy_agreement, teacher_log_likelihood
+
+SUMMARY_FILE = "warm_start.json"
+
+
+def rollout(env, policy, steps: int, frames: int, greedy: bool) -> TensorDictBase:
+    """``ceil(frames / (num_envs * steps))`` rollouts of whole episodes, ``[R * num_envs, T]``."""
+    per = env.batch_size.numel() * steps
+    mode = ExplorationType.DETERMINISTIC if greedy else ExplorationType.RANDOM
+    parts = []
+    with torch.no_grad(), set_exploration_type(mode):
+        for _ in range(-(-frames // per)):
+            parts.append(env.rollout(steps, policy, break_when_any_done=False))
+    return torch.cat(parts, 0)
+
+
+class Fit:
+    """Gradient steps on the teacher's labels (all data so far) and on the critic's targets
+    (the latest student rollout), with their own Adam."""
+
+    def __init__(self, loss, ws: WarmStartConfig, max_grad_norm: float):
+        self.loss, self.ws, self.max_grad_norm = loss, ws, max_grad_norm
+        self.params = list(loss.parameters())
+        self.optimizer = torch.optim.Adam(self.params, lr=ws.lr)
+        self.steps = 0
+
+    def critic_error(self, batch: TensorDictBase) -> torch.Tensor:
+        """Mean squared error of the critic in the value normaliser's space (per agent)."""
+        critic = self.loss.critic_network
+        keys = self.loss.tensor_keys
+        value = critic(batch.select(*critic.in_keys).clone(False)).get(keys.value)
+        target = batch.get(keys.value_target)
+        norm = self.loss.value_norm
+        if norm is not None:
+            value, target = norm.normalize(value), norm.normalize(target)
+        return (value - target).pow(2).mean()
+
+    def __call__(self, labels: TensorDictBase, critic_data: TensorDictBase | None) -> dict:
+        actor = self.loss.actor_network
+        stats = {"loss": [], "loss_critic": []}
+        for _ in range(self.ws.steps):
+            batch = labels[torch.randint(labels.shape[0], (self.ws.minibatch,))]
+            log_prob, _ = teacher_log_likelihood(actor, batch, decoder_inputs=self.ws.clone_inputs)
+            total = -log_prob.mean()
+            stats["loss"].append(total.detach())
+            if critic_data is not None and self.ws.critic_coeff > 0:
+                rows = torch.randint(critic_data.shape[0], (self.ws.minibatch,))
+                error = self.critic_error(critic_data[rows])
+                stats["loss_critic"].append(error.detach())
+                total = total + self.ws.critic_coeff * error
+            self.optimizer.zero_grad(set_to_none=True)
+            total.backward()
+            torch.nn.utils.clip_grad_norm_(self.params, self.max_grad_norm)
+            self.optimizer.step()
+            self.steps += 1
+        return {k: float(torch.stack(v).mean()) if v else float("nan") for k, v in stats.items()}
+
+
+@torch.no_grad()
+def explained_variance(loss, data: TensorDictBase) -> float:
+    """``1 - Var(target - value) / Var(target)`` of the critic on ``data`` (after
+    ``compute_advantage``), in reward units."""
+    keys = loss.tensor_keys
+    value, target = data.get(keys.value), data.get(keys.value_target)
+    return float(1 - (target - value).var() / (target.var() + 1e-8))
+
+
+def greedy_score(
+    policy, cfg: Config, episodes: int, device, yardstick: dict | None = None
+) -> dict[str, float]:
+    """``score``, ``coverage_final`` and ``connected_rate`` of ``policy``'s greedy episodes on
+    the evaluation seeds (:func:`~uav_marl.evaluation.scored_metrics`; the training's generators
+    untouched)."""
+    with torch.random.fork_rng(devices=[]):
+        metrics, _ = scored_metrics(
+            policy, cfg, episodes=episodes, seed=cfg.experiment.eval_seed, device=device,
+            sampled=False,
+        )  # fmt: skip
+    out = {k: metrics[k] for k in ("score", "coverage_final", "connected_rate")}
+    if yardstick is not None:  # best-known returns of the same episodes: score_best
+        best = sum(yardstick["best"]) / len(yardstick["best"])
+        stay = metrics["stay/team_return_mean"]
+        out["score_best"] = normalised_score(metrics["team_return_mean"], stay, best)
+    return out
+
+
+__all__ = [
+    "SUMMARY_FILE",
+    "Fit",
+    "explained_variance",
+    "greedy_agreement",
+    "greedy_score",
+    "rollout",
+]
