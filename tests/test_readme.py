@@ -38,3 +38,52 @@ def test_ci_runs_what_the_readme_says():
     assert f'pip install -e ".[dev]" && {command}' in ci
     for claim in ("pytest -m slow", "ruff check .", "ruff format --check ."):
         assert claim in section("Development") and claim in ci, claim
+
+
+def test_the_presets_table_quotes_what_the_preset_files_set():
+    """Every ``key=value`` the README's presets table quotes is what ``experiment=<name>``
+    composes to, and every preset in ``conf/experiment/`` has a row saying whether it worked."""
+    from omegaconf import OmegaConf
+
+    from tests.helpers import compose_config
+
+    rows = [line for line in section("Presets").splitlines() if line.startswith("| `")]
+    names = {re.match(r"\| `(\w+)`", row).group(1): row for row in rows}
+    presets = {path.stem for path in (REPO / "conf" / "experiment").glob("*.yaml")}
+    assert set(names) == presets, set(names) ^ presets
+    wrong = []
+    for name, row in names.items():
+        cells = [cell.strip() for cell in row.strip("|").split("|")]
+        assert len(cells) == 4 and cells[3], f"{name}: a row is name | what | sets | worked"
+        quoted = re.findall(r"`([\w.]+)=([^`]+)`", cells[2])
+        assert quoted, f"{name} quotes no key=value"
+        cfg = OmegaConf.structured(compose_config(f"experiment={name}"))
+        for key, text in quoted:
+            value = OmegaConf.select(cfg, key, throw_on_missing=True)
+            want = yaml_value(text)
+            same = (
+                abs(float(value) - float(want)) < 1e-9
+                if isinstance(want, float | int) and not isinstance(want, bool)
+                else value == want
+            )
+            if not same:
+                wrong.append(f"{name}: README says {key}={text}, the preset has {value!r}")
+    assert not wrong, wrong
+
+
+def yaml_value(text: str):
+    """A quoted value as YAML reads it (``true`` -> True, ``3000`` -> 3000)."""
+    import yaml
+
+    return yaml.safe_load(text)
+
+
+def test_the_front_page_is_a_front_page():
+    """200 lines at most, and every docs page it links to exists."""
+    assert len(README.splitlines()) <= 200
+    missing = [
+        link
+        for link in re.findall(r"\]\(((?:docs|benchmarks|pretrained)/[^)#]+)", README)
+        if not (REPO / link).exists()
+    ]
+    assert not missing, missing

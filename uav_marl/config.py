@@ -93,6 +93,7 @@ class EnvConfig:
     shared_reward: bool = False
     agent_id: bool = True
     time_feature: bool = False
+    relay_slot_feature: bool = False
     normalize_observations: bool = False
     check_actions: bool = True
 

@@ -36,6 +36,7 @@ shared_reward: false
 agent_id: true
 # true: t / max_steps appended to each observation (how long the episode has left)
 time_feature: false
+relay_slot_feature: false  # opt-in: the relay's slot as an observation (a scripted feature)
 # true: positions / limit and velocities / terminal speed in the observation (order 1, like
 # the flags and ids); false: world units.
 normalize_observations: false

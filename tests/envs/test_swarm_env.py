@@ -246,6 +246,45 @@ def test_the_time_feature_is_the_elapsed_share_of_the_episode_and_restarts_at_ea
         assert torch.allclose(td_t["agents", "observation"][..., -1], torch.full((3, 3), wanted))
 
 
+def test_the_relay_slot_feature_is_where_the_relay_sends_each_uav_relative_to_it():
+    """relay_slot_feature=True appends the relay's slot of each UAV minus its position (scaled
+    as a position feature), so the relay's own thrust is a function of it and the velocity;
+    the rest of the observation, the state and the reward stay as without it. A visit moves
+    the slots (the chain of a visited landmark flies home)."""
+    from uav_marl.envs import RelayPolicy
+
+    kw = dict(num_envs=16, n_uavs=6, n_landmarks=2, accel=5.0, seed=3)
+    kw["normalize_observations"] = True
+    plain, slotted = UavSwarmEnv(**kw), UavSwarmEnv(relay_slot_feature=True, **kw)
+    assert slotted.obs_dim == plain.obs_dim + 2
+    check_env_specs(UavSwarmEnv(relay_slot_feature=True, **kw))
+    relay = RelayPolicy(slotted)
+    td_p, td_s = plain.reset(), slotted.reset()
+    scale = slotted.observation_scale()[0]
+    moved = torch.zeros(16, dtype=torch.bool)
+    for _ in range(60):
+        slot = td_s["agents", "observation"][..., -2:] * scale
+        want = relay.targets(td_s) - td_s["agents", "position"]
+        assert torch.allclose(slot, want, atol=1e-5)
+        assert torch.equal(td_s["agents", "observation"][..., :-2], td_p["agents", "observation"])
+        before = relay.targets(td_s)
+        td_s = relay(td_s)
+        td_p["agents", "action"] = td_s["agents", "action"]
+        out_p, td_p = plain.step_and_maybe_reset(td_p)
+        out_s, td_s = slotted.step_and_maybe_reset(td_s)
+        assert torch.equal(out_s["next", "agents", "reward"], out_p["next", "agents", "reward"])
+        moved |= (relay.targets(td_s) - before).abs().amax((-2, -1)) > 0
+    assert bool(moved.any())  # some visit re-allocated the chains in 60 steps
+
+
+def test_the_relay_slot_feature_is_refused_where_no_chain_keeps_its_links():
+    with pytest.raises(ValueError, match="relay_slot_feature"):
+        UavSwarmEnv(
+            n_uavs=6, relay_slot_feature=True,
+            link={"name": "sinr", "activity": 1.0, "carrier_sense": 0.0},
+        )  # fmt: skip
+
+
 def test_staggered_envs_start_out_of_phase_and_then_run_whole_episodes():
     """stagger_starts: env i's first episode begins at step i * max_steps // num_envs (the
     time feature says so), truncates at max_steps, and every episode after it is whole; a

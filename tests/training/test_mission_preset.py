@@ -1,6 +1,8 @@
 """The mission presets (issue 38): ``experiment=mission`` and ``experiment=mission_sinr`` are the
 paper's swarm with the mission terms added, compose, and smoke-train with those terms in the
-reward the run logs."""
+reward the run logs; the taught mission says so everywhere."""
+
+import json
 
 import pytest
 import torch
@@ -79,3 +81,31 @@ def test_the_mission_preset_smoke_trains_with_its_terms_in_the_reward(tmp_path):
 def logged(path) -> list[float]:
     """The values of a scalar CSV log (``step,value`` rows)."""
     return [float(row.split(",")[1]) for row in path.read_text().split()]
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore:score is NaN")
+@pytest.mark.parametrize("model", [("algo=mat", "model=mat_swarm"), ("algo=mappo",)])
+def test_the_taught_mission_smoke_trains_and_says_it_was_taught_everywhere(model, tmp_path):
+    """``experiment=mission_taught`` (the mission, the relay's warm start, its slots in the
+    observation) trains MAT and MAPPO, and the run says it was taught by the relay and observed
+    its slots in train.log, the checkpoint, eval_metrics.json and the report's rows."""
+    from tests.helpers import run
+    from uav_marl.analysis.report import find_runs, table_rows
+
+    tiny = ("warm_start.teacher_frames=320", "warm_start.rounds=1", "warm_start.round_frames=160",
+            "warm_start.critic_rounds=0", "warm_start.steps=3", "warm_start.minibatch=64",
+            "warm_start.eval_episodes=2")  # fmt: skip
+    run_dir = tmp_path / "run"
+    run("uav_marl.cli.train", "experiment=mission_taught", *model, *SMALL, *tiny,
+        f"hydra.run.dir={run_dir}")  # fmt: skip
+    log = (run_dir / "train.log").read_text()
+    assert "taught by the relay, observing the relay's slots" in log
+    checkpoint = load_checkpoint(run_dir)
+    assert checkpoint["warm_start"]["teacher"] == "relay"
+    assert checkpoint["config"]["env"]["relay_slot_feature"] is True
+    assert checkpoint["obs_dim"] == 36 + 2  # the paper's observation and the slot
+    metrics = json.loads((run_dir / "eval_metrics.json").read_text())
+    assert metrics["teacher"] == "relay" and metrics["relay_slot_feature"] is True
+    rows = table_rows(find_runs([run_dir]), reps=10)
+    assert {r["teacher"] for r in rows if r["runs"] != "-"} == {"relay (taught)"}

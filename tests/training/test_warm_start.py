@@ -78,6 +78,26 @@ def test_the_warm_started_policy_imitates_the_relay_on_held_out_states_and_score
 
 
 @pytest.mark.slow
+def test_a_student_that_observes_the_relays_slots_flies_the_relays_mission_in_closed_loop():
+    """Issue 42's fix: the relay's decision is a simple function of where its allocation puts
+    the UAV (``env.relay_slot_feature``) and of the UAV's velocity, so a small warm start
+    (MAPPO 2 x 128, ~45k frames) gives a student whose own greedy episodes score the relay's
+    return and cover what it covers (on this budget the paper's observation alone gave 0.56
+    coverage and score -0.03: the allocation is what the student could not learn)."""
+    cfg = compose_config(
+        "experiment=quick", "algo=mappo", "warm_start=relay", "env.relay_slot_feature=true",
+        "warm_start.teacher_frames=12800", "warm_start.rounds=3", "warm_start.round_frames=6400",
+        "warm_start.critic_rounds=0", "warm_start.steps=200", "warm_start.minibatch=1024",
+        "warm_start.eval_episodes=32",
+    )  # fmt: skip
+    torch.manual_seed(0)
+    env = make_env(cfg.env, cfg.algo, cfg.model, num_envs=1, device="cpu", seed=0)
+    summary = warm_start(loss_of(cfg, env), cfg, "cpu")
+    assert summary["score"] >= 0.9, summary
+    assert summary["coverage_final"] >= 0.9 and summary["connected_rate"] >= 0.95, summary
+
+
+@pytest.mark.slow
 def test_after_critic_pretraining_the_first_ppo_epoch_explains_the_returns(quick_clone):
     cfg, loss, _ = quick_clone
     env = make_env(cfg.env, cfg.algo, cfg.model, num_envs=64, device="cpu", seed=55)

@@ -27,6 +27,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import statistics
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -251,6 +252,13 @@ def _mean_of(members, name: str) -> float:
     return float(np.mean(values)) if values else math.nan
 
 
+def _finite_mean(values) -> float:
+    """The mean of the finite values, NaN (without numpy's empty-slice warning) where none
+    is: a run that logged no speed or wall time (an evaluation folder) has none."""
+    finite = [float(v) for v in values if v is not None and math.isfinite(v)]
+    return statistics.fmean(finite) if finite else math.nan
+
+
 def _fmt(value: float, digits: int = 2) -> str:
     return "n/a" if value is None or math.isnan(value) else f"{value:,.{digits}f}"
 
@@ -331,8 +339,8 @@ def table_rows(
                 "score_best_ci_low": best[1],
                 "score_best_ci_high": best[2],
                 **{m.column: _mean_of(members, m.name) for m in MEANS},
-                "fps": float(np.nanmean([r.fps for r in members])),
-                "wall_min": float(np.nanmean([r.wall_s for r in members])) / 60,
+                "fps": _finite_mean(r.fps for r in members),
+                "wall_min": _finite_mean(r.wall_s for r in members) / 60,
                 "teacher": taught_label({r.teacher for r in members}),
                 **times,
             }

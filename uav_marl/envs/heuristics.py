@@ -24,11 +24,47 @@ from uav_marl.envs.dynamics import N_ACTIONS
 POSITION_KEY = ("agents", "position")
 VELOCITY_KEY = ("agents", "velocity")
 ACTION_KEY = ("agents", "action")
+RELAY_SPACING = 0.9  # the relay's chain spacing, a fraction of the link model's chain range
 
 
 def _swarm(env):
     """The ``UavSwarmEnv`` under any TorchRL transforms."""
     return getattr(env, "base_env", env)
+
+
+def relay_slots(
+    landmarks: torch.Tensor, visited: torch.Tensor, n: int, link_length: float
+) -> torch.Tensor:
+    """The scripted relay's slot of every UAV (:class:`RelayPolicy`'s allocation): chains of
+    ``ceil(D_l / link_length)`` UAVs to the open landmarks, nearest first, on consecutive
+    indices; every other UAV at the BS (the origin).
+
+    Args:
+        landmarks: ``[*B, m, 2]``; visited: ``[*B, m]`` bool; n: the number of UAVs;
+            link_length: the largest gap between neighbours of a chain (> 0).
+
+    Returns:
+        ``[*B, n, 2]``: where each UAV should be now.
+    """
+    dist = landmarks.norm(dim=-1)  # [*B, m]
+    order = dist.argsort(dim=-1)  # service order: nearest first
+    dist = dist.gather(-1, order)
+    sorted_lm = landmarks.gather(-2, order.unsqueeze(-1).expand_as(landmarks))
+    open_ = ~visited.gather(-1, order)
+    chain = torch.ceil(dist / link_length).clamp(min=1).long()  # k_l: [*B, m]
+    need = torch.where(open_, chain, 0)
+    served = open_ & (need.cumsum(-1) <= n)
+    # Offset of each chain: every chain before it that is still open, plus those visited
+    # before the first open landmark (their UAVs keep their slots' numbering).
+    before_first_open = (open_.long().cumsum(-1) == 0) & ~open_
+    counted = torch.where(open_ | before_first_open, chain, 0)
+    start = (counted.cumsum(-1) - counted) % n  # [*B, m]
+    uav = torch.arange(n, device=landmarks.device)  # [n]
+    rank = (uav.view(n, 1) - start.unsqueeze(-2)) % n  # [*B, n, m]: index inside chain
+    member = served.unsqueeze(-2) & (rank < chain.unsqueeze(-2))  # at most one per UAV
+    fraction = (rank + 1).to(landmarks.dtype) / chain.unsqueeze(-2).to(landmarks.dtype)
+    weight = torch.where(member, fraction, 0.0)  # [*B, n, m]
+    return weight @ sorted_lm  # [*B, n, 2]
 
 
 class _ScriptedPolicy(TensorDictModuleBase):
@@ -123,7 +159,7 @@ class RelayPolicy(_ScriptedPolicy):
             distance below it. Default 0.9.
     """
 
-    def __init__(self, env, spacing: float = 0.9):
+    def __init__(self, env, spacing: float = RELAY_SPACING):
         super().__init__(env, [POSITION_KEY, VELOCITY_KEY, "landmark_position", "landmark_visited"])
         check_range(
             "spacing (a fraction of the chain range)", spacing, 0, 1, low_open=True, high_open=True
@@ -143,28 +179,12 @@ class RelayPolicy(_ScriptedPolicy):
 
     def targets(self, tensordict: TensorDictBase) -> torch.Tensor:
         """Where each UAV should be now: ``[*B, n, 2]`` (the BS is the origin)."""
-        landmarks = tensordict.get("landmark_position")  # [*B, m, 2]
-        visited = tensordict.get("landmark_visited")  # [*B, m]
-        n = self.n_uavs
-        dist = landmarks.norm(dim=-1)  # [*B, m]
-        order = dist.argsort(dim=-1)  # service order: nearest first
-        dist = dist.gather(-1, order)
-        sorted_lm = landmarks.gather(-2, order.unsqueeze(-1).expand_as(landmarks))
-        open_ = ~visited.gather(-1, order)
-        chain = torch.ceil(dist / self.link_length).clamp(min=1).long()  # k_l: [*B, m]
-        need = torch.where(open_, chain, 0)
-        served = open_ & (need.cumsum(-1) <= n)
-        # Offset of each chain: every chain before it that is still open, plus those visited
-        # before the first open landmark (their UAVs keep their slots' numbering).
-        before_first_open = (open_.long().cumsum(-1) == 0) & ~open_
-        counted = torch.where(open_ | before_first_open, chain, 0)
-        start = (counted.cumsum(-1) - counted) % n  # [*B, m]
-        uav = torch.arange(n, device=landmarks.device)  # [n]
-        rank = (uav.view(n, 1) - start.unsqueeze(-2)) % n  # [*B, n, m]: index inside chain
-        member = served.unsqueeze(-2) & (rank < chain.unsqueeze(-2))  # at most one per UAV
-        fraction = (rank + 1).to(landmarks.dtype) / chain.unsqueeze(-2).to(landmarks.dtype)
-        weight = torch.where(member, fraction, 0.0)  # [*B, n, m]
-        return weight @ sorted_lm  # [*B, n, 2]
+        return relay_slots(
+            tensordict.get("landmark_position"),
+            tensordict.get("landmark_visited"),
+            self.n_uavs,
+            self.link_length,
+        )
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         pos = tensordict.get(POSITION_KEY)
@@ -182,7 +202,7 @@ class RelayPolicy(_ScriptedPolicy):
         return self._write(tensordict, action)
 
 
-__all__ = ["RandomPolicy", "RelayPolicy", "StayPolicy"]
+__all__ = ["RandomPolicy", "RelayPolicy", "StayPolicy", "relay_slots"]
 
 
 # The scripted policies by name (``uav-marl-eval policy=<name>``), and the two that set the

@@ -24,6 +24,7 @@ from uav_marl.envs.dynamics import (
     others_index,
     within_reach,
 )
+from uav_marl.envs.heuristics import RELAY_SPACING, relay_slots
 from uav_marl.envs.links import LinkModel, make_link
 from uav_marl.envs.rewards import CAPACITY_TERM, DELIVERY_TERM, VISIT_TERM, reward_terms
 from uav_marl.envs.transition import transition
@@ -44,8 +45,10 @@ class UavSwarmEnv(EnvBase):
       the UAV (2m, landmark-major ``x, y``), landmark visited flags (m), positions of the
       other UAVs relative to the UAV (2(n-1)), velocities of the other UAVs relative to the
       UAV (2(n-1)), with ``agent_id=True`` a one-hot UAV index (n), and with
-      ``time_feature=True`` the episode's elapsed share ``t / max_steps`` (1). Other UAVs come
-      in index order, skipping ``i``. ``obs_dim = 4 + 3m + 4(n-1) (+ n) (+ 1)``.
+      ``time_feature=True`` the episode's elapsed share ``t / max_steps`` (1), with
+      ``relay_slot_feature=True`` the scripted relay's slot of the UAV relative to it (2).
+      Other UAVs come in index order, skipping ``i``.
+      ``obs_dim = 4 + 3m + 4(n-1) (+ n) (+ 1) (+ 2)``.
     - ``("agents", "action")``: ``[B, n]`` int in ``0..4`` (``[B, n, 5]`` with
       ``one_hot_actions=True``).
     - ``("agents", "reward")`` ``[B, n, 1]``: ``w_l R_l + w_u R_u + w_c R_c + w_b R_b``, each
@@ -115,6 +118,12 @@ class UavSwarmEnv(EnvBase):
             env truncates at ``max_steps``, and a value that bootstraps in mid-episode (a
             rollout shorter than the episode) or an open-loop plan's timing need it. False
             (the default, the paper's observation) leaves it out.
+        relay_slot_feature: append where the scripted relay would put the UAV now, relative to
+            it (:func:`~uav_marl.envs.heuristics.relay_slots` at the relay's default spacing
+            of the link model's chain range; a position feature, scaled as they are). A
+            scripted feature, not the paper's observation: a policy that reads it is told the
+            relay's plan, and every run with it says so in its label (docs/mission_imitation).
+            False (the default) leaves it out.
         normalize_observations: divide every position feature of the observation by
             ``limit`` and every velocity feature by the terminal speed
             (:meth:`observation_scale`), so that they are of order 1 like the flags and ids;
@@ -157,6 +166,7 @@ class UavSwarmEnv(EnvBase):
         shared_reward: bool = False,
         agent_id: bool = True,
         time_feature: bool = False,
+        relay_slot_feature: bool = False,
         normalize_observations: bool = False,
         one_hot_actions: bool = False,
         check_actions: bool = True,
@@ -201,6 +211,7 @@ class UavSwarmEnv(EnvBase):
         self.shared_reward = bool(shared_reward)
         self.agent_id = bool(agent_id)
         self.time_feature = bool(time_feature)
+        self.relay_slot_feature = bool(relay_slot_feature)
         self.normalize_observations = bool(normalize_observations)
         self.one_hot_actions = bool(one_hot_actions)
         self.check_actions = bool(check_actions)
@@ -209,11 +220,21 @@ class UavSwarmEnv(EnvBase):
         m = self.n_landmarks
         self.obs_dim = 4 + 3 * m + 4 * (n - 1) + (n if self.agent_id else 0)
         self.obs_dim += 1 if self.time_feature else 0
+        self.obs_dim += 2 if self.relay_slot_feature else 0
         dev = self.device
         self._directions = torch.tensor(ACTION_DIRECTIONS, device=dev)
         self._others = others_index(n, dev)
         self._agent_ids = torch.eye(n, device=dev) if self.agent_id else None
         self._obs_scale = self.observation_scale() if self.normalize_observations else None
+        self._slot_length = None
+        if self.relay_slot_feature:
+            chain = self.link.chain_range(n)
+            if chain == 0:
+                raise ValueError(
+                    f"relay_slot_feature needs a chain of UAVs that keeps its links, and none "
+                    f"does under {self.link!r}: lower link.activity, or leave the feature off"
+                )
+            self._slot_length = RELAY_SPACING * chain
         self._make_specs()
 
         batch = (self.num_envs,)
@@ -580,6 +601,11 @@ class UavSwarmEnv(EnvBase):
         if self.time_feature:  # the new state's step, [B] -> [B, n, 1]
             elapsed = (self._step_count.to(obs.dtype) / self.max_steps)[:, None, None]
             obs = torch.cat([obs, elapsed.expand(b, n, 1)], dim=-1)
+        if self.relay_slot_feature:  # the relay's slot relative to each UAV, [B, n, 2]
+            slot = relay_slots(self._landmarks, self._visited, n, self._slot_length) - pos
+            if self._obs_scale is not None:
+                slot = slot / self._obs_scale[0]
+            obs = torch.cat([obs, slot], dim=-1)
         agents = TensorDict(
             {
                 "observation": obs,

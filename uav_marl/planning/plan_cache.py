@@ -40,7 +40,13 @@ def cache_root() -> Path:
 
 
 # Env keys added after the caches' first version, at their neutral values (env_key_fields).
-_LATER_ENV_KEYS = {"w_visit": 0.0, "w_delivery": 0.0, "delivery_rate": 0.0, "time_feature": False}
+_LATER_ENV_KEYS = {
+    "w_visit": 0.0,
+    "w_delivery": 0.0,
+    "delivery_rate": 0.0,
+    "time_feature": False,
+    "relay_slot_feature": False,
+}
 
 
 def env_key_fields(env_kwargs: dict) -> dict:

@@ -252,6 +252,9 @@ def build_run(cfg: Config, device, checkpoint: dict | None, run_dir: Path) -> Ru
         state.save(run.checkpoint_file)
         log.warning("taught run (%s, not pure RL): warm start from the %s (warm_start.json), "
                     "saved as iteration 0", taught_by(cfg), teacher_phrase(cfg))  # fmt: skip
+    if cfg.env.relay_slot_feature:
+        log.warning("%s: env.relay_slot_feature puts the scripted relay's slot of each UAV in "
+                    "its observation (not the paper's observation)", taught_by(cfg))  # fmt: skip
     return run
 
 

@@ -50,6 +50,7 @@ def _no_keys_of_its_own(cfg: Config) -> None:
 
 
 PLANNER_TEACHER = "planner"
+RELAY_SLOTS_LABEL = ", observing the relay's slots"  # env.relay_slot_feature: a scripted input
 TEACHERS: dict[str, Teacher] = {
     **{
         name: Teacher(dagger.dagger_warm_start, _no_keys_of_its_own, "scripted {name}")
@@ -107,10 +108,13 @@ def is_taught(cfg: Config) -> bool:
 
 def taught_by(cfg: Config) -> str:
     """The label of a run's teacher: ``taught by the planner`` / ``taught by the relay``;
-    ``pure RL`` without one (logs, reports and READMEs say it so)."""
-    return (
+    ``pure RL`` without one (logs, reports and READMEs say it so); either followed by
+    ``, observing the relay's slots`` when ``env.relay_slot_feature`` hands the policy the
+    relay's plan."""
+    label = (
         "pure RL" if cfg.warm_start.teacher is None else f"taught by the {cfg.warm_start.teacher}"
     )
+    return label + (RELAY_SLOTS_LABEL if cfg.env.relay_slot_feature else "")
 
 
 def teacher_phrase(cfg: Config) -> str:
