@@ -10,6 +10,8 @@ capacity under the link model (``snapshots_<preset>_<policy>.png``).
 
     python docs/reward_design/network.py --episodes 64 --out docs/reward_design
     python docs/reward_design/network.py --checkpoint "MAT mission=runs/mission/mat_s0"
+    python docs/reward_design/network.py --presets mission --policies hovering,relay \
+        --episodes 16 --checkpoint "MAT taught=pretrained/mission" --out docs/mission_imitation
 
 The planner's plans come from the plan cache when ``uav-marl-plan preset=<preset>
 episodes=64`` made them before (the same env, seed and planner keys), else they are planned
@@ -19,6 +21,8 @@ episodes=64`` made them before (the same env, seed and planner keys), else they 
 from __future__ import annotations
 
 import argparse
+import sys
+from dataclasses import replace
 from functools import partial
 from pathlib import Path
 
@@ -38,6 +42,8 @@ from uav_marl.planning import PlannerPolicy
 from uav_marl.training.checkpoint import load_checkpoint, load_policy
 
 PRESETS = {"mission": "unit disc", "mission_sinr": "sinr, activity 0.5"}
+# The env keys that shape a policy's observation: a checkpoint keeps its own.
+OBSERVATION_KEYS = ("agent_id", "time_feature", "relay_slot_feature", "normalize_observations")
 MBIT = 1e-6
 
 
@@ -57,7 +63,11 @@ def policies(cfg: Config, checkpoints: dict[str, str]) -> dict:
     out = {name: (factory, cfg) for name, factory in scripted.items()}
     for name, path in checkpoints.items():
         actor, run_cfg = load_policy(load_checkpoint(path), torch.device("cpu"))
-        run_cfg.env = cfg.env  # flown on the preset's env (its link model)
+        # Flown on the preset's env (its link model), with the run's own observation keys.
+        run_cfg.env = replace(
+            cfg.env,
+            **{k: getattr(run_cfg.env, k) for k in OBSERVATION_KEYS},
+        )
         out[name] = (actor, run_cfg)
     return out
 
@@ -96,7 +106,12 @@ def main(argv=None) -> None:
     parser.add_argument("--out", type=Path, default=Path("docs/reward_design"))
     parser.add_argument("--checkpoint", action="append", default=[],
                         help="'name=run dir' of a trained run, flown on each preset")  # fmt: skip
+    parser.add_argument("--presets", default=",".join(PRESETS), help="comma-separated")
+    parser.add_argument("--policies", default=None,
+                        help="comma-separated scripted ones to fly (default: all)")  # fmt: skip
     args = parser.parse_args(argv)
+    presets = {name: PRESETS[name] for name in args.presets.split(",")}
+    scripted = None if args.policies is None else set(args.policies.split(","))
     checkpoints = dict(item.split("=", 1) for item in args.checkpoint)
     import matplotlib.pyplot as plt
 
@@ -105,10 +120,12 @@ def main(argv=None) -> None:
         "| hops | UAVs flown | coverage | connected | team return |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    fig, axes = plt.subplots(1, len(PRESETS), figsize=(6 * len(PRESETS), 4), sharey=True)
-    for ax, (preset, label) in zip(np.atleast_1d(axes), PRESETS.items(), strict=True):
+    fig, axes = plt.subplots(1, len(presets), figsize=(6 * len(presets), 4), sharey=True)
+    for ax, (preset, label) in zip(np.atleast_1d(axes), presets.items(), strict=True):
         cfg = preset_config(preset)
         for name, (policy, run_cfg) in policies(cfg, checkpoints).items():
+            if scripted is not None and name not in checkpoints and name not in scripted:
+                continue
             row = network_rows(run_cfg, policy, episodes=args.episodes, seed=args.seed)
             lines.append(
                 f"| {label} | {name} | {row['rate_mbps']:.1f} | {row['heard']:.2f} | "
@@ -118,10 +135,10 @@ def main(argv=None) -> None:
             ax.plot(np.arange(1, len(row["rate_over_time"]) + 1), row["rate_over_time"],
                     label=name)  # fmt: skip
             print(lines[-1], flush=True)
-            if name in ("relay", "planner (yardstick)"):
+            if name != "hovering":
                 _, episode = run_episodes(policy, run_cfg, episodes=1, seed=args.seed,
                                           device=torch.device("cpu"))  # fmt: skip
-                slug = name.split(" ")[0]
+                slug = name.split(" ")[0] if name not in checkpoints else name.replace(" ", "_")
                 plot_snapshots(episode, args.out / f"snapshots_{preset}_{slug}.png")
         ax.set_title(f"experiment={preset} ({label})")
         ax.set_xlabel("step")
@@ -129,9 +146,10 @@ def main(argv=None) -> None:
         ax.legend(fontsize="small")
     save_figure(fig, args.out / "rate_over_time.png")
     table = "\n".join(lines) + "\n"
+    command = " ".join(sys.argv[1:] if argv is None else argv)
     (args.out / "network.md").write_text(
         f"{args.episodes} held-out episodes (seed {args.seed}), greedy; "
-        "`python docs/reward_design/network.py`\n\n" + table
+        f"`python docs/reward_design/network.py {command}`\n\n" + table
     )
     print(f"wrote {args.out / 'network.md'}")
 

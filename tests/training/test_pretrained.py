@@ -2,8 +2,9 @@
 pure RL), ``pretrained/paper_mpe_mat_taught`` (the same, taught by the relay),
 ``pretrained/paper_mpe_taught`` (MAPPO 2 x 128, taught) and the 2-hour run of MAT's preset
 that ``pretrained/paper_mpe`` was until issue 28 (``docs/mat_paper_mpe/mat_2h_preset``, which
-the docs' tables were measured on): each is the paper's task, loads, and its greedy evaluation
-reproduces the figures shipped beside it; the taught ones say so."""
+the docs' tables were measured on), and ``pretrained/mission`` (MAT on ``experiment=mission``,
+taught by the relay and observing its slots, issue 42): each is the paper's swarm, loads, and
+its greedy evaluation reproduces the figures shipped beside it; the taught ones say so."""
 
 import json
 import shutil
@@ -23,6 +24,7 @@ SHIPPED = {
     "paper_mpe_mat_taught": (ROOT / "pretrained" / "paper_mpe_mat_taught", "relay"),
     "paper_mpe_taught": (ROOT / "pretrained" / "paper_mpe_taught", "relay"),
     "mat_2h_preset": (ROOT / "docs" / "mat_paper_mpe" / "mat_2h_preset", None),
+    "mission": (ROOT / "pretrained" / "mission", "relay"),
 }
 
 
@@ -64,6 +66,21 @@ def test_greedy_evaluation_on_eight_episodes_reproduces_the_shipped_figures(ship
     assert shipped_metrics["episodes"] == len(shipped_metrics["per_episode/team_return"])
 
 
+def test_the_mission_policy_is_mat_on_the_mission_observing_the_relays_slots():
+    """``pretrained/mission``: MAT (``model=mat_swarm``) on ``experiment=mission_taught`` (R_v
+    at 3000, the relay's slot in the observation), 45 minutes of training, and on its 64
+    held-out episodes it covers what the relay covers with every UAV connected."""
+    folder, _ = SHIPPED["mission"]
+    checkpoint = load_checkpoint(folder)
+    _, cfg = load_policy(checkpoint, torch.device("cpu"))
+    assert cfg.algo.name == "mat" and cfg.model.critic == "mlp"
+    assert cfg.env.w_visit == 3000.0 and cfg.env.relay_slot_feature
+    assert cfg.experiment.time_budget_s == 2700 <= checkpoint["elapsed_s"] < 2700 + 60
+    metrics = json.loads((folder / "eval_metrics.json").read_text())
+    assert metrics["episodes"] == 64 and metrics["coverage_final"] >= 0.85
+    assert metrics["connected_rate"] >= 0.95
+
+
 def test_the_logs_cover_every_iteration_so_the_figures_can_be_redrawn(shipped):
     checkpoint, *_, folder, _ = shipped
     steps, values = read_scalar(folder, "train/episode_reward_mean")
@@ -79,6 +96,8 @@ def test_the_taught_policies_say_they_were_taught_and_the_pure_rl_ones_do_not(sh
         return
     assert checkpoint["warm_start"]["teacher"] == teacher == metrics["teacher"]
     assert cfg.warm_start.teacher == teacher and metrics["teacher_coeff"] > 0
+    # A policy that reads the relay's slots says so too (issue 42's pretrained/mission).
+    assert metrics.get("relay_slot_feature", False) == cfg.env.relay_slot_feature
     summary = json.loads((folder / "warm_start.json").read_text())
     assert metrics["warm_start"]["frames"] == summary["frames"] == checkpoint["warm_start_frames"]
 
@@ -101,6 +120,7 @@ RESUME = {
     "paper_mpe": ["experiment=paper_mpe", "model=mat_swarm"],
     "paper_mpe_mat_taught": ["experiment=paper_mpe_taught", "model=mat_swarm"],
     "paper_mpe_taught": ["experiment=paper_mpe_taught", "algo=mappo", "model.num_cells=128"],
+    "mission": ["experiment=mission_taught", "model=mat_swarm"],
 }
 
 
