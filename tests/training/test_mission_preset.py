@@ -108,4 +108,6 @@ def test_the_taught_mission_smoke_trains_and_says_it_was_taught_everywhere(model
     metrics = json.loads((run_dir / "eval_metrics.json").read_text())
     assert metrics["teacher"] == "relay" and metrics["relay_slot_feature"] is True
     rows = table_rows(find_runs([run_dir]), reps=10)
-    assert {r["teacher"] for r in rows if r["runs"] != "-"} == {"relay (taught)"}
+    assert {r["teacher"] for r in rows if r["runs"] != "-"} == {
+        "relay (taught), observing the relay's slots"
+    }

@@ -287,6 +287,9 @@ ROW_FIELDS = (
 )
 
 
+SLOTS_LABEL = ", observing the relay's slots"  # env.relay_slot_feature: a scripted input
+
+
 def taught_label(teachers: set) -> str:
     """The report's ``teacher`` entry of a row: ``none (pure RL)`` or the teacher's name."""
     named = sorted(t for t in teachers if t)
@@ -341,7 +344,8 @@ def table_rows(
                 **{m.column: _mean_of(members, m.name) for m in MEANS},
                 "fps": _finite_mean(r.fps for r in members),
                 "wall_min": _finite_mean(r.wall_s for r in members) / 60,
-                "teacher": taught_label({r.teacher for r in members}),
+                "teacher": taught_label({r.teacher for r in members})
+                + (SLOTS_LABEL if any(r.env.get("relay_slot_feature") for r in members) else ""),
                 **times,
             }
         )
