@@ -38,7 +38,7 @@ from omegaconf import OmegaConf
 from uav_marl.analysis.plotting import read_scalar
 from uav_marl.analysis.sweep_jobs import group_name, job_dirs
 from uav_marl.analysis.time_to_score import LEVELS, time_to_score
-from uav_marl.envs.heuristics import REFERENCES
+from uav_marl.envs.heuristics import REFERENCES, RELAY_SLOTS_LABEL
 from uav_marl.metrics import COLUMNS as METRIC_COLUMNS
 
 BOOTSTRAP_SEED = 0
@@ -287,9 +287,6 @@ ROW_FIELDS = (
 )
 
 
-SLOTS_LABEL = ", observing the relay's slots"  # env.relay_slot_feature: a scripted input
-
-
 def taught_label(teachers: set) -> str:
     """The report's ``teacher`` entry of a row: ``none (pure RL)`` or the teacher's name."""
     named = sorted(t for t in teachers if t)
@@ -345,7 +342,11 @@ def table_rows(
                 "fps": _finite_mean(r.fps for r in members),
                 "wall_min": _finite_mean(r.wall_s for r in members) / 60,
                 "teacher": taught_label({r.teacher for r in members})
-                + (SLOTS_LABEL if any(r.env.get("relay_slot_feature") for r in members) else ""),
+                + (
+                    RELAY_SLOTS_LABEL
+                    if any(r.env.get("relay_slot_feature") for r in members)
+                    else ""
+                ),
                 **times,
             }
         )

@@ -25,11 +25,25 @@ POSITION_KEY = ("agents", "position")
 VELOCITY_KEY = ("agents", "velocity")
 ACTION_KEY = ("agents", "action")
 RELAY_SPACING = 0.9  # the relay's chain spacing, a fraction of the link model's chain range
+# What a run's label adds when its observation carries relay_slots (env.relay_slot_feature).
+RELAY_SLOTS_LABEL = ", observing the relay's slots"
 
 
 def _swarm(env):
     """The ``UavSwarmEnv`` under any TorchRL transforms."""
     return getattr(env, "base_env", env)
+
+
+def relay_link_length(link, n: int, spacing: float, needed_by: str) -> float:
+    """The largest gap between neighbours of a relay chain of ``n`` UAVs: ``spacing`` times
+    ``link.chain_range(n)``; refused, naming ``needed_by``, where no chain keeps its links."""
+    chain = link.chain_range(n)
+    if chain == 0:
+        raise ValueError(
+            f"no chain of UAVs keeps its links under {link!r} at any spacing: {needed_by} "
+            "cannot form one (lower link.activity, or raise link.carrier_sense)"
+        )
+    return spacing * chain
 
 
 def relay_slots(
@@ -165,13 +179,7 @@ class RelayPolicy(_ScriptedPolicy):
             "spacing (a fraction of the chain range)", spacing, 0, 1, low_open=True, high_open=True
         )
         swarm = _swarm(env)
-        chain = swarm.link.chain_range(swarm.n_uavs)
-        if chain == 0:
-            raise ValueError(
-                f"no chain of UAVs keeps its links under {swarm.link!r} at any spacing: the "
-                "relay cannot form one (lower link.activity, or raise link.carrier_sense)"
-            )
-        self.link_length = spacing * chain
+        self.link_length = relay_link_length(swarm.link, swarm.n_uavs, spacing, "the relay")
         self.accel, self.decay, self.dt = swarm.accel, swarm.velocity_decay, swarm.dt
         # Half of what one step of thrust moves the coasting point (without decay: the step).
         coast_gain = 1.0 / (1.0 - self.decay) if self.decay < 1.0 else 1.0

@@ -24,7 +24,7 @@ from uav_marl.envs.dynamics import (
     others_index,
     within_reach,
 )
-from uav_marl.envs.heuristics import RELAY_SPACING, relay_slots
+from uav_marl.envs.heuristics import RELAY_SPACING, relay_link_length, relay_slots
 from uav_marl.envs.links import LinkModel, make_link
 from uav_marl.envs.rewards import CAPACITY_TERM, DELIVERY_TERM, VISIT_TERM, reward_terms
 from uav_marl.envs.transition import transition
@@ -228,13 +228,9 @@ class UavSwarmEnv(EnvBase):
         self._obs_scale = self.observation_scale() if self.normalize_observations else None
         self._slot_length = None
         if self.relay_slot_feature:
-            chain = self.link.chain_range(n)
-            if chain == 0:
-                raise ValueError(
-                    f"relay_slot_feature needs a chain of UAVs that keeps its links, and none "
-                    f"does under {self.link!r}: lower link.activity, or leave the feature off"
-                )
-            self._slot_length = RELAY_SPACING * chain
+            self._slot_length = relay_link_length(
+                self.link, n, RELAY_SPACING, "relay_slot_feature (leave it off)"
+            )
         self._make_specs()
 
         batch = (self.num_envs,)

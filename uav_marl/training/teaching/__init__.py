@@ -28,6 +28,7 @@ from typing import NamedTuple
 from uav_marl.algorithms import AlgorithmConfig
 from uav_marl.checks import check_range
 from uav_marl.config import Config
+from uav_marl.envs.heuristics import RELAY_SLOTS_LABEL
 from uav_marl.objectives.teacher import DECODER_INPUTS
 from uav_marl.training.teaching import dagger, expert_iteration
 from uav_marl.training.teaching.dagger import SCRIPTED_TEACHERS, TeacherLabels
@@ -50,7 +51,6 @@ def _no_keys_of_its_own(cfg: Config) -> None:
 
 
 PLANNER_TEACHER = "planner"
-RELAY_SLOTS_LABEL = ", observing the relay's slots"  # env.relay_slot_feature: a scripted input
 TEACHERS: dict[str, Teacher] = {
     **{
         name: Teacher(dagger.dagger_warm_start, _no_keys_of_its_own, "scripted {name}")
