@@ -43,6 +43,7 @@ from uav_marl.config import Config
 from uav_marl.envs import RelayPolicy
 from uav_marl.objectives import TEACHER_ACTION_KEY
 from uav_marl.training.teaching.fit import (
+    LAYOUT_SEED_OFFSET,
     SUMMARY_FILE,
     Fit,
     explained_variance,
@@ -93,7 +94,7 @@ def dagger_warm_start(loss, cfg: Config, device, run_dir: Path | None, started: 
     num_envs = max(1, min(cfg.collector.num_envs, -(-ws.round_frames // steps)))
     env = make_env(
         cfg.env, cfg.algo, cfg.model, num_envs=num_envs, device=device,
-        seed=cfg.experiment.seed + 7919,
+        seed=cfg.experiment.seed + LAYOUT_SEED_OFFSET,
     )  # fmt: skip
     label = TeacherLabels(ws.teacher, env, **ws.teacher_kwargs)
     actor = loss.actor_network

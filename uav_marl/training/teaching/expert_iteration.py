@@ -54,12 +54,11 @@ from uav_marl.planning import SequencePolicy
 from uav_marl.planning.cem import relay_sequences, sequence_returns
 from uav_marl.planning.plan_cache import cached_plan, progress_log
 from uav_marl.planning.yardstick import best_returns, evaluation_layouts
-from uav_marl.training.teaching.fit import SUMMARY_FILE, Fit, greedy_score
+from uav_marl.training.teaching.fit import LAYOUT_SEED_OFFSET, SUMMARY_FILE, Fit, greedy_score
 
 ACTION_KEY = ("agents", "action")
 REWARD_KEY = ("next", "agents", "reward")
 PLANS_FILE = "teacher_plans.pt"
-LAYOUT_SEED_OFFSET = 7919  # the warm start's own stream (as teaching.dagger's)
 log = logging.getLogger("uav_marl.warm_start")
 
 

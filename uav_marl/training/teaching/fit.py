@@ -15,6 +15,8 @@ from uav_marl.evaluation.score import normalised_score, scored_metrics
 from uav_marl.objectives import greedy_agreement, teacher_log_likelihood
 
 SUMMARY_FILE = "warm_start.json"
+# The warm start's own stream of layouts: experiment.seed + this, apart from the training env's.
+LAYOUT_SEED_OFFSET = 7919
 
 
 def rollout(env, policy, steps: int, frames: int, greedy: bool) -> TensorDictBase:
