@@ -78,9 +78,11 @@ def make_loss(
     n_agents: int,
     device: torch.device,
     compile: bool = False,
+    n_actions: int = N_ACTIONS,
 ) -> LossModule:
     """The algorithm's loss module for the swarm's observations ``[*B, n_agents, obs_dim]``
-    and its 5 actions: it holds the policy (``loss.actor_network``) and the critic
+    and its ``n_actions`` actions (5 in the plane, 7 in the air: the env's ``n_actions``): it
+    holds the policy (``loss.actor_network``) and the critic
     (:meth:`~uav_marl.algorithms.AlgorithmConfig.make_loss`)."""
     if not isinstance(algo_cfg, algorithm_config(algo_cfg.name)):
         raise ValueError(
@@ -90,7 +92,7 @@ def make_loss(
         model_cfg,
         obs_dim=obs_dim,
         n_agents=n_agents,
-        n_actions=N_ACTIONS,
+        n_actions=n_actions,
         device=torch.device(device),
         compile=compile,
     )

@@ -59,8 +59,18 @@ class SinrConfig(LinkConfig):
     threshold_db: Optional[float] = None  # None: derived, the range without interference is l_wave
 
 
+@dataclass
+class AirToGroundConfig(LinkConfig):
+    """``AirToGround``: free space between UAVs, Al-Hourani's air-to-ground loss to the ground
+    (for ``env.dims=3``); the budget derived so that the UAV-UAV range is ``l_wave``."""
+
+    name: str = "a2g"
+    path_loss_exponent: float = 2.0  # free space: the only value a2g takes
+    environment: str = "urban"  # suburban | urban | dense_urban | highrise
+
+
 # The link models' schemas by name (the names of uav_marl.envs.links.LINK_MODELS).
-LINK_CONFIGS = {"unit_disc": UnitDiscConfig, "sinr": SinrConfig}
+LINK_CONFIGS = {"unit_disc": UnitDiscConfig, "sinr": SinrConfig, "a2g": AirToGroundConfig}
 
 
 @dataclass
@@ -94,6 +104,9 @@ class EnvConfig:
     agent_id: bool = True
     time_feature: bool = False
     relay_slot_feature: bool = False
+    dims: int = 2  # 3: in the air (altitude in [z_min, z_max], 7 actions; docs/three_d.md)
+    z_min: float = 0.0
+    z_max: float = 3.0
     normalize_observations: bool = False
     check_actions: bool = True
 

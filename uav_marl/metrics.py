@@ -25,6 +25,7 @@ import torch
 from tensordict import TensorDictBase
 
 from uav_marl.envs import REWARD_TERMS
+from uav_marl.envs.dynamics import on_ground
 from uav_marl.envs.links import LinkModel
 from uav_marl.envs.network import network_state
 from uav_marl.envs.rewards import OPTIONAL_TERMS
@@ -125,8 +126,8 @@ def _running_min_per_episode(values: torch.Tensor, done: torch.Tensor) -> torch.
 def closest_approach(nxt: TensorDictBase, done: torch.Tensor) -> torch.Tensor:
     """``[episodes, m]``: per landmark, the smallest distance of any UAV to it after any step
     of the episode (0.5 or less when it was visited under the default ``visit_radius``)."""
-    pos = nxt.get(("agents", "position"))  # [B, T, n, 2]
-    landmarks = nxt.get("landmark_position")  # [B, T, m, 2]
+    pos = nxt.get(("agents", "position"))  # [B, T, n, D]
+    landmarks = on_ground(nxt.get("landmark_position"), pos.shape[-1])  # [B, T, m, D]
     nearest = (pos.unsqueeze(-2) - landmarks.unsqueeze(-3)).norm(dim=-1).amin(-2)  # [B, T, m]
     return _running_min_per_episode(nearest, done)[done]
 

@@ -37,6 +37,11 @@ agent_id: true
 # true: t / max_steps appended to each observation (how long the episode has left)
 time_feature: false
 relay_slot_feature: false  # opt-in: the relay's slot as an observation (a scripted feature)
+# 3: in the air (altitude z in [z_min, z_max], two more actions: up, down), with
+# env/link=a2g the air-to-ground channel (docs/three_d.md); 2: the paper's plane.
+dims: 2
+z_min: 0.0
+z_max: 3.0
 # true: positions / limit and velocities / terminal speed in the observation (order 1, like
 # the flags and ids); false: world units.
 normalize_observations: false

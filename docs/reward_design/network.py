@@ -42,6 +42,16 @@ from uav_marl.planning import PlannerPolicy
 from uav_marl.training.checkpoint import load_checkpoint, load_policy
 
 PRESETS = {"mission": "unit disc", "mission_sinr": "sinr, activity 0.5"}
+
+
+def preset_label(cfg: Config) -> str:
+    """A preset's link model in words, and whether it flies in the air (``env.dims=3``)."""
+    link = cfg.env.link
+    words = {"unit_disc": "unit disc", "sinr": f"sinr, activity {getattr(link, 'activity', '')}",
+             "a2g": f"a2g {getattr(link, 'environment', '')}"}[link.name]  # fmt: skip
+    return f"{words}, in the air" if cfg.env.dims == 3 else words
+
+
 # The env keys that shape a policy's observation: a checkpoint keeps its own.
 OBSERVATION_KEYS = ("agent_id", "time_feature", "relay_slot_feature", "normalize_observations")
 MBIT = 1e-6
@@ -87,6 +97,7 @@ def network_rows(cfg: Config, policy, *, episodes: int, seed: int) -> dict:
     capacity = net["landmark_capacity"] * MBIT  # [E, T, m]
     hops = net["hops"].float()
     reached = hops >= 0
+    altitude = nxt["agents", "position"][..., 2] if cfg.env.dims == 3 else None  # [E, T, n]
     return {
         "rate_mbps": float(capacity.mean()),
         "heard": float((capacity > 0).float().mean()),
@@ -96,6 +107,8 @@ def network_rows(cfg: Config, policy, *, episodes: int, seed: int) -> dict:
         "connected": float(nxt["connected"].float().mean()),
         "team_return": float(nxt["agents", "reward"].sum((1, 2, 3)).mean()),
         "rate_over_time": capacity.mean((0, 2)).tolist(),
+        "altitude": float("nan") if altitude is None else float(altitude.mean()),
+        "altitude_over_time": None if altitude is None else altitude.mean((0, 2)).tolist(),
     }
 
 
@@ -110,16 +123,25 @@ def main(argv=None) -> None:
     parser.add_argument("--policies", default=None,
                         help="comma-separated scripted ones to fly (default: all)")  # fmt: skip
     args = parser.parse_args(argv)
-    presets = {name: PRESETS[name] for name in args.presets.split(",")}
+    presets = {
+        name: PRESETS.get(name) or preset_label(preset_config(name))
+        for name in args.presets.split(",")
+    }
     scripted = None if args.policies is None else set(args.policies.split(","))
     checkpoints = dict(item.split("=", 1) for item in args.checkpoint)
     import matplotlib.pyplot as plt
 
     lines = [
-        "| link model | policy | landmark rate to the BS, Mbit/s | share of landmark-steps heard "
+        "| preset (link model) | policy | landmark rate to the BS, Mbit/s "
+        "| share of landmark-steps heard "
         "| hops | UAVs flown | coverage | connected | team return |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
+    air = [name for name, label in presets.items() if label.endswith("in the air")]
+    if air:  # a column of the mean altitude
+        lines = [lines[0] + " mean altitude |", lines[1] + "---:|"]
+        fig_z, axes_z = plt.subplots(1, len(air), figsize=(6 * len(air), 4), squeeze=False)
+        altitude_axes = dict(zip(air, axes_z[0], strict=True))
     fig, axes = plt.subplots(1, len(presets), figsize=(6 * len(presets), 4), sharey=True)
     for ax, (preset, label) in zip(np.atleast_1d(axes), presets.items(), strict=True):
         cfg = preset_config(preset)
@@ -128,10 +150,14 @@ def main(argv=None) -> None:
                 continue
             row = network_rows(run_cfg, policy, episodes=args.episodes, seed=args.seed)
             lines.append(
-                f"| {label} | {name} | {row['rate_mbps']:.1f} | {row['heard']:.2f} | "
+                f"| {preset} ({label}) | {name} | {row['rate_mbps']:.1f} | {row['heard']:.2f} | "
                 f"{row['hops']:.2f} | {row['uavs_flown']:.2f} | {row['coverage']:.2f} | "
                 f"{row['connected']:.2f} | {row['team_return']:,.0f} |"
+                + ("" if not air else f" {row['altitude']:.2f} |" if preset in air else " - |")
             )
+            if preset in air:
+                altitude_axes[preset].plot(np.arange(1, len(row["altitude_over_time"]) + 1),
+                                           row["altitude_over_time"], label=name)  # fmt: skip
             ax.plot(np.arange(1, len(row["rate_over_time"]) + 1), row["rate_over_time"],
                     label=name)  # fmt: skip
             print(lines[-1], flush=True)
@@ -145,6 +171,12 @@ def main(argv=None) -> None:
         ax.set_ylabel("landmark rate to the BS, Mbit/s (mean over landmarks)")
         ax.legend(fontsize="small")
     save_figure(fig, args.out / "rate_over_time.png")
+    if air:
+        for preset, ax in altitude_axes.items():
+            ax.set(title=f"experiment={preset}", xlabel="step",
+                   ylabel="mean altitude of the UAVs, env units")  # fmt: skip
+            ax.legend(fontsize="small")
+        save_figure(fig_z, args.out / "altitude_over_time.png")
     table = "\n".join(lines) + "\n"
     command = " ".join(sys.argv[1:] if argv is None else argv)
     (args.out / "network.md").write_text(

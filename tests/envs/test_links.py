@@ -138,9 +138,9 @@ def test_a_link_model_is_chosen_by_name_mapping_or_instance():
     assert make_link(4.0, model.config()).config() == model.config()
     with pytest.raises(ValueError, match="l_wave"):
         make_link(5.0, model)
-    with pytest.raises(ValueError, match=r"link must be one of \['sinr', 'unit_disc'\]"):
+    with pytest.raises(ValueError, match=r"link must be one of \['a2g', 'sinr', 'unit_disc'\]"):
         make_link(5.0, "radio")
-    assert sorted(LINK_MODELS) == ["sinr", "unit_disc"]
+    assert sorted(LINK_MODELS) == ["a2g", "sinr", "unit_disc"]
 
 
 def test_every_consumer_asks_the_link_model():

@@ -380,3 +380,29 @@ def test_a_policys_sequences_are_part_of_the_plan_key():
     assert plan_key(kwargs, landmarks, relay, "cpu") == plan_key(
         kwargs, landmarks, relay, "cpu", None
     )
+
+
+def test_in_the_air_it_plans_seven_actions_from_the_relay_and_replays_exactly():
+    kwargs = env_keywords(compose_config("experiment=quick3d").env)
+    kwargs["max_steps"] = 40
+    landmarks = layouts(4, 1, 6.0)
+    result = plan_episodes(kwargs, landmarks, SMALL)
+    _, relay = relay_sequences(kwargs, landmarks, 40)
+    assert torch.equal(result.init_returns, relay) and (result.returns >= relay).all()
+    assert int(result.actions.max()) <= 6 and bool((result.actions >= 5).any())  # up or down
+    assert torch.equal(sequence_returns(kwargs, landmarks, result.actions), result.returns)
+
+
+def test_the_plane_hashes_as_before_the_air_existed():
+    """``dims``, ``z_min`` and ``z_max`` at their neutral values (the plane) are left out of
+    the plan cache's keys: plans made before 3-D flight stay valid; the air is another key."""
+    from uav_marl.planning.plan_cache import plan_key
+
+    now, landmarks = quick_kwargs(), layouts(2, 1, 6.0)
+    before = {k: v for k, v in now.items() if k not in ("dims", "z_min", "z_max")}
+    assert set(now) - set(before) == {"dims", "z_min", "z_max"}
+    config = PlannerConfig()
+    assert plan_key(now, landmarks, config, "cpu") == plan_key(before, landmarks, config, "cpu")
+    assert plan_key({**now, "dims": 3}, landmarks, config, "cpu") != plan_key(
+        now, landmarks, config, "cpu"
+    )

@@ -21,7 +21,12 @@ from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
 
 from uav_marl.envs import REWARD_TERMS  # noqa: E402
 from uav_marl.envs.links import LinkModel, make_link  # noqa: E402
-from uav_marl.envs.render import CAPACITY_CMAP, capacity_scale, draw_state  # noqa: E402
+from uav_marl.envs.render import (  # noqa: E402
+    CAPACITY_CMAP,
+    capacity_scale,
+    draw_side,
+    draw_state,
+)
 from uav_marl.envs.rewards import OPTIONAL_TERMS  # noqa: E402
 from uav_marl.metrics import METRICS  # noqa: E402
 
@@ -270,6 +275,20 @@ def _draw_state(ax, episode: dict, t: int) -> None:
     )
 
 
+def _draw_side(ax, episode: dict, t: int) -> None:
+    position = np.asarray(episode["position"][t])
+    high = episode.get("z_max", float(np.asarray(episode["position"])[..., 2].max()))
+    draw_side(
+        ax,
+        position,
+        episode["landmark_position"],
+        episode["landmark_visited"][t],
+        episode_link(episode),
+        float(episode["limit"]),
+        max(float(high), 1.0),
+    )
+
+
 def snapshot_steps(max_steps: int, count: int = 4) -> list[int]:
     """Evenly spaced steps ending at the last one: 25, 50, 75, 100 for 100-step episodes."""
     return [round(max_steps * (k + 1) / count) for k in range(count)]
@@ -279,15 +298,29 @@ def plot_snapshots(episode: dict, out: str | Path, steps: Sequence[int] | None =
     """Fig. 6: the swarm at four steps of one episode.
 
     Args:
-        episode: ``position [T+1, n, 2]`` (index 0 = after reset), ``landmark_position
+        episode: ``position [T+1, n, D]`` (index 0 = after reset), ``landmark_position
             [m, 2]``, ``landmark_visited [T+1, m]``, ``l_wave``, ``limit`` (and ``link``,
-            the link model's config: links are coloured by their capacity under it).
+            the link model's config: links are coloured by their capacity under it; in the
+            air, ``D = 3``, ``z_max``: a row of side views below the top views).
     """
     steps = snapshot_steps(len(episode["position"]) - 1) if steps is None else steps
-    fig, axes = plt.subplots(1, len(steps), figsize=(4 * len(steps) + 1, 4.3), layout="constrained")
+    in_air = np.asarray(episode["position"]).shape[-1] == 3
+    if in_air:  # the top view above the side view
+        fig, grid = plt.subplots(
+            2, len(steps), figsize=(4 * len(steps) + 1, 6.2), layout="constrained",
+            height_ratios=(3, 1.2), squeeze=False,
+        )  # fmt: skip
+        axes = grid[0]
+        for ax, t in zip(grid[1], steps, strict=True):
+            _draw_side(ax, episode, t)
+    else:
+        fig, axes = plt.subplots(
+            1, len(steps), figsize=(4 * len(steps) + 1, 4.3), layout="constrained"
+        )
     for ax, t in zip(np.atleast_1d(axes), steps, strict=True):
         _draw_state(ax, episode, t)
     np.atleast_1d(axes)[0].legend(loc="lower left", fontsize="x-small")
+    axes = grid.ravel() if in_air else axes
     link = episode_link(episode)
     colors = plt.cm.ScalarMappable(
         cmap=CAPACITY_CMAP, norm=plt.Normalize(0.0, capacity_scale(link))

@@ -38,7 +38,6 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from uav_marl.envs.dynamics import N_ACTIONS
 from uav_marl.envs.numpy_view import (
     RENDER_FPS,
     RENDER_MODES,
@@ -57,7 +56,7 @@ def joint_spaces(swarm: NumpySwarm, flat: bool = False) -> tuple[spaces.Box, spa
     n, d = swarm.n_uavs, swarm.obs_dim
     shape = (n * d,) if flat else (n, d)
     observation = spaces.Box(-np.inf, np.inf, shape=shape, dtype=np.float32)
-    return observation, spaces.MultiDiscrete([N_ACTIONS] * n)
+    return observation, spaces.MultiDiscrete([swarm.n_actions] * n)
 
 
 def _first(info: dict[str, np.ndarray]) -> dict:

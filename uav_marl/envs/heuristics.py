@@ -14,12 +14,13 @@ policy is batched over any leading dims ``[*B]``; no Python loop over envs or UA
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from uav_marl.checks import check_range
-from uav_marl.envs.dynamics import N_ACTIONS
 
 POSITION_KEY = ("agents", "position")
 VELOCITY_KEY = ("agents", "velocity")
@@ -34,10 +35,11 @@ def _swarm(env):
     return getattr(env, "base_env", env)
 
 
-def relay_link_length(link, n: int, spacing: float, needed_by: str) -> float:
+def relay_link_length(link, n: int, spacing: float, needed_by: str, altitude: float = 0.0) -> float:
     """The largest gap between neighbours of a relay chain of ``n`` UAVs: ``spacing`` times
-    ``link.chain_range(n)``; refused, naming ``needed_by``, where no chain keeps its links."""
-    chain = link.chain_range(n)
+    ``link.chain_range(n)`` (at ``altitude`` in the air); refused, naming ``needed_by``, where
+    no chain keeps its links."""
+    chain = link.chain_range(n, altitude=altitude)
     if chain == 0:
         raise ValueError(
             f"no chain of UAVs keeps its links under {link!r} at any spacing: {needed_by} "
@@ -46,8 +48,38 @@ def relay_link_length(link, n: int, spacing: float, needed_by: str) -> float:
     return spacing * chain
 
 
+class RelayAltitudes(NamedTuple):
+    """Where the relay flies in the air (env.dims=3), env units: its chains' UAVs at
+    ``chain``, the last UAV of each chain (over its landmark) at ``visit``, the others home at
+    the BS at ``home``."""
+
+    chain: float
+    visit: float
+    home: float
+
+
+def relay_altitudes(swarm, n_candidates: int = 61) -> RelayAltitudes:
+    """The relay's altitudes in the env ``swarm`` (a ``UavSwarmEnv`` with ``dims=3``): the
+    visiting UAV at the altitude of the widest footprint under the link model
+    (:meth:`~uav_marl.envs.links.LinkModel.best_altitude`: ``z_min`` under ``unit_disc`` and
+    ``sinr``, ``visit_radius tan(theta*)`` under ``a2g``); the chain's relays at the altitude
+    of ``[z_min, z_max]`` (``n_candidates`` evenly spaced) whose straight chain keeps its
+    links at the widest spacing (:meth:`~uav_marl.envs.links.LinkModel.chain_range` at that
+    altitude; the lowest of the best); home at ``z_min``."""
+    link, low, high = swarm.link, swarm.z_min, swarm.z_max
+    visit = link.best_altitude(swarm.visit_radius, low, high)
+    candidates = torch.linspace(low, high, n_candidates).tolist()
+    ranges = [link.chain_range(swarm.n_uavs, resolution=500, altitude=h) for h in candidates]
+    chain = candidates[max(range(n_candidates), key=lambda i: (ranges[i], -i))]
+    return RelayAltitudes(chain=chain, visit=visit, home=low)
+
+
 def relay_slots(
-    landmarks: torch.Tensor, visited: torch.Tensor, n: int, link_length: float
+    landmarks: torch.Tensor,
+    visited: torch.Tensor,
+    n: int,
+    link_length: float,
+    altitudes: RelayAltitudes | None = None,
 ) -> torch.Tensor:
     """The scripted relay's slot of every UAV (:class:`RelayPolicy`'s allocation): chains of
     ``ceil(D_l / link_length)`` UAVs to the open landmarks, nearest first, on consecutive
@@ -55,10 +87,12 @@ def relay_slots(
 
     Args:
         landmarks: ``[*B, m, 2]``; visited: ``[*B, m]`` bool; n: the number of UAVs;
-            link_length: the largest gap between neighbours of a chain (> 0).
+            link_length: the largest horizontal gap between neighbours of a chain (> 0).
+        altitudes: in the air, where the chains fly (:func:`relay_altitudes`); None in
+            the plane.
 
     Returns:
-        ``[*B, n, 2]``: where each UAV should be now.
+        ``[*B, n, 2]`` (``[*B, n, 3]`` with ``altitudes``): where each UAV should be now.
     """
     dist = landmarks.norm(dim=-1)  # [*B, m]
     order = dist.argsort(dim=-1)  # service order: nearest first
@@ -78,7 +112,14 @@ def relay_slots(
     member = served.unsqueeze(-2) & (rank < chain.unsqueeze(-2))  # at most one per UAV
     fraction = (rank + 1).to(landmarks.dtype) / chain.unsqueeze(-2).to(landmarks.dtype)
     weight = torch.where(member, fraction, 0.0)  # [*B, n, m]
-    return weight @ sorted_lm  # [*B, n, 2]
+    slots = weight @ sorted_lm  # [*B, n, 2]
+    if altitudes is None:
+        return slots
+    last = member & (rank + 1 == chain.unsqueeze(-2))  # over its landmark
+    height = torch.where(last, altitudes.visit, torch.where(member, altitudes.chain, 0.0))
+    home = ~member.any(-1, keepdim=True)
+    z = torch.where(home, altitudes.home, height.sum(-1, keepdim=True))
+    return torch.cat([slots, z], dim=-1)
 
 
 class _ScriptedPolicy(TensorDictModuleBase):
@@ -88,13 +129,14 @@ class _ScriptedPolicy(TensorDictModuleBase):
         super().__init__()
         swarm = _swarm(env)
         self.n_uavs = swarm.n_uavs
+        self.n_actions = swarm.n_actions
         self.one_hot = swarm.one_hot_actions
         self.in_keys = list(in_keys)
         self.out_keys = [ACTION_KEY]
 
     def _write(self, tensordict: TensorDictBase, action: torch.Tensor) -> TensorDictBase:
         if self.one_hot:
-            action = torch.nn.functional.one_hot(action, N_ACTIONS)
+            action = torch.nn.functional.one_hot(action, self.n_actions)
         tensordict.set(ACTION_KEY, action)
         return tensordict
 
@@ -117,7 +159,8 @@ class StayPolicy(_ScriptedPolicy):
 
 
 class RandomPolicy(_ScriptedPolicy):
-    """Uniform random actions in ``0..4`` from the policy's own generator (``seed``)."""
+    """Uniform random actions (``0..4``, in the air ``0..6``) from the policy's own generator
+    (``seed``)."""
 
     def __init__(self, env, seed: int = 0):
         super().__init__(env, [POSITION_KEY])
@@ -127,7 +170,7 @@ class RandomPolicy(_ScriptedPolicy):
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         pos = tensordict.get(POSITION_KEY)
         action = torch.randint(
-            N_ACTIONS, pos.shape[:-1], generator=self.generator, device=pos.device
+            self.n_actions, pos.shape[:-1], generator=self.generator, device=pos.device
         )
         return self._write(tensordict, action)
 
@@ -152,6 +195,13 @@ class RelayPolicy(_ScriptedPolicy):
       that counts every landmark visited before the first unvisited one, so a chain keeps
       its UAVs while the landmarks before it are visited;
     - every other UAV (all of them, once every landmark is visited) flies to the BS.
+
+    In the air (``env.dims=3``, :func:`relay_altitudes`) the chains fly at the altitude whose
+    straight chain keeps its links at the widest spacing (under ``a2g`` high, where the BS
+    sees its first UAV steeply: 2.65 units in urban), the spacing is that chain range's, the
+    last UAV of each chain comes down to the altitude of the widest footprint over its
+    landmark (``a2g`` urban: ``visit_radius tan(42.44 deg)``), and the UAVs at home sit at
+    ``z_min``; the controller below picks among the three axes (5 up, 6 down).
 
     Under the same thrust along the same line the UAVs of a chain move together, the nearer
     stopping first, so the chain stays linked on the way out and back. (Without any velocity
@@ -179,19 +229,24 @@ class RelayPolicy(_ScriptedPolicy):
             "spacing (a fraction of the chain range)", spacing, 0, 1, low_open=True, high_open=True
         )
         swarm = _swarm(env)
-        self.link_length = relay_link_length(swarm.link, swarm.n_uavs, spacing, "the relay")
+        self.altitudes = relay_altitudes(swarm) if swarm.dims == 3 else None
+        chain_altitude = 0.0 if self.altitudes is None else self.altitudes.chain
+        self.link_length = relay_link_length(
+            swarm.link, swarm.n_uavs, spacing, "the relay", chain_altitude
+        )
         self.accel, self.decay, self.dt = swarm.accel, swarm.velocity_decay, swarm.dt
         # Half of what one step of thrust moves the coasting point (without decay: the step).
         coast_gain = 1.0 / (1.0 - self.decay) if self.decay < 1.0 else 1.0
         self.deadband = 0.5 * self.accel * self.dt**2 * coast_gain
 
     def targets(self, tensordict: TensorDictBase) -> torch.Tensor:
-        """Where each UAV should be now: ``[*B, n, 2]`` (the BS is the origin)."""
+        """Where each UAV should be now: ``[*B, n, D]`` (the BS is the origin)."""
         return relay_slots(
             tensordict.get("landmark_position"),
             tensordict.get("landmark_visited"),
             self.n_uavs,
             self.link_length,
+            self.altitudes,
         )
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -201,16 +256,23 @@ class RelayPolicy(_ScriptedPolicy):
             coast = vel * (self.dt * self.decay / (1.0 - self.decay))
         else:
             coast = vel * vel.abs() / (2 * self.accel)
-        miss = self.targets(tensordict) - (pos + coast)  # [*B, n, 2]
-        axis = miss.abs().argmax(-1, keepdim=True)  # 0: x, 1: y
+        miss = self.targets(tensordict) - (pos + coast)  # [*B, n, D]
+        axis = miss.abs().argmax(-1, keepdim=True)  # 0: x, 1: y (2: z in the air)
         along = miss.gather(-1, axis).squeeze(-1)
-        # MPE order: 1 +x, 2 -x, 3 +y, 4 -y.
+        # MPE order: 1 +x, 2 -x, 3 +y, 4 -y (then 5 +z, 6 -z).
         action = 1 + 2 * axis.squeeze(-1) + (along < 0).long()
         action = torch.where(along.abs() < self.deadband, 0, action)
         return self._write(tensordict, action)
 
 
-__all__ = ["RandomPolicy", "RelayPolicy", "StayPolicy", "relay_slots"]
+__all__ = [
+    "RandomPolicy",
+    "RelayAltitudes",
+    "RelayPolicy",
+    "StayPolicy",
+    "relay_altitudes",
+    "relay_slots",
+]
 
 
 # The scripted policies by name (``uav-marl-eval policy=<name>``), and the two that set the

@@ -58,6 +58,7 @@ from typing import NamedTuple
 import torch
 
 from uav_marl.checks import check_range
+from uav_marl.envs import air_to_ground
 
 SPEED_OF_LIGHT = 299_792_458.0  # m/s
 THERMAL_NOISE_DBM_PER_HZ = -174.0  # kT at 290 K
@@ -184,21 +185,53 @@ class LinkModel:
         return LinkQuality(sinr_db, capacity)
 
     # ------------------------------------------------------------------ the interface
+    # Whether a pair's altitude matters (its ground pairs need the nodes' positions, not only
+    # their distances): False for the models that see distances only.
+    ground_aware = False
+
     @property
     def range(self) -> float:
         """The distance (env units) below which two nodes link when nothing interferes."""
         raise NotImplementedError
 
-    def adjacency(self, node_dist: torch.Tensor) -> torch.Tensor:
-        """``[*B, N, N]`` node distances -> bool adjacency (symmetric, true diagonal)."""
+    def adjacency(self, node_dist: torch.Tensor, nodes: torch.Tensor | None = None) -> torch.Tensor:
+        """``[*B, N, N]`` node distances -> bool adjacency (symmetric, true diagonal).
+
+        ``nodes``: the nodes' positions ``[*B, N, D]`` (node 0 the BS, on the ground), which a
+        :attr:`ground_aware` model needs for the elevation of its ground pairs; the others
+        ignore it."""
         raise NotImplementedError
 
-    def quality(self, node_dist: torch.Tensor, adj: torch.Tensor | None = None) -> LinkQuality:
-        """``[*B, N, N]`` node distances (and their :meth:`adjacency`, if computed already)
-        -> :class:`LinkQuality`."""
+    def quality(
+        self,
+        node_dist: torch.Tensor,
+        adj: torch.Tensor | None = None,
+        nodes: torch.Tensor | None = None,
+    ) -> LinkQuality:
+        """``[*B, N, N]`` node distances (and their :meth:`adjacency`, if computed already;
+        ``nodes`` as :meth:`adjacency` takes them) -> :class:`LinkQuality`."""
         raise NotImplementedError
 
-    def chain_range(self, n_uavs: int, resolution: int = 2000) -> float:
+    def ground_distance(self, distance: torch.Tensor, height: torch.Tensor) -> torch.Tensor:
+        """The distance a ground node's link to a UAV counts as: the slant ``distance`` and
+        the UAV's ``height`` above the node (env units, matching shapes) -> the same shape.
+        The distance itself here; a :attr:`ground_aware` model returns the free-space
+        distance of the same path loss, so that every distance rule of the env (a visit
+        within ``visit_reach``, a link below :attr:`range`, :meth:`capacity_at`) applies to
+        air-to-ground links unchanged."""
+        return distance
+
+    def visit_reach(self, visit_radius: float) -> float:
+        """The :meth:`ground_distance` within which a UAV visits a landmark, for the env's
+        ``visit_radius``: the radius itself here."""
+        return visit_radius
+
+    def best_altitude(self, visit_radius: float, z_min: float, z_max: float) -> float:
+        """The altitude in ``[z_min, z_max]`` whose ground footprint (the landmarks a UAV
+        visits) is widest: ``z_min`` where the footprint is a disc of the slant distance."""
+        return z_min
+
+    def chain_range(self, n_uavs: int, resolution: int = 2000, altitude: float = 0.0) -> float:
         """The spacing (env units) below which a straight chain of ``k`` UAVs from the BS
         keeps every one of its ``k`` links, for every ``k`` in ``1..n_uavs``: the spacing a
         relay chain can count on (:class:`~uav_marl.envs.heuristics.RelayPolicy`).
@@ -208,26 +241,38 @@ class LinkModel:
         defer); 0 when no chain holds at any spacing.
 
         The first failing spacing of ``resolution`` spacings ``range * i / resolution``,
-        from the model's own :meth:`adjacency` (cached per ``n_uavs``)."""
+        from the model's own :meth:`adjacency` (cached per ``n_uavs``). ``altitude`` (env
+        units, >= 0): the chain flies at that height above the BS (the spacing is then the
+        horizontal one; the BS's link to the first UAV is a slant one)."""
         check_range("n_uavs", n_uavs, 1, integer=True)
+        check_range("altitude", altitude, 0)
         cache = self.__dict__.setdefault("_chain_ranges", {})
-        if (n_uavs, resolution) not in cache:
+        key = (n_uavs, resolution) if altitude == 0 else (n_uavs, resolution, altitude)
+        if key not in cache:
             spacing = torch.linspace(self.range / resolution, self.range, resolution)
             offsets = torch.arange(n_uavs + 1, dtype=spacing.dtype)  # the BS, then the chain
             line = spacing.view(-1, 1) * offsets  # [S, N] along one axis
-            node_dist = (line.unsqueeze(-1) - line.unsqueeze(-2)).abs()
+            nodes = None
+            if altitude == 0 and not self.ground_aware:
+                node_dist = (line.unsqueeze(-1) - line.unsqueeze(-2)).abs()
+            else:  # [S, N, 3]: the BS on the ground, the chain at the altitude
+                height = torch.full_like(line, altitude)
+                height[:, 0] = 0.0
+                nodes = torch.stack([line, torch.zeros_like(line), height], dim=-1)
+                node_dist = (nodes.unsqueeze(-2) - nodes.unsqueeze(-3)).norm(dim=-1)
             ok = torch.ones(resolution, dtype=torch.bool)
             for k in range(1, n_uavs + 1):  # chains of k UAVs: n_uavs calls, not per step
-                adj = self.adjacency(node_dist[:, : k + 1, : k + 1])
+                sub = None if nodes is None else nodes[:, : k + 1]
+                adj = self.adjacency(node_dist[:, : k + 1, : k + 1], sub)
                 ok &= adj.diagonal(offset=1, dim1=-2, dim2=-1).all(-1)
             bad = (~ok).nonzero()
             first = None if len(bad) == 0 else int(bad[0, 0])
-            cache[(n_uavs, resolution)] = (
+            cache[key] = (
                 self.range if first in (None, resolution - 1)  # only the range itself fails
                 else 0.0 if first == 0
                 else float(spacing[first])
             )  # fmt: skip
-        return cache[(n_uavs, resolution)]
+        return cache[key]
 
     def config(self) -> dict:
         """The keyword arguments that rebuild this model with :func:`make_link` (its ``name``
@@ -262,11 +307,16 @@ class UnitDisc(LinkModel):
     def range(self) -> float:
         return self.l_wave
 
-    def adjacency(self, node_dist: torch.Tensor) -> torch.Tensor:
+    def adjacency(self, node_dist: torch.Tensor, nodes: torch.Tensor | None = None) -> torch.Tensor:
         eye = torch.eye(node_dist.shape[-1], dtype=torch.bool, device=node_dist.device)
         return (node_dist < self.l_wave) | eye
 
-    def quality(self, node_dist: torch.Tensor, adj: torch.Tensor | None = None) -> LinkQuality:
+    def quality(
+        self,
+        node_dist: torch.Tensor,
+        adj: torch.Tensor | None = None,
+        nodes: torch.Tensor | None = None,
+    ) -> LinkQuality:
         adj = self.adjacency(node_dist) if adj is None else adj
         return self._quality(self.received_snr(node_dist), adj)
 
@@ -358,12 +408,17 @@ class Sinr(LinkModel):
             reach = self._range * (1.0 + worse).pow(-1.0 / self.path_loss_exponent)
         return (node_dist.clamp(min=self._d0) < reach) | eye
 
-    def adjacency(self, node_dist: torch.Tensor) -> torch.Tensor:
+    def adjacency(self, node_dist: torch.Tensor, nodes: torch.Tensor | None = None) -> torch.Tensor:
         if self.activity == 0:  # no interference: the SNRs are not needed
             return self._adjacency_from(node_dist, None)
         return self._adjacency_from(node_dist, self._snr_and_interference(node_dist)[1])
 
-    def quality(self, node_dist: torch.Tensor, adj: torch.Tensor | None = None) -> LinkQuality:
+    def quality(
+        self,
+        node_dist: torch.Tensor,
+        adj: torch.Tensor | None = None,
+        nodes: torch.Tensor | None = None,
+    ) -> LinkQuality:
         snr, interference = self._snr_and_interference(node_dist)  # once, for both
         adj = self._adjacency_from(node_dist, interference) if adj is None else adj
         sinr = snr if interference is None else snr / (1.0 + interference)
@@ -378,7 +433,122 @@ class Sinr(LinkModel):
         return {**super().config(), **extra}
 
 
-LINK_MODELS: dict[str, type[LinkModel]] = {"unit_disc": UnitDisc, "sinr": Sinr}
+class AirToGround(LinkModel):
+    """Links in the air (``env.dims=3``): free-space path loss between UAVs, Al-Hourani et
+    al.'s mean air-to-ground path loss (:mod:`uav_marl.envs.air_to_ground`) between a UAV and
+    a ground node (the BS, node 0, and the landmarks), no interference.
+
+    Every link needs its path loss at most one budget, ``PL_max``, derived as ``sinr``
+    derives its threshold: **the UAV-UAV range in free space is exactly** ``l_wave``. A
+    UAV-BS link has the same budget, so its slant range is ``l_wave`` shortened by the
+    environment's mean excess loss at its elevation angle (``10^(-excess / 20)``: 0.89 of
+    ``l_wave`` straight above the BS in urban, 0.1 of it on the horizon). Each ground pair
+    is counted at its *free-space equivalent distance* ``d 10^(excess(theta) / 20)``
+    (:meth:`ground_distance`), the distance whose free-space loss equals its air-to-ground
+    loss, so every distance rule of the env applies to it as it is: linked below
+    ``l_wave``, a landmark's access capacity (:meth:`capacity_at`), its visit.
+
+    A UAV visits a landmark when their path loss is at most the visit budget, derived so
+    that **at the optimal altitude the ground footprint's radius is exactly the env's**
+    ``visit_radius`` (:meth:`visit_reach`): the optimal altitude is
+    ``visit_radius tan(theta*)``, ``theta*`` Al-Hourani's optimal elevation of the
+    environment (urban: 42.44 degrees, so 0.457 ``visit_radius``), where the footprint is
+    widest; lower or higher, it is narrower (:meth:`best_altitude`).
+
+    Args:
+        l_wave: the env's L_wave: the UAV-UAV range.
+        environment: one of :data:`~uav_marl.envs.air_to_ground.ENVIRONMENTS`
+            (``suburban``, ``urban``, ``dense_urban``, ``highrise``).
+        path_loss_exponent: 2 (free space, the only value: Al-Hourani's loss is free space
+            plus the excess).
+        **budget: the rest of :class:`LinkModel`'s radio budget (``metres_per_unit`` makes
+            the elevation's length scale irrelevant, but sets the loss's and the
+            capacities' figures).
+    """
+
+    name = "a2g"
+    ground_aware = True
+
+    def __init__(
+        self, l_wave: float, *, environment: str = "urban", path_loss_exponent=2.0, **budget
+    ):
+        if path_loss_exponent != 2.0:
+            raise ValueError(
+                f"link.path_loss_exponent must be 2 under a2g (free space between UAVs, "
+                f"Al-Hourani's free-space loss plus excess to the ground), got {path_loss_exponent}"
+            )
+        super().__init__(l_wave, path_loss_exponent=2.0, **budget)
+        if environment not in air_to_ground.ENVIRONMENTS:
+            raise ValueError(
+                f"link.environment must be one of {sorted(air_to_ground.ENVIRONMENTS)} "
+                f"(Al-Hourani et al.'s four), got {environment!r}"
+            )
+        self.environment = str(environment)
+        self.channel = air_to_ground.ENVIRONMENTS[self.environment]
+        self.optimal_elevation_deg = air_to_ground.optimal_elevation_deg(self.channel)
+        theta = torch.tensor(self.optimal_elevation_deg, dtype=torch.float64)
+        self._excess_at_optimum = float(air_to_ground.excess_loss_db(theta, self.channel))
+        self._tan_optimum = math.tan(math.radians(self.optimal_elevation_deg))
+        self._cos_optimum = math.cos(math.radians(self.optimal_elevation_deg))
+
+    @property
+    def range(self) -> float:
+        return self.l_wave
+
+    @property
+    def max_path_loss_db(self) -> float:
+        """``PL_max``: the free-space loss over ``l_wave``, dB."""
+        return self.tx_power_dbm - self.noise_dbm - self.snr_db_at(self.l_wave)
+
+    def ground_distance(self, distance: torch.Tensor, height: torch.Tensor) -> torch.Tensor:
+        horizontal = (distance.square() - height.square()).clamp(min=0.0).sqrt()
+        theta = air_to_ground.elevation_deg(horizontal, height.clamp(min=0.0))
+        excess = air_to_ground.excess_loss_db(theta, self.channel)
+        return distance.clamp(min=self._d0) * 10.0 ** (excess / 20.0)
+
+    def visit_reach(self, visit_radius: float) -> float:
+        return visit_radius / self._cos_optimum * 10.0 ** (self._excess_at_optimum / 20.0)
+
+    def best_altitude(self, visit_radius: float, z_min: float, z_max: float) -> float:
+        return min(max(visit_radius * self._tan_optimum, z_min), z_max)
+
+    def _equivalent(self, node_dist: torch.Tensor, nodes: torch.Tensor | None) -> torch.Tensor:
+        """``node_dist`` with the BS's row and column at their :meth:`ground_distance`."""
+        if nodes is None:
+            raise ValueError(
+                "link 'a2g' needs the nodes' positions (nodes=[*B, N, D], node 0 the BS on the "
+                "ground) to see each link's elevation, not only its distance"
+            )
+        ground_dist = node_dist[..., 0, :]  # [*B, N]
+        if nodes.shape[-1] == 3:
+            height = nodes[..., 2] - nodes[..., :1, 2]
+        else:  # in the plane every UAV is on the ground
+            height = torch.zeros_like(ground_dist)
+        ground = self.ground_distance(ground_dist, height)
+        bs = torch.arange(node_dist.shape[-1], device=node_dist.device) == 0
+        equivalent = torch.where(bs.unsqueeze(-1), ground.unsqueeze(-2), node_dist)
+        return torch.where(bs, ground.unsqueeze(-1), equivalent)
+
+    def adjacency(self, node_dist: torch.Tensor, nodes: torch.Tensor | None = None) -> torch.Tensor:
+        eye = torch.eye(node_dist.shape[-1], dtype=torch.bool, device=node_dist.device)
+        return (self._equivalent(node_dist, nodes) < self.l_wave) | eye
+
+    def quality(
+        self,
+        node_dist: torch.Tensor,
+        adj: torch.Tensor | None = None,
+        nodes: torch.Tensor | None = None,
+    ) -> LinkQuality:
+        equivalent = self._equivalent(node_dist, nodes)
+        eye = torch.eye(node_dist.shape[-1], dtype=torch.bool, device=node_dist.device)
+        adj = (equivalent < self.l_wave) | eye if adj is None else adj
+        return self._quality(self.received_snr(equivalent), adj)
+
+    def config(self) -> dict:
+        return {**super().config(), "environment": self.environment}
+
+
+LINK_MODELS: dict[str, type[LinkModel]] = {"unit_disc": UnitDisc, "sinr": Sinr, "a2g": AirToGround}
 
 
 def make_link(l_wave: float, link: str | Mapping | LinkModel | None = None) -> LinkModel:
@@ -410,4 +580,12 @@ def make_link(l_wave: float, link: str | Mapping | LinkModel | None = None) -> L
         raise ValueError(f"link={name!r}: {err}") from None
 
 
-__all__ = ["LINK_MODELS", "LinkModel", "LinkQuality", "Sinr", "UnitDisc", "make_link"]
+__all__ = [
+    "LINK_MODELS",
+    "AirToGround",
+    "LinkModel",
+    "LinkQuality",
+    "Sinr",
+    "UnitDisc",
+    "make_link",
+]

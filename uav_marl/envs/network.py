@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import torch
 
+from uav_marl.envs.dynamics import ground_distances, on_ground
 from uav_marl.envs.graph import hop_counts, node_positions, pairwise_distance, widest_path
 from uav_marl.envs.links import LinkModel
 
@@ -34,20 +35,23 @@ def routes(
     landmark_uav_dist: torch.Tensor,
     link: LinkModel,
     adj: torch.Tensor | None = None,
+    nodes: torch.Tensor | None = None,
 ) -> dict[str, torch.Tensor]:
     """The routing metrics (module docstring) from the distances a step has computed.
 
     Args:
         node_dist: ``[*B, N, N]`` distances of ``[BS, u_1, ..., u_n]``.
-        landmark_uav_dist: ``[*B, m, n]`` landmark-UAV distances.
-        link: the env's link model; adj: its adjacency of ``node_dist``, if computed already.
+        landmark_uav_dist: ``[*B, m, n]`` landmark-UAV distances as the link counts them
+            (:func:`~uav_marl.envs.dynamics.ground_distances`' second).
+        link: the env's link model; adj: its adjacency of ``node_dist``, if computed already;
+            nodes: the nodes' positions ``[*B, N, D]`` (what a ground-aware link needs).
 
     Returns:
         ``{"hops": [*B, n] long, "bottleneck": [*B, n], "landmark_capacity": [*B, m],
         "landmark_route": [*B, m]}``.
     """
-    adj = link.adjacency(node_dist) if adj is None else adj
-    bottleneck = widest_path(link.quality(node_dist, adj).capacity)[..., 1:]
+    adj = link.adjacency(node_dist, nodes) if adj is None else adj
+    bottleneck = widest_path(link.quality(node_dist, adj, nodes).capacity)[..., 1:]
     access, nearest = landmark_uav_dist.min(dim=-1)  # [*B, m]: the serving UAV
     route = bottleneck.gather(-1, nearest)
     return {
@@ -62,7 +66,9 @@ def _network_block(
     uav_pos: torch.Tensor, landmark_pos: torch.Tensor, link: LinkModel
 ) -> dict[str, torch.Tensor]:
     nodes = node_positions(uav_pos)
-    return routes(pairwise_distance(nodes, nodes), pairwise_distance(landmark_pos, uav_pos), link)
+    landmarks = on_ground(landmark_pos, uav_pos.shape[-1])
+    counted = ground_distances(landmarks, uav_pos, link)[1]
+    return routes(pairwise_distance(nodes, nodes), counted, link, nodes=nodes)
 
 
 def network_state(
@@ -75,7 +81,8 @@ def network_state(
     """The routing metrics of states (module docstring), the BS at the origin.
 
     Args:
-        uav_pos: ``[*B, n, 2]``; landmark_pos: ``[*B, m, 2]``; link: the env's link model.
+        uav_pos: ``[*B, n, D]``; landmark_pos: ``[*B, m, 2]`` (on the ground); link: the
+            env's link model.
         block: the most elements of one ``[rows, N, N, N]`` squaring (rows of the flattened
             batch are processed in blocks of that size).
 
@@ -84,7 +91,8 @@ def network_state(
         "landmark_route": [*B, m]}``.
     """
     batch, (n, m) = uav_pos.shape[:-2], (uav_pos.shape[-2], landmark_pos.shape[-2])
-    flat_uav, flat_lm = uav_pos.reshape(-1, n, 2), landmark_pos.reshape(-1, m, 2)
+    flat_uav = uav_pos.reshape(-1, n, uav_pos.shape[-1])
+    flat_lm = landmark_pos.reshape(-1, m, landmark_pos.shape[-1])
     rows = max(1, block // (n + 1) ** 3)
     parts = [
         _network_block(u, lm, link)

@@ -14,7 +14,6 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
-from uav_marl.envs.dynamics import N_ACTIONS
 from uav_marl.envs.swarm import UavSwarmEnv
 
 RESET_OPTIONS = ("landmark_position",)
@@ -65,6 +64,7 @@ class NumpySwarm:
             )
         self.env = UavSwarmEnv(num_envs=num_envs, device="cpu", **env_kwargs)
         self.num_envs, self.n_uavs, self.obs_dim = num_envs, self.env.n_uavs, self.env.obs_dim
+        self.n_actions = self.env.n_actions
         self._window = self._image = None  # render_mode="human": show()'s matplotlib window
 
     def reset(
@@ -108,6 +108,7 @@ class NumpySwarm:
             self.env.limit,
             title=f"step {int(state['step_count'][index])}",
             size=size,
+            z_max=self.env.z_max if self.env.dims == 3 else None,
         )
 
     def show(self, index: int = 0) -> None:
@@ -135,17 +136,19 @@ class NumpySwarm:
             self._window = None
 
     def step(self, action) -> SwarmArrays:
-        """One step of every env with ``action`` ``[B, n]`` integers in ``0..4``."""
+        """One step of every env with ``action`` ``[B, n]`` integers in ``0..n_actions - 1``
+        (``0..4``, in the air ``0..6``)."""
         action = np.asarray(action)
         shape = (self.num_envs, self.n_uavs)
         if action.shape != shape or not np.issubdtype(action.dtype, np.integer):
             raise ValueError(
-                f"action must be integers of shape {shape} (one of 0..{N_ACTIONS - 1} per UAV), "
+                f"action must be integers of shape {shape} "
+                f"(one of 0..{self.n_actions - 1} per UAV), "
                 f"got {action.dtype} of shape {action.shape}"
             )
-        if action.min() < 0 or action.max() >= N_ACTIONS:
+        if action.min() < 0 or action.max() >= self.n_actions:
             raise ValueError(
-                f"action must be in 0..{N_ACTIONS - 1}, got {sorted(set(action.flat))}"
+                f"action must be in 0..{self.n_actions - 1}, got {sorted(set(action.flat))}"
             )
         td = TensorDict(
             {("agents", "action"): torch.as_tensor(action, dtype=torch.long)},

@@ -21,7 +21,6 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from uav_marl.envs.dynamics import N_ACTIONS
 from uav_marl.envs.numpy_view import (
     RENDER_FPS,
     RENDER_MODES,
@@ -55,7 +54,7 @@ class UavSwarmParallelEnv(ParallelEnv):
         self.possible_agents = [f"uav_{i}" for i in range(n)]
         self.agents: list[str] = []
         observation = spaces.Box(-np.inf, np.inf, shape=(d,), dtype=np.float32)
-        action = spaces.Discrete(N_ACTIONS)
+        action = spaces.Discrete(self._swarm.n_actions)
         self.observation_spaces = dict.fromkeys(self.possible_agents, observation)
         self.action_spaces = dict.fromkeys(self.possible_agents, action)
 

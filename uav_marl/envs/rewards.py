@@ -25,6 +25,7 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDict
 
+from uav_marl.envs.dynamics import ground_distances, on_ground
 from uav_marl.envs.graph import (
     nearest_distance,
     node_positions,
@@ -185,19 +186,22 @@ def reward_term_tensors(
     UAV, when the caller has it already (the env step does, to update ``visited``).
     """
     batch, n = uav_pos.shape[:-2], uav_pos.shape[-2]
+    landmark_pos = on_ground(landmark_pos, uav_pos.shape[-1])  # the same tensor in the plane
+    if bs_pos is not None:
+        bs_pos = on_ground(bs_pos.unsqueeze(-2), uav_pos.shape[-1]).squeeze(-2)
     nodes = node_positions(uav_pos, bs_pos)  # the BS is node 0
     node_dist = pairwise_distance(nodes, nodes)
     at_bs = node_dist[..., 0, 1:] <= bs_radius
     shared_shape = (*batch, n)
     landmark_uav = None
     routed = capacity_rate is not None or delivery_rate is not None
-    if routed:
-        landmark_uav = pairwise_distance(landmark_pos, uav_pos)  # [*B, m, n]
-        nearest = landmark_uav.amin(dim=-1)
+    if routed:  # [*B, m, n]: the slant distances (R_l) and what the link counts (access)
+        slant, landmark_uav = ground_distances(landmark_pos, uav_pos, link)
+        nearest = slant.amin(dim=-1)
     elif nearest is None:
         nearest = nearest_distance(landmark_pos, uav_pos)
     landmark = landmark_reward(nearest, visited)
-    adj = link.adjacency(node_dist)
+    adj = link.adjacency(node_dist, nodes)
     terms = (
         landmark.unsqueeze(-1).expand(shared_shape),
         separation_reward(node_dist[..., 1:, 1:], at_bs, link.range),
@@ -206,7 +210,9 @@ def reward_term_tensors(
     )
     if not routed and newly_visited is None:
         return terms
-    capacity = routes(node_dist, landmark_uav, link, adj)["landmark_capacity"] if routed else None
+    capacity = (
+        routes(node_dist, landmark_uav, link, adj, nodes)["landmark_capacity"] if routed else None
+    )
     extra = []
     if capacity_rate is not None:
         extra.append(capacity_reward(capacity, capacity_rate))

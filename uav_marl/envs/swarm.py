@@ -18,13 +18,18 @@ from torchrl.envs import EnvBase
 
 from uav_marl.checks import check_range
 from uav_marl.envs.dynamics import (
-    ACTION_DIRECTIONS,
-    N_ACTIONS,
+    action_directions,
     observation,
+    on_ground,
     others_index,
-    within_reach,
+    visited_by,
 )
-from uav_marl.envs.heuristics import RELAY_SPACING, relay_link_length, relay_slots
+from uav_marl.envs.heuristics import (
+    RELAY_SPACING,
+    relay_altitudes,
+    relay_link_length,
+    relay_slots,
+)
 from uav_marl.envs.links import LinkModel, make_link
 from uav_marl.envs.rewards import CAPACITY_TERM, DELIVERY_TERM, VISIT_TERM, reward_terms
 from uav_marl.envs.transition import transition
@@ -50,15 +55,21 @@ class UavSwarmEnv(EnvBase):
       Other UAVs come in index order, skipping ``i``.
       ``obs_dim = 4 + 3m + 4(n-1) (+ n) (+ 1) (+ 2)``.
     - ``("agents", "action")``: ``[B, n]`` int in ``0..4`` (``[B, n, 5]`` with
-      ``one_hot_actions=True``).
+      ``one_hot_actions=True``); in the air (``dims=3``) ``0..6``, 5 up and 6 down.
     - ``("agents", "reward")`` ``[B, n, 1]``: ``w_l R_l + w_u R_u + w_c R_c + w_b R_b``, each
       UAV's own, or with ``shared_reward=True`` the team's mean of them for every UAV.
     - ``("agents", "reward_terms", k)`` ``[B, n, 1]`` for ``k`` in ``landmark``,
       ``separation``, ``connectivity``, ``base`` (then ``capacity``, ``visit``, ``delivery``
       when ``w_capacity``, ``w_visit``, ``w_delivery`` are not 0: :attr:`reward_term_names`):
       the unweighted terms of the current state.
-    - State: ``("agents", "position")`` / ``("agents", "velocity")`` ``[B, n, 2]``,
-      ``"landmark_position"`` ``[B, m, 2]``, ``"landmark_visited"`` ``[B, m]`` bool.
+    - State: ``("agents", "position")`` / ``("agents", "velocity")`` ``[B, n, D]`` (``D =
+      dims``: ``x, y`` and in the air the altitude ``z``), ``"landmark_position"``
+      ``[B, m, 2]`` (on the ground), ``"landmark_visited"`` ``[B, m]`` bool.
+
+    In the air (``dims=3``) every vector of the observation has ``D = 3`` components (own
+    velocity and position, so the altitude and the vertical speed; landmarks relative to the
+    UAV, the ground below it included; the other UAVs): ``obs_dim = 2D + (D + 1)m +
+    2D(n - 1) (+ n) (+ 1) (+ D)``.
     - Metrics: ``"connected"`` ``[B]`` bool (every UAV reaches the BS), ``"coverage"`` ``[B]``
       (fraction of landmarks visited), ``"n_flying"`` ``[B]`` (UAVs not at the BS).
     - ``"done"``, ``"terminated"`` (always false), ``"truncated"``: ``[B, 1]`` bool.
@@ -70,7 +81,8 @@ class UavSwarmEnv(EnvBase):
         l_wave: radio range L_wave (> 0).
         link: the link model (:mod:`uav_marl.envs.links`): which nodes are linked and how
             good each link is. A name of ``LINK_MODELS`` (``"unit_disc"``, the paper: linked
-            iff closer than ``l_wave``; ``"sinr"``: path loss, noise and interference), a
+            iff closer than ``l_wave``; ``"sinr"``: path loss, noise and interference;
+            ``"a2g"``: Al-Hourani's air-to-ground channel, for ``dims=3``), a
             mapping ``{"name": ..., **keywords}`` (a config's ``env.link``) or a
             ``LinkModel``; None: ``unit_disc``. R_c, R_u's spacing, the scripted relay, the
             routing metrics and the figures all ask it (:attr:`link`).
@@ -124,6 +136,14 @@ class UavSwarmEnv(EnvBase):
             scripted feature, not the paper's observation: a policy that reads it is told the
             relay's plan, and every run with it says so in its label (docs/mission_imitation).
             False (the default) leaves it out.
+        dims: 2 (the default: the paper's plane) or 3 (the air: altitude ``z`` bounded in
+            ``[z_min, z_max]``, two more actions, up and down, under the same actuation; the
+            BS and the landmarks on the ground; the UAVs start at the BS at ``z_min``; every
+            distance is the 3-D one, and the link model says what a ground pair's counts:
+            ``env/link=a2g`` is Al-Hourani's air-to-ground channel, docs/three_d.md).
+        z_min, z_max: the altitude band in the air, env units: ``0 <= z_min < z_max``; a UAV
+            that would leave it stops at its bound (its vertical speed zeroed). Ignored in
+            the plane.
         normalize_observations: divide every position feature of the observation by
             ``limit`` and every velocity feature by the terminal speed
             (:meth:`observation_scale`), so that they are of order 1 like the flags and ids;
@@ -167,6 +187,9 @@ class UavSwarmEnv(EnvBase):
         agent_id: bool = True,
         time_feature: bool = False,
         relay_slot_feature: bool = False,
+        dims: int = 2,
+        z_min: float = 0.0,
+        z_max: float = 3.0,
         normalize_observations: bool = False,
         one_hot_actions: bool = False,
         check_actions: bool = True,
@@ -212,30 +235,40 @@ class UavSwarmEnv(EnvBase):
         self.agent_id = bool(agent_id)
         self.time_feature = bool(time_feature)
         self.relay_slot_feature = bool(relay_slot_feature)
+        self.dims = int(check_range("dims", dims, 2, 3, integer=True))
+        self.z_min = check_range("z_min", z_min, 0)
+        self.z_max = check_range("z_max", z_max, self.z_min, low_open=True)
+        self._altitude_bounds = (self.z_min, self.z_max) if self.dims == 3 else None
         self.normalize_observations = bool(normalize_observations)
         self.one_hot_actions = bool(one_hot_actions)
         self.check_actions = bool(check_actions)
         super().__init__(device=device or "cpu", batch_size=torch.Size([self.num_envs]))
 
-        m = self.n_landmarks
-        self.obs_dim = 4 + 3 * m + 4 * (n - 1) + (n if self.agent_id else 0)
+        m, d = self.n_landmarks, self.dims
+        self.obs_dim = 2 * d + (d + 1) * m + 2 * d * (n - 1) + (n if self.agent_id else 0)
         self.obs_dim += 1 if self.time_feature else 0
-        self.obs_dim += 2 if self.relay_slot_feature else 0
+        self.obs_dim += d if self.relay_slot_feature else 0
         dev = self.device
-        self._directions = torch.tensor(ACTION_DIRECTIONS, device=dev)
+        self._directions = torch.tensor(action_directions(d), device=dev)
+        self.n_actions = len(self._directions)
         self._others = others_index(n, dev)
         self._agent_ids = torch.eye(n, device=dev) if self.agent_id else None
         self._obs_scale = self.observation_scale() if self.normalize_observations else None
-        self._slot_length = None
+        self._slot_length = self._slot_altitudes = None
         if self.relay_slot_feature:
+            self._slot_altitudes = relay_altitudes(self) if d == 3 else None
             self._slot_length = relay_link_length(
-                self.link, n, RELAY_SPACING, "relay_slot_feature (leave it off)"
+                self.link,
+                n,
+                RELAY_SPACING,
+                "relay_slot_feature (leave it off)",
+                0.0 if d == 2 else self._slot_altitudes.chain,
             )
         self._make_specs()
 
         batch = (self.num_envs,)
-        self._pos = torch.zeros(*batch, n, 2, device=dev)
-        self._vel = torch.zeros(*batch, n, 2, device=dev)
+        self._pos = self._home_positions()
+        self._vel = torch.zeros(*batch, n, d, device=dev)
         self._landmarks = torch.zeros(*batch, m, 2, device=dev)
         self._visited = torch.zeros(*batch, m, dtype=torch.bool, device=dev)
         self._step_count = torch.zeros(*batch, dtype=torch.long, device=dev)
@@ -244,6 +277,13 @@ class UavSwarmEnv(EnvBase):
         self._layout: torch.Tensor | None = None
         self._landmark_range = self.limit
         self._set_seed(seed)
+
+    def _home_positions(self) -> torch.Tensor:
+        """``[B, n, D]``: every UAV at the BS (at ``z_min`` in the air)."""
+        pos = torch.zeros(self.num_envs, self.n_uavs, self.dims, device=self.device)
+        if self.dims == 3:
+            pos[..., 2] = self.z_min
+        return pos
 
     def observation_scale(self) -> tuple[float, float]:
         """``(position_scale, velocity_scale)`` of ``normalize_observations``: ``limit`` and
@@ -302,8 +342,8 @@ class UavSwarmEnv(EnvBase):
         self.observation_spec = Composite(
             agents=Composite(
                 observation=Unbounded(shape=(*agents, self.obs_dim), device=self.device),
-                position=Unbounded(shape=(*agents, 2), device=self.device),
-                velocity=Unbounded(shape=(*agents, 2), device=self.device),
+                position=Unbounded(shape=(*agents, self.dims), device=self.device),
+                velocity=Unbounded(shape=(*agents, self.dims), device=self.device),
                 reward_terms=terms,
                 shape=agents,
                 device=self.device,
@@ -317,9 +357,9 @@ class UavSwarmEnv(EnvBase):
             device=self.device,
         )
         if self.one_hot_actions:
-            action = OneHot(N_ACTIONS, shape=(*agents, N_ACTIONS), device=self.device)
+            action = OneHot(self.n_actions, shape=(*agents, self.n_actions), device=self.device)
         else:
-            action = Categorical(N_ACTIONS, shape=agents, device=self.device)
+            action = Categorical(self.n_actions, shape=agents, device=self.device)
         self.action_spec = Composite(
             agents=Composite(action=action, shape=agents, device=self.device),
             shape=(b,),
@@ -423,14 +463,14 @@ class UavSwarmEnv(EnvBase):
             landmarks = self._layout
         if mask is None:
             self._landmarks = landmarks
-            self._pos = torch.zeros_like(self._pos)
+            self._pos = self._home_positions()
             self._vel = torch.zeros_like(self._vel)
             self._step_count = self._start_step.clone()
         else:
             keep = ~mask.reshape(b)
             k3 = keep.view(b, 1, 1)
             self._landmarks = torch.where(k3, self._landmarks, landmarks)
-            self._pos = torch.where(k3, self._pos, torch.zeros_like(self._pos))
+            self._pos = torch.where(k3, self._pos, self._home_positions())
             self._vel = torch.where(k3, self._vel, torch.zeros_like(self._vel))
             self._step_count = torch.where(keep, self._step_count, 0)
             reset_visited = self._visited & keep.view(b, 1)
@@ -467,7 +507,7 @@ class UavSwarmEnv(EnvBase):
     CARRIED = ("_pos", "_vel", "_landmarks", "_visited", "_step_count")
 
     def carried_state(self) -> dict[str, torch.Tensor]:
-        """The swarms' state between two steps, cloned: ``pos``/``vel`` ``[B, n, 2]``,
+        """The swarms' state between two steps, cloned: ``pos``/``vel`` ``[B, n, D]``,
         ``landmarks`` ``[B, m, 2]``, ``visited`` ``[B, m]``, ``step_count`` ``[B]``. With the
         generator's state (``rng.get_state()``) and the TensorDict a collector steps next, it
         is what a checkpoint needs to continue the very episodes a run was in."""
@@ -486,14 +526,16 @@ class UavSwarmEnv(EnvBase):
             setattr(self, name, value.to(current.device, current.dtype).clone())
 
     def _newly_visited(self) -> torch.Tensor:
-        """``[B, m]`` bool: landmarks within ``visit_radius`` of some UAV right now."""
-        return within_reach(self._landmarks, self._pos, self.visit_radius)
+        """``[B, m]`` bool: landmarks some UAV visits right now (within ``visit_radius``, or
+        as the link model counts a ground pair: :func:`~uav_marl.envs.dynamics.visited_by`)."""
+        landmarks = on_ground(self._landmarks, self.dims)
+        return visited_by(landmarks, self._pos, self.link, self.visit_radius)
 
     def _actions_to_directions(self, action: torch.Tensor) -> torch.Tensor:
-        """``[B, n]`` indices (or ``[B, n, 5]`` one-hot) -> ``[B, n, 2]`` unit directions."""
-        b, n = self.num_envs, self.n_uavs
+        """``[B, n]`` indices (or ``[B, n, A]`` one-hot) -> ``[B, n, D]`` unit directions."""
+        b, n, n_actions = self.num_envs, self.n_uavs, self.n_actions
         if self.one_hot_actions:
-            expected = (b, n, N_ACTIONS)
+            expected = (b, n, n_actions)
             if tuple(action.shape) != expected:
                 raise ValueError(
                     f"('agents', 'action') must be one-hot of shape {expected}, "
@@ -509,7 +551,8 @@ class UavSwarmEnv(EnvBase):
             return action.to(self._directions.dtype) @ self._directions
         if tuple(action.shape) != (b, n):
             raise ValueError(
-                f"('agents', 'action') must have shape {(b, n)} (one index in 0..4 per UAV), "
+                f"('agents', 'action') must have shape {(b, n)} (one index in "
+                f"0..{n_actions - 1} per UAV), "
                 f"got {tuple(action.shape)}"
             )
         if action.dtype.is_floating_point or action.dtype == torch.bool:
@@ -517,18 +560,18 @@ class UavSwarmEnv(EnvBase):
                 f"('agents', 'action') must be an integer tensor, got dtype {action.dtype}"
             )
         if self.check_actions:
-            bad = (action < 0) | (action >= N_ACTIONS)
+            bad = (action < 0) | (action >= n_actions)
             if torch.compiler.is_compiling():
                 # No host sync (a graph break) in a compiled step: the graph itself raises a
                 # RuntimeError on a bad action; the clamp only keeps the lookup in bounds until
                 # the assertion runs, no clamped action is ever stepped.
                 torch._assert_async(
-                    ~bad.any(), f"('agents', 'action') must be in 0..{N_ACTIONS - 1}"
+                    ~bad.any(), f"('agents', 'action') must be in 0..{n_actions - 1}"
                 )
-                return self._directions[action.clamp(0, N_ACTIONS - 1)]
+                return self._directions[action.clamp(0, n_actions - 1)]
             if bool(bad.any()):
                 raise ValueError(
-                    f"('agents', 'action') must be in 0..{N_ACTIONS - 1}; got "
+                    f"('agents', 'action') must be in 0..{n_actions - 1}; got "
                     f"{sorted(set(action[bad].tolist()))}"
                 )
         return self._directions[action]
@@ -553,6 +596,7 @@ class UavSwarmEnv(EnvBase):
             bs_radius=self.bs_radius,
             weights=tuple(self.weights.values()),
             obs_scale=self._obs_scale,
+            altitude_bounds=self._altitude_bounds,
             capacity_rate=self._rate,
             visit=self._visit,
             delivery_rate=self._delivery_rate,
@@ -588,7 +632,7 @@ class UavSwarmEnv(EnvBase):
             obs = observation(
                 pos,
                 vel,
-                self._landmarks,
+                on_ground(self._landmarks, self.dims),
                 self._visited,
                 self._others,
                 self._agent_ids,
@@ -597,8 +641,11 @@ class UavSwarmEnv(EnvBase):
         if self.time_feature:  # the new state's step, [B] -> [B, n, 1]
             elapsed = (self._step_count.to(obs.dtype) / self.max_steps)[:, None, None]
             obs = torch.cat([obs, elapsed.expand(b, n, 1)], dim=-1)
-        if self.relay_slot_feature:  # the relay's slot relative to each UAV, [B, n, 2]
-            slot = relay_slots(self._landmarks, self._visited, n, self._slot_length) - pos
+        if self.relay_slot_feature:  # the relay's slot relative to each UAV, [B, n, D]
+            slot = relay_slots(
+                self._landmarks, self._visited, n, self._slot_length, self._slot_altitudes
+            )
+            slot = slot - pos
             if self._obs_scale is not None:
                 slot = slot / self._obs_scale[0]
             obs = torch.cat([obs, slot], dim=-1)

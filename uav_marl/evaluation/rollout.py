@@ -84,4 +84,6 @@ def run_episodes(
         "limit": cfg.env.limit,
         "link": swarm.link.config(),
     }
+    if swarm.dims == 3:  # the side view's altitude band
+        episode["z_max"] = swarm.z_max
     return metrics, episode

@@ -45,7 +45,7 @@ import torch
 
 from uav_marl.checks import check_range
 from uav_marl.envs import RelayPolicy, UavSwarmEnv
-from uav_marl.envs.dynamics import N_ACTIONS
+from uav_marl.envs.dynamics import N_ACTIONS, action_directions
 
 ACTION_KEY = ("agents", "action")
 REWARD_KEY = ("next", "agents", "reward")
@@ -195,10 +195,11 @@ def plan_episodes(
     episodes = landmarks.shape[0]
     steps = int(env_kwargs.get("max_steps", 100))
     n = int(env_kwargs.get("n_uavs", 6))
+    n_actions = len(action_directions(int(env_kwargs.get("dims", 2))))  # 5, in the air 7
     pop, k = config.population, config.elites
     gen = torch.Generator(device=device).manual_seed(config.seed)
     memory = None  # with elite_memory: the last elites [E, k, T, n] and their returns [E, k]
-    init_actions = check_init_actions(config, init_actions, (episodes, steps, n), device)
+    init_actions = check_init_actions(config, init_actions, (episodes, steps, n), device, n_actions)
     if config.init in ("relay", "policy"):
         if config.init == "relay":
             best, best_return = relay_sequences(env_kwargs, landmarks, steps, device=device)
@@ -206,15 +207,15 @@ def plan_episodes(
             best = init_actions.clone()
             best_return = sequence_returns(env_kwargs, landmarks, best, device=device)
         start = best.clone()
-        other = (1 - config.init_confidence) / (N_ACTIONS - 1)
-        probs = torch.full((episodes, steps, n, N_ACTIONS), other, device=device)
+        other = (1 - config.init_confidence) / (n_actions - 1)
+        probs = torch.full((episodes, steps, n, n_actions), other, device=device)
         probs.scatter_(-1, best.unsqueeze(-1), config.init_confidence)
         init_return = best_return.clone()
         if config.elite_memory:
             memory = best.unsqueeze(1), best_return.unsqueeze(1)
     else:
         start = None
-        probs = torch.full((episodes, steps, n, N_ACTIONS), 1 / N_ACTIONS, device=device)
+        probs = torch.full((episodes, steps, n, n_actions), 1 / n_actions, device=device)
         best = torch.zeros(episodes, steps, n, dtype=torch.long, device=device)
         best_return = torch.full((episodes,), -torch.inf, device=device)
         init_return = torch.full((episodes,), torch.nan, device=device)
@@ -233,7 +234,7 @@ def plan_episodes(
             if env is None or env.num_envs != planned * pop:
                 env = _env(env_kwargs, planned * pop, device)
                 layouts = landmarks[active].repeat_interleave(pop, 0)  # episode-major
-            flat = probs[active].reshape(-1, N_ACTIONS)
+            flat = probs[active].reshape(-1, n_actions)
             drawn = torch.multinomial(flat, fresh, replacement=True, generator=gen)
             drawn = drawn.reshape(planned, steps, n, fresh).permute(0, 3, 1, 2)
             candidates = drawn if config.elite_memory else torch.cat([best[active, None], drawn], 1)
@@ -254,7 +255,7 @@ def plan_episodes(
                     memory = elite, kept
                 else:
                     memory[0][active], memory[1][active] = elite, kept
-            fitted = torch.nn.functional.one_hot(elite, N_ACTIONS).float().mean(1)
+            fitted = torch.nn.functional.one_hot(elite, n_actions).float().mean(1)
             probs[active] = config.smoothing * probs[active] + (1 - config.smoothing) * fitted
             leader = pool_returns.argmax(1)  # [planned]
             lead = pool_returns.gather(1, leader[:, None]).squeeze(1)
@@ -282,7 +283,9 @@ def plan_episodes(
     )
 
 
-def check_init_actions(config: PlannerConfig, init_actions, shape: tuple, device):
+def check_init_actions(
+    config: PlannerConfig, init_actions, shape: tuple, device, n_actions: int = N_ACTIONS
+):
     """``init_actions`` as int64 on ``device`` when ``config.init="policy"`` (refused when
     missing, of another shape or out of the action range), else refused when given."""
     if config.init != "policy":
@@ -301,8 +304,8 @@ def check_init_actions(config: PlannerConfig, init_actions, shape: tuple, device
             f"init_actions must have shape [episodes, max_steps, n_uavs] = {list(shape)}, "
             f"got {list(init_actions.shape)}"
         )
-    if init_actions.numel() and not bool(((init_actions >= 0) & (init_actions < N_ACTIONS)).all()):
-        raise ValueError(f"init_actions must be action indices in [0, {N_ACTIONS - 1}]")
+    if init_actions.numel() and not bool(((init_actions >= 0) & (init_actions < n_actions)).all()):
+        raise ValueError(f"init_actions must be action indices in [0, {n_actions - 1}]")
     return init_actions
 
 

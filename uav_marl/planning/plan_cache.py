@@ -46,6 +46,9 @@ _LATER_ENV_KEYS = {
     "delivery_rate": 0.0,
     "time_feature": False,
     "relay_slot_feature": False,
+    "dims": 2,
+    "z_min": 0.0,
+    "z_max": 3.0,
 }
 
 

@@ -60,6 +60,7 @@ from tensordict.nn import TensorDictModuleBase
 
 from uav_marl.builders import make_loss
 from uav_marl.config import Config, config_from_container, structured_config
+from uav_marl.envs.dynamics import action_directions
 
 CHECKPOINT_NAME = "checkpoint.pt"
 FORMAT_VERSION = 4
@@ -265,6 +266,7 @@ def load_policy(checkpoint: dict, device: torch.device) -> tuple[TensorDictModul
         obs_dim=checkpoint["obs_dim"],
         n_agents=cfg.env.n_uavs,
         device=device,
+        n_actions=len(action_directions(cfg.env.dims)),
     )
     load_loss_state(loss, checkpoint["loss"], "checkpoint")
     policy = loss.actor_network

@@ -208,7 +208,7 @@ def build_run(cfg: Config, device, checkpoint: dict | None, run_dir: Path) -> Ru
     )  # fmt: skip
     loss = make_loss(
         cfg.algo, cfg.model, obs_dim=env.base_env.obs_dim, n_agents=env.base_env.n_uavs,
-        device=device, compile=cfg.compile,
+        device=device, compile=cfg.compile, n_actions=env.base_env.n_actions,
     )  # fmt: skip
     taught = None  # the warm start's summary: this run is taught, never pure RL
     if checkpoint is None and cfg.warm_start.teacher is not None:

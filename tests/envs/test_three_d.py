@@ -1,0 +1,211 @@
+"""3-D flight (``env.dims=3``, issue 43): the plane untouched, the altitude band, the two
+vertical actions, the air-to-ground link model's derived ranges and footprint, the relay in
+the air and the front doors' checkers."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+from gymnasium.utils.env_checker import check_env
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from tensordict import TensorDict
+from torchrl.envs.utils import check_env_specs
+
+from uav_marl.envs import RelayPolicy, UavSwarmEnv, UavSwarmGymEnv
+from uav_marl.envs.air_to_ground import ENVIRONMENTS, excess_loss_db, mean_path_loss_db
+from uav_marl.envs.graph import node_positions, pairwise_distance
+from uav_marl.envs.links import AirToGround, Sinr, UnitDisc, make_link
+
+QUICK3D = dict(n_uavs=3, n_landmarks=1, limit=6.0, accel=5.0, visit_radius=1.0,
+               shared_reward=True, dims=3, link={"name": "a2g"})  # fmt: skip
+pytestmark = pytest.mark.filterwarnings("ignore:.*(infinity|ignoring unknown reset|tested using)")
+
+
+def step(env, actions):
+    td = TensorDict({("agents", "action"): torch.as_tensor(actions)}, batch_size=[env.num_envs])
+    return env.step(td)["next"]
+
+
+def test_dims_2_is_the_plane_and_ignores_the_altitude_band():
+    plain = UavSwarmEnv(num_envs=16, seed=3, accel=5.0)
+    banded = UavSwarmEnv(num_envs=16, seed=3, accel=5.0, dims=2, z_min=1.0, z_max=1.5)
+    assert (
+        (plain.obs_dim, plain.n_actions)
+        == (banded.obs_dim, banded.n_actions)
+        == (4 + 6 + 20 + 6, 5)
+    )
+    a, b = plain.rollout(30, RelayPolicy(plain)), banded.rollout(30, RelayPolicy(banded))
+    assert a["next", "agents", "position"].shape[-1] == 2
+    assert torch.equal(a["next", "agents", "observation"], b["next", "agents", "observation"])
+    assert torch.equal(a["next", "agents", "reward"], b["next", "agents", "reward"])
+
+
+def test_the_air_has_seven_actions_and_altitude_and_vertical_speed_in_the_observation():
+    env = UavSwarmEnv(num_envs=2, n_uavs=2, n_landmarks=1, accel=5.0, dims=3, z_min=0.0, z_max=2.0)
+    n, m, d = 2, 1, 3
+    assert env.n_actions == 7
+    assert env.obs_dim == 2 * d + (d + 1) * m + 2 * d * (n - 1) + n
+    td = env.reset()
+    assert td["agents", "position"].shape == (2, n, 3)
+    assert torch.equal(td["agents", "position"][..., 2], torch.zeros(2, n))  # home at z_min
+    nxt = step(env, [[5, 6], [5, 0]])  # up; down (held at the ground)
+    pos, vel = nxt["agents", "position"], nxt["agents", "velocity"]
+    climb = env.accel * env.dt * env.dt  # one step of thrust from rest
+    assert torch.allclose(pos[0, 0], torch.tensor([0.0, 0.0, climb]))
+    assert torch.equal(pos[0, 1], torch.zeros(3)) and vel[0, 1, 2] == 0  # stopped at the bound
+    obs = nxt["agents", "observation"]
+    assert torch.allclose(obs[0, 0, :3], vel[0, 0])  # own velocity: its vertical speed last
+    assert torch.allclose(obs[0, 0, 3:6], pos[0, 0])  # own position: its altitude last
+    landmark = torch.cat([nxt["landmark_position"][0, 0], torch.zeros(1)])
+    assert torch.allclose(obs[0, 0, 6:9], landmark - pos[0, 0])  # the ground below it
+    check_env_specs(env)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    actions=st.lists(st.lists(st.integers(0, 6), min_size=3, max_size=3), min_size=1, max_size=40),
+    band=st.tuples(st.floats(0.0, 1.0), st.floats(0.05, 2.0)),
+)
+def test_altitude_stays_in_its_band_under_every_action_sequence(actions, band):
+    z_min, z_max = band[0], band[0] + band[1]
+    env = UavSwarmEnv(num_envs=1, n_uavs=3, n_landmarks=1, accel=5.0, dims=3, z_min=z_min,
+                      z_max=z_max, seed=0)  # fmt: skip
+    env.reset()
+    for row in actions:
+        nxt = step(env, [row])
+        z, vz = nxt["agents", "position"][..., 2], nxt["agents", "velocity"][..., 2]
+        assert bool(((z >= z_min) & (z <= z_max)).all())
+        at_bound = (z == z_min) | (z == z_max)
+        # A UAV pushed onto a bound stops there: no speed carrying it through.
+        assert bool((vz[at_bound & (z == z_max)] <= 0).all())
+        assert bool((vz[at_bound & (z == z_min)] >= 0).all())
+
+
+@pytest.mark.parametrize(
+    ("keyword", "value", "message"),
+    [
+        ("dims", 4, r"dims must be an integer in \[2, 3\], got 4"),
+        ("z_min", -0.5, r"z_min must be >= 0, got -0.5"),
+        ("z_max", 0.0, r"z_max must be > 0.0, got 0.0"),
+    ],
+)
+def test_a_bad_altitude_setting_is_refused_by_name(keyword, value, message):
+    with pytest.raises(ValueError, match=message):
+        UavSwarmEnv(**{"dims": 3, keyword: value})
+
+
+def test_a_bad_a2g_setting_is_refused_by_name():
+    with pytest.raises(
+        ValueError, match=r"link.environment must be one of \['dense_urban', 'highrise'"
+    ):
+        make_link(5.0, {"name": "a2g", "environment": "rural"})
+    with pytest.raises(ValueError, match="link.metres_per_unit must be > 0, got 0.0"):
+        make_link(5.0, {"name": "a2g", "metres_per_unit": 0.0})
+    with pytest.raises(ValueError, match="path_loss_exponent must be 2 under a2g"):
+        make_link(5.0, {"name": "a2g", "path_loss_exponent": 2.5})
+    with pytest.raises(ValueError, match="needs the nodes' positions"):
+        make_link(5.0, "a2g").adjacency(torch.zeros(3, 3))
+
+
+def chain(heights, xs) -> torch.Tensor:
+    """Node positions ``[N, 3]``: the BS at the origin, UAVs at ``(x, 0, h)``."""
+    uavs = torch.tensor([[x, 0.0, h] for x, h in zip(xs, heights, strict=True)])
+    return node_positions(uavs)
+
+
+@pytest.mark.parametrize("environment", sorted(ENVIRONMENTS))
+def test_a2g_links_uavs_in_free_space_up_to_l_wave_and_the_bs_by_al_hourani(environment):
+    link = AirToGround(5.0, environment=environment)
+    # UAV-UAV: free space, range exactly l_wave (the derived budget), at any altitude.
+    nodes = chain([3.0, 3.0], [0.0, 4.999])
+    adj = link.adjacency(pairwise_distance(nodes, nodes), nodes)
+    assert adj[1, 2]
+    nodes = chain([3.0, 3.0], [0.0, 5.001])
+    assert not link.adjacency(pairwise_distance(nodes, nodes), nodes)[1, 2]
+    # UAV-BS: Al-Hourani's mean loss against the same budget, i.e. at elevation theta the
+    # slant range is l_wave 10^(-excess(theta) / 20).
+    for theta in (15.0, 40.0, 75.0):
+        excess = float(excess_loss_db(torch.tensor(theta, dtype=torch.float64),
+                                      ENVIRONMENTS[environment]))  # fmt: skip
+        slant = 5.0 * 10 ** (-excess / 20)
+        for factor, linked in ((0.999, True), (1.001, False)):
+            d = slant * factor
+            nodes = chain([d * math.sin(math.radians(theta))], [d * math.cos(math.radians(theta))])
+            assert bool(link.adjacency(pairwise_distance(nodes, nodes), nodes)[0, 1]) is linked
+        # ... which is the path loss in dB of air_to_ground, at the budget.
+        d_m = slant * link.metres_per_unit
+        loss = mean_path_loss_db(torch.tensor(d_m * math.cos(math.radians(theta))),
+                                 torch.tensor(d_m * math.sin(math.radians(theta))),
+                                 link.frequency_hz, ENVIRONMENTS[environment])  # fmt: skip
+        assert float(loss) == pytest.approx(link.max_path_loss_db, abs=1e-3)
+
+
+@pytest.mark.parametrize("environment", sorted(ENVIRONMENTS))
+def test_the_a2g_footprint_is_visit_radius_at_the_optimal_altitude_and_narrower_elsewhere(
+    environment,
+):
+    radius = 0.5
+    link = AirToGround(5.0, environment=environment)
+    best = link.best_altitude(radius, 0.0, 100.0)
+    assert best == pytest.approx(radius * math.tan(math.radians(link.optimal_elevation_deg)))
+
+    def footprint(h: float) -> float:
+        x = torch.linspace(0.0, 3 * radius, 30001)
+        d = torch.sqrt(x**2 + h**2)
+        visited = link.ground_distance(d, torch.full_like(d, h)) <= link.visit_reach(radius)
+        return float(x[visited].max()) if bool(visited.any()) else 0.0
+
+    assert footprint(best) == pytest.approx(radius, abs=2e-4)
+    assert footprint(0.6 * best) < radius - 1e-3
+    assert footprint(1.5 * best) < radius - 1e-3
+
+
+def test_distance_models_ignore_the_nodes_positions_bit_for_bit():
+    gen = torch.Generator().manual_seed(0)
+    uavs = torch.rand(16, 6, 3, generator=gen) * 6
+    nodes = node_positions(uavs)
+    dist = pairwise_distance(nodes, nodes)
+    for link in (UnitDisc(5.0), Sinr(5.0, activity=0.3)):
+        assert torch.equal(link.adjacency(dist), link.adjacency(dist, nodes))
+        assert torch.equal(link.quality(dist).capacity, link.quality(dist, None, nodes).capacity)
+        assert link.best_altitude(0.5, 0.2, 3.0) == 0.2  # the footprint shrinks with height
+
+
+def test_the_relay_flies_quick3d_high_for_the_bs_and_low_over_the_landmark():
+    env = UavSwarmEnv(num_envs=32, seed=11, **QUICK3D)
+    relay = RelayPolicy(env)
+    assert relay.altitudes.visit == pytest.approx(env.link.best_altitude(1.0, 0.0, 3.0))
+    assert relay.altitudes.chain > relay.altitudes.visit  # the BS link wants elevation
+    nxt = env.rollout(100, relay)["next"]
+    assert float(nxt["coverage"][:, -1].mean()) >= 0.95
+    assert float(nxt["connected"].float().mean()) >= 0.99
+    # It climbs and comes home: altitude used, within the band.
+    z = nxt["agents", "position"][..., 2]
+    assert float(z.max()) > relay.altitudes.visit and float(z.max()) <= env.z_max
+
+
+def test_the_gymnasium_and_pettingzoo_doors_pass_their_checkers_in_the_air():
+    pettingzoo_test = pytest.importorskip("pettingzoo.test")
+    from uav_marl.envs.pettingzoo import parallel_env
+
+    kw = dict(QUICK3D, max_steps=12)
+    gym_env = UavSwarmGymEnv(render_mode="rgb_array", **kw)
+    check_env(gym_env)
+    assert gym_env.action_space.nvec.tolist() == [7, 7, 7]
+    frame = gym_env.render()
+    assert frame.shape == (400, 400, 3) and frame.dtype == np.uint8
+    pettingzoo_test.parallel_api_test(parallel_env(**kw), num_cycles=20)
+    assert parallel_env(**kw).action_space("uav_0").n == 7
+
+
+def test_the_relay_slot_feature_in_the_air_is_the_relays_3d_target():
+    env = UavSwarmEnv(num_envs=8, seed=2, relay_slot_feature=True, **QUICK3D)
+    relay = RelayPolicy(env)
+    td = env.reset()
+    for _ in range(15):
+        td = env.step(relay(td))["next"]
+    slot = td["agents", "observation"][..., -3:]
+    expected = relay.targets(td) - td["agents", "position"]
+    assert torch.allclose(slot, expected) and bool((expected[..., 2] != 0).any())

@@ -1,0 +1,66 @@
+"""The presets in the air (issue 43): ``experiment=quick3d`` and ``experiment=paper3d`` are
+their plane presets flown in 3-D under the air-to-ground channel, and quick3d smoke-trains MAT
+and MAPPO with the seven actions."""
+
+import pytest
+import torch
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from tests.helpers import compose_config
+from uav_marl.builders import make_env, make_loss
+from uav_marl.training.checkpoint import load_checkpoint, load_policy
+from uav_marl.training.loop import train
+
+SMALL = (
+    "collector.num_envs=8",
+    "collector.steps_per_env=20",
+    "env.max_steps=20",
+    "experiment.iterations=3",
+    "experiment.eval_episodes=2",
+    "algo.epochs=2",
+    "algo.minibatches=2",
+    "experiment.figures=false",
+    "experiment.progress=false",
+    "experiment.gif=false",
+    "experiment.torch_threads=1",
+)
+
+
+@pytest.mark.parametrize(("preset", "plane"), [("quick3d", "quick"), ("paper3d", "paper_mpe")])
+def test_a_3d_preset_is_its_plane_preset_in_the_air(preset, plane):
+    air, flat = compose_config(f"experiment={preset}"), compose_config(f"experiment={plane}")
+    assert (air.env.dims, flat.env.dims) == (3, 2)
+    assert air.env.link.name == "a2g" and air.env.link.environment == "urban"
+    same = ("n_uavs", "n_landmarks", "l_wave", "limit", "accel", "max_steps", "visit_radius",
+            "w_landmark", "w_separation", "w_connectivity", "w_base", "shared_reward")  # fmt: skip
+    for key in same:
+        assert getattr(air.env, key) == getattr(flat.env, key), key
+    assert air.collector == flat.collector and air.algo == flat.algo
+    env = make_env(air.env, num_envs=2, device=torch.device("cpu"), seed=0).base_env
+    assert env.n_actions == 7 and type(env.link).__name__ == "AirToGround"
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore:score is NaN")
+@pytest.mark.parametrize("algo", [("algo=mat",), ("algo=mappo",)])
+def test_quick3d_smoke_trains_with_seven_actions(algo, tmp_path):
+    cfg = compose_config("experiment=quick3d", *algo, *SMALL)
+    env = make_env(cfg.env, num_envs=16, device=torch.device("cpu"), seed=5)
+    torch.manual_seed(cfg.experiment.seed)  # the run's initial weights
+    initial = make_loss(cfg.algo, cfg.model, obs_dim=env.base_env.obs_dim, n_agents=3,
+                        device=torch.device("cpu"), n_actions=7).state_dict()  # fmt: skip
+    train(cfg, tmp_path)
+    checkpoint = load_checkpoint(tmp_path)
+    assert checkpoint["iteration"] == 3 and checkpoint["obs_dim"] == env.base_env.obs_dim
+    assert all(v.shape == initial[k].shape for k, v in checkpoint["loss"].items() if k in initial)
+    moved = [k for k, v in checkpoint["loss"].items() if k in initial and v.is_floating_point()
+             and not torch.equal(v, initial[k])]  # fmt: skip
+    assert any("actor_network" in k for k in moved), "no actor weight changed: nothing trained"
+    policy, _ = load_policy(checkpoint, torch.device("cpu"))
+    # The trained policy acts in the air: seven actions, and its rollout stays in the band.
+    with set_exploration_type(ExplorationType.RANDOM), torch.no_grad():
+        data = env.rollout(20, policy)
+    actions = data["agents", "action"]
+    assert int(actions.max()) <= 6 and bool((actions >= 5).any())
+    z = data["next", "agents", "position"][..., 2]
+    assert float(z.min()) >= cfg.env.z_min and float(z.max()) <= cfg.env.z_max
