@@ -67,6 +67,9 @@ class AirToGroundConfig(LinkConfig):
     name: str = "a2g"
     path_loss_exponent: float = 2.0  # free space: the only value a2g takes
     environment: str = "urban"  # suburban | urban | dense_urban | highrise
+    activity: float = 0.0  # > 0: sinr's expected interference on top (Sinr's keys)
+    carrier_sense: float = 1.0
+    threshold_db: Optional[float] = None  # None: derived, the UAV-UAV range is l_wave
 
 
 # The link models' schemas by name (the names of uav_marl.envs.links.LINK_MODELS).

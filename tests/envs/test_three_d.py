@@ -209,3 +209,19 @@ def test_the_relay_slot_feature_in_the_air_is_the_relays_3d_target():
     slot = td["agents", "observation"][..., -3:]
     expected = relay.targets(td) - td["agents", "position"]
     assert torch.allclose(slot, expected) and bool((expected[..., 2] != 0).any())
+
+
+def test_a2g_with_activity_is_sinr_over_the_free_space_equivalent_distances():
+    gen = torch.Generator().manual_seed(4)
+    uavs = torch.rand(32, 6, 3, generator=gen) * torch.tensor([8.0, 8.0, 3.0])
+    nodes = node_positions(uavs)
+    dist = pairwise_distance(nodes, nodes)
+    quiet, busy = AirToGround(5.0), AirToGround(5.0, activity=0.4)
+    sinr = Sinr(5.0, activity=0.4, path_loss_exponent=2.0)
+    equivalent = quiet._equivalent(dist, nodes)
+    assert torch.equal(busy.adjacency(dist, nodes), sinr.adjacency(equivalent))
+    assert torch.equal(busy.quality(dist, None, nodes).sinr_db, sinr.quality(equivalent).sinr_db)
+    # Interference only removes links, and removes some.
+    loud, calm = busy.adjacency(dist, nodes), quiet.adjacency(dist, nodes)
+    assert bool((loud <= calm).all()) and bool((loud < calm).any())
+    assert make_link(5.0, busy.config()).config() == busy.config()

@@ -433,10 +433,12 @@ class Sinr(LinkModel):
         return {**super().config(), **extra}
 
 
-class AirToGround(LinkModel):
+class AirToGround(Sinr):
     """Links in the air (``env.dims=3``): free-space path loss between UAVs, Al-Hourani et
     al.'s mean air-to-ground path loss (:mod:`uav_marl.envs.air_to_ground`) between a UAV and
-    a ground node (the BS, node 0, and the landmarks), no interference.
+    a ground node (the BS, node 0, and the landmarks), and with ``activity > 0`` ``sinr``'s
+    expected interference on top (this is :class:`Sinr` over the pairs' free-space
+    equivalent distances; ``activity = 0``, the default, has none).
 
     Every link needs its path loss at most one budget, ``PL_max``, derived as ``sinr``
     derives its threshold: **the UAV-UAV range in free space is exactly** ``l_wave``. A
@@ -461,6 +463,8 @@ class AirToGround(LinkModel):
             (``suburban``, ``urban``, ``dense_urban``, ``highrise``).
         path_loss_exponent: 2 (free space, the only value: Al-Hourani's loss is free space
             plus the excess).
+        activity, carrier_sense, threshold_db: :class:`Sinr`'s (default ``activity = 0``: no
+            interference; ``threshold_db = None``: the budget derived from ``l_wave``).
         **budget: the rest of :class:`LinkModel`'s radio budget (``metres_per_unit`` makes
             the elevation's length scale irrelevant, but sets the loss's and the
             capacities' figures).
@@ -470,14 +474,20 @@ class AirToGround(LinkModel):
     ground_aware = True
 
     def __init__(
-        self, l_wave: float, *, environment: str = "urban", path_loss_exponent=2.0, **budget
+        self,
+        l_wave: float,
+        *,
+        environment: str = "urban",
+        path_loss_exponent=2.0,
+        activity: float = 0.0,
+        **budget,
     ):
         if path_loss_exponent != 2.0:
             raise ValueError(
                 f"link.path_loss_exponent must be 2 under a2g (free space between UAVs, "
                 f"Al-Hourani's free-space loss plus excess to the ground), got {path_loss_exponent}"
             )
-        super().__init__(l_wave, path_loss_exponent=2.0, **budget)
+        super().__init__(l_wave, path_loss_exponent=2.0, activity=activity, **budget)
         if environment not in air_to_ground.ENVIRONMENTS:
             raise ValueError(
                 f"link.environment must be one of {sorted(air_to_ground.ENVIRONMENTS)} "
@@ -492,13 +502,10 @@ class AirToGround(LinkModel):
         self._cos_optimum = math.cos(math.radians(self.optimal_elevation_deg))
 
     @property
-    def range(self) -> float:
-        return self.l_wave
-
-    @property
     def max_path_loss_db(self) -> float:
-        """``PL_max``: the free-space loss over ``l_wave``, dB."""
-        return self.tx_power_dbm - self.noise_dbm - self.snr_db_at(self.l_wave)
+        """``PL_max``: the loss a link may have, dB (the free-space loss over ``l_wave`` with
+        the derived threshold)."""
+        return self.tx_power_dbm - self.noise_dbm - self.threshold_db
 
     def ground_distance(self, distance: torch.Tensor, height: torch.Tensor) -> torch.Tensor:
         horizontal = (distance.square() - height.square()).clamp(min=0.0).sqrt()
@@ -530,8 +537,7 @@ class AirToGround(LinkModel):
         return torch.where(bs, ground.unsqueeze(-1), equivalent)
 
     def adjacency(self, node_dist: torch.Tensor, nodes: torch.Tensor | None = None) -> torch.Tensor:
-        eye = torch.eye(node_dist.shape[-1], dtype=torch.bool, device=node_dist.device)
-        return (self._equivalent(node_dist, nodes) < self.l_wave) | eye
+        return super().adjacency(self._equivalent(node_dist, nodes))
 
     def quality(
         self,
@@ -539,10 +545,7 @@ class AirToGround(LinkModel):
         adj: torch.Tensor | None = None,
         nodes: torch.Tensor | None = None,
     ) -> LinkQuality:
-        equivalent = self._equivalent(node_dist, nodes)
-        eye = torch.eye(node_dist.shape[-1], dtype=torch.bool, device=node_dist.device)
-        adj = (equivalent < self.l_wave) | eye if adj is None else adj
-        return self._quality(self.received_snr(equivalent), adj)
+        return super().quality(self._equivalent(node_dist, nodes), adj)
 
     def config(self) -> dict:
         return {**super().config(), "environment": self.environment}

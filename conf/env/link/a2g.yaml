@@ -16,3 +16,6 @@ noise_figure_db: 7.0
 path_loss_exponent: 2.0     # free space between UAVs (the only value a2g takes)
 metres_per_unit: 100.0
 reference_distance_m: 1.0
+activity: 0.0               # > 0: interference as env/link=sinr computes it (0: none)
+carrier_sense: 1.0
+threshold_db: null          # null: derived, the UAV-UAV range in free space is env.l_wave
