@@ -32,6 +32,22 @@ RUN = [
     "experiment.progress=false",
 ]
 
+# A preset shrunk to a 3-iteration smoke run of 20-step episodes (on top of its own keys):
+# the presets' smoke-training tests.
+SMALL = (
+    "collector.num_envs=8",
+    "collector.steps_per_env=20",
+    "env.max_steps=20",
+    "experiment.iterations=3",
+    "experiment.eval_episodes=2",
+    "algo.epochs=2",
+    "algo.minibatches=2",
+    "experiment.figures=false",
+    "experiment.progress=false",
+    "experiment.gif=false",
+    "experiment.torch_threads=1",
+)
+
 
 def run(module: str, *overrides: str, check: bool = True) -> subprocess.CompletedProcess:
     """``python -m <module> *overrides`` from the repository root; raises with its output if

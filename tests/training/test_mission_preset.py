@@ -7,25 +7,12 @@ import json
 import pytest
 import torch
 
-from tests.helpers import compose_config
+from tests.helpers import SMALL, compose_config
 from uav_marl.builders import make_env, make_loss
 from uav_marl.envs.rewards import DELIVERY_TERM, VISIT_TERM
 from uav_marl.training.checkpoint import load_checkpoint
 from uav_marl.training.loop import train
 
-SMALL = (
-    "collector.num_envs=8",
-    "collector.steps_per_env=20",
-    "env.max_steps=20",
-    "experiment.iterations=3",
-    "experiment.eval_episodes=2",
-    "algo.epochs=2",
-    "algo.minibatches=2",
-    "experiment.figures=false",
-    "experiment.progress=false",
-    "experiment.gif=false",
-    "experiment.torch_threads=1",
-)
 MISSION = (VISIT_TERM, DELIVERY_TERM)
 PAPER_KEYS = ("n_uavs", "n_landmarks", "l_wave", "limit", "accel", "max_steps", "w_landmark",
               "w_separation", "w_connectivity", "w_base", "shared_reward")  # fmt: skip

@@ -6,24 +6,10 @@ import pytest
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from tests.helpers import compose_config
+from tests.helpers import SMALL, compose_config
 from uav_marl.builders import make_env, make_loss
 from uav_marl.training.checkpoint import load_checkpoint, load_policy
 from uav_marl.training.loop import train
-
-SMALL = (
-    "collector.num_envs=8",
-    "collector.steps_per_env=20",
-    "env.max_steps=20",
-    "experiment.iterations=3",
-    "experiment.eval_episodes=2",
-    "algo.epochs=2",
-    "algo.minibatches=2",
-    "experiment.figures=false",
-    "experiment.progress=false",
-    "experiment.gif=false",
-    "experiment.torch_threads=1",
-)
 
 
 @pytest.mark.parametrize(("preset", "plane"), [("quick3d", "quick"), ("paper3d", "paper_mpe")])
