@@ -5,7 +5,13 @@ import re
 import pytest
 import torch
 
-from benchmarks import env_throughput, gym_vector_throughput, policy_throughput, train_throughput
+from benchmarks import (
+    air_cost,
+    env_throughput,
+    gym_vector_throughput,
+    policy_throughput,
+    train_throughput,
+)
 from uav_marl.algorithms import MATConfig
 
 ROW = re.compile(r"^\| .+? \| [\d,.]+ \| (±[\d,.]+ )?\| .*\|$")
@@ -21,6 +27,14 @@ def test_env_benchmark_rows(link):
     rows = env_throughput.report(16, 3, repeats=1, steps=3, link=link)
     values = numbers(rows)
     assert len(values) == 3 and all(v > 0 for v in values) and all(link in r for r in rows)
+
+
+def test_air_cost_benchmark_rows():
+    rows = air_cost.report(8, 3, repeats=1, steps=3)
+    values = numbers(rows)
+    assert len(values) == 3 and all(v > 0 for v in values)
+    names = list(air_cost.SETTINGS)
+    assert all(r.startswith(f"| {name}, 8 envs") for r, name in zip(rows, names, strict=True))
 
 
 def test_gym_vector_benchmark_rows():
