@@ -225,3 +225,20 @@ def test_a2g_with_activity_is_sinr_over_the_free_space_equivalent_distances():
     loud, calm = busy.adjacency(dist, nodes), quiet.adjacency(dist, nodes)
     assert bool((loud <= calm).all()) and bool((loud < calm).any())
     assert make_link(5.0, busy.config()).config() == busy.config()
+
+
+def test_a_landmark_is_heard_in_the_air_as_al_hourani_allows_not_as_the_disc_does():
+    from uav_marl.envs.rewards import reward_terms
+
+    uav = torch.tensor([[1.0, 0.0, 1.0]])  # 45 degrees above a point 1 from the BS: linked
+    below, aside = torch.tensor([[1.0, 0.0]]), torch.tensor([[1.0, 4.5]])
+    visited = torch.zeros(1, dtype=torch.bool)
+
+    def heard(landmark, link):
+        terms = reward_terms(uav, landmark, visited, link=link, bs_radius=0.5, delivery_rate=0.0)
+        return float(terms["delivery"][0])
+
+    a2g, disc = AirToGround(5.0), UnitDisc(5.0)
+    assert heard(below, a2g) == heard(below, disc) == 1.0
+    # 4.6 units of slant at 12 degrees: within the disc, but 18 dB of urban excess loss away.
+    assert heard(aside, disc) == 1.0 and heard(aside, a2g) == 0.0
