@@ -16,8 +16,8 @@ footprint at a maximum path loss, ``coverage_radius``, is largest at one elevati
 environment whatever the maximum (``optimal_elevation_deg``: 20.34, 42.44, 54.62 and 75.52
 degrees for suburban, urban, dense urban and high-rise urban): with ``d = R / cos(theta)`` the
 footprint is ``R = cos(theta) 10^((PL_max - FSPL_1 - excess(theta)) / 20)``, and the maximum
-loss only scales it. Pure tensor functions, batched over any leading dims; the env's link seam
-does not use them yet (issue 43's 3-D flight is the step that will).
+loss only scales it. Pure tensor functions, batched over any leading dims; the env's link model
+``a2g`` (:class:`~uav_marl.envs.links.AirToGround`) is built on them.
 """
 
 from __future__ import annotations

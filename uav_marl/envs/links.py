@@ -1,11 +1,11 @@
 """Link models: which nodes of the swarm's network are linked, and how good each link is.
 
 A link model maps the pairwise distances of the nodes ``[BS, u_1, ..., u_n]`` (the BS is
-node 0) to the adjacency ``[*B, N, N]`` (bool, symmetric, true diagonal) and to each link's
+node 0; their positions beside them, for a model that sees elevation) to the adjacency ``[*B, N, N]`` (bool, symmetric, true diagonal) and to each link's
 quality: its SINR in dB and its Shannon capacity in bit/s, ``[*B, N, N]`` each. Every
 consumer (the connectivity term R_c, the separation term's preferred spacing, the scripted
 relay's chain spacing, the routing metrics, the figures, both front doors) asks the env's
-link model; none writes a distance rule itself. Two models, by name in :data:`LINK_MODELS`:
+link model; none writes a distance rule itself. Three models, by name in :data:`LINK_MODELS`:
 
 - ``unit_disc`` (the paper, the default): linked iff closer than ``l_wave``. Its link
   quality comes from the same radio budget as ``sinr``'s with no interference, so routing
@@ -23,6 +23,9 @@ link model; none writes a distance rule itself. Two models, by name in :data:`LI
   of both directions at or above a threshold; by default the threshold is derived so that
   **with no interference the range is exactly** ``l_wave``: the paper's geometry is the
   limiting case.
+- ``a2g`` (:class:`AirToGround`, for ``env.dims=3``): free space between UAVs, Al-Hourani et
+  al.'s air-to-ground loss between a UAV and the ground, every ground pair counted at the
+  free-space distance of the same loss (docs/three_d.md).
 
 The default radio budget and where each figure comes from:
 
