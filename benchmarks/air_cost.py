@@ -16,6 +16,7 @@ import statistics
 import torch
 
 from benchmarks.common import grid_arguments, measure_interleaved, print_header, rate, row
+from benchmarks.env_throughput import torchrl_loop
 from uav_marl.envs import UavSwarmEnv
 
 STEPS = 50
@@ -24,16 +25,6 @@ SETTINGS = {
     "air, unit disc": dict(dims=3),
     "air, a2g urban": dict(dims=3, link={"name": "a2g"}),
 }
-
-
-def loop(env: UavSwarmEnv, actions: torch.Tensor):
-    def run():
-        td = env.reset()
-        for a in actions:
-            td.set(("agents", "action"), a)
-            _, td = env.step_and_maybe_reset(td)
-
-    return run
 
 
 def report(b: int, n: int, repeats: int, steps: int = STEPS) -> list[str]:
@@ -46,7 +37,7 @@ def report(b: int, n: int, repeats: int, steps: int = STEPS) -> list[str]:
         for name, kw in SETTINGS.items()
     }
     times = measure_interleaved(
-        {name: loop(env, actions) for name, env in envs.items()}, repeats=repeats
+        {name: torchrl_loop(env, actions) for name, env in envs.items()}, repeats=repeats
     )
     plane = statistics.median(times["plane, unit disc"])
     rows = []
