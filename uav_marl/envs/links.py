@@ -1,8 +1,9 @@
 """Link models: which nodes of the swarm's network are linked, and how good each link is.
 
 A link model maps the pairwise distances of the nodes ``[BS, u_1, ..., u_n]`` (the BS is
-node 0; their positions beside them, for a model that sees elevation) to the adjacency ``[*B, N, N]`` (bool, symmetric, true diagonal) and to each link's
-quality: its SINR in dB and its Shannon capacity in bit/s, ``[*B, N, N]`` each. Every
+node 0; their positions beside them, for a model that sees elevation) to the adjacency
+``[*B, N, N]`` (bool, symmetric, true diagonal) and to each link's quality: its SINR in dB
+and its Shannon capacity in bit/s, ``[*B, N, N]`` each. Every
 consumer (the connectivity term R_c, the separation term's preferred spacing, the scripted
 relay's chain spacing, the routing metrics, the figures, both front doors) asks the env's
 link model; none writes a distance rule itself. Three models, by name in :data:`LINK_MODELS`:
