@@ -250,7 +250,8 @@ METRICS: tuple[Metric, ...] = (
     Metric(
         "excess_uavs",
         "UAVs away at the end of an episode beyond what reaching the open landmarks needs (a "
-        "UAV at each, relays on the spanning tree over them and the BS; at most the swarm)",
+        "UAV at each, relays on the spanning tree over them and the BS, spaced at the chain range "
+        "in the air; at most the swarm)",
         lambda nxt, done: (nxt.get("n_flying") - nxt.get(("network", "min_uavs")))[done].float(),
         over="episodes",
         network=True,
@@ -287,7 +288,7 @@ COLUMNS = tuple(m for m in METRICS if m.column is not None)
 
 
 def episode_metrics(
-    data: TensorDictBase, link: LinkModel | None = None
+    data: TensorDictBase, link: LinkModel | None = None, tree_spacing: float | None = None
 ) -> dict[str, float | list[float]]:
     """Every metric of :data:`METRICS` over a rollout ``[B, T]`` (those over episodes only
     when an episode finished in it, with ``episodes``: how many did; the routing metrics
@@ -298,7 +299,9 @@ def episode_metrics(
     same with or without ``shared_reward``); ``episode_reward_per_uav`` (Fig. 5);
     ``term_per_step/<k>``: the mean unweighted reward term per UAV and step;
     ``connected_rate``, ``n_flying_mean``: per-step means; ``coverage_final``: the landmarks
-    visited at the end of finished episodes.
+    visited at the end of finished episodes. ``tree_spacing``: the relay spacing of the
+    ``excess_uavs`` bounds (:func:`~uav_marl.planning.relay_bound.tree_spacing` of the env;
+    None: ``link.range``, the plane's).
     """
     nxt = data.get("next")
     done = nxt.get("done").squeeze(-1)
@@ -312,9 +315,14 @@ def episode_metrics(
         n = nxt.get(("agents", "position")).shape[-2]
         visited = nxt.get("landmark_visited", None)  # [B, T, m]
         open_ = None if visited is None else ~visited.flatten(0, 1)
-        need = minimum_uavs(landmarks.flatten(0, 1), link.range, open_=open_).clamp(max=n)
+        spacing = link.range if tree_spacing is None else tree_spacing
+        flat = landmarks.flatten(0, 1)
+        if spacing > 0:
+            need = minimum_uavs(flat, spacing, open_=open_).clamp(max=n)
+            mission = minimum_uavs(flat, spacing).clamp(max=n)
+        else:  # no chain keeps its links at any spacing: the bound is the whole swarm
+            need = mission = flat.new_full(flat.shape[:1], n, dtype=torch.long)
         nxt.set(("network", "min_uavs"), need.view(landmarks.shape[:2]))
-        mission = minimum_uavs(landmarks.flatten(0, 1), link.range).clamp(max=n)
         nxt.set(("network", "mission_uavs"), mission.view(landmarks.shape[:2]))
     metrics: dict[str, float | list[float]] = {}
     for metric in METRICS:

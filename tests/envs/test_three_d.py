@@ -242,3 +242,31 @@ def test_a_landmark_is_heard_in_the_air_as_al_hourani_allows_not_as_the_disc_doe
     assert heard(below, a2g) == heard(below, disc) == 1.0
     # 4.6 units of slant at 12 degrees: within the disc, but 18 dB of urban excess loss away.
     assert heard(aside, disc) == 1.0 and heard(aside, a2g) == 0.0
+
+
+def test_the_excess_uavs_bound_in_the_air_spaces_relays_at_the_relays_chain_range():
+    """A landmark 9 units out: in the plane (L_wave 5) a UAV at it and floor(9 / 5) = 1
+    relay; in the air under a2g urban the BS hears its first UAV only at an elevation, so the
+    relays are spaced at the chain range of the relay's chain altitude (about 3 units):
+    floor(9 / 2.97) = 3 relays. Hovering flies none: excess -(1 + relays)."""
+    from uav_marl.envs import StayPolicy
+    from uav_marl.metrics import episode_metrics
+    from uav_marl.planning.relay_bound import tree_spacing
+
+    layout = torch.tensor([[9.0, 0.0]])
+    kwargs = dict(num_envs=2, n_uavs=6, n_landmarks=1, accel=5.0, max_steps=5)
+    plane = UavSwarmEnv(**kwargs)
+    air = UavSwarmEnv(**kwargs, dims=3, link={"name": "a2g"})
+    disc_air = UavSwarmEnv(**kwargs, dims=3)
+    assert tree_spacing(plane) == tree_spacing(disc_air) == plane.link.range == 5.0
+    spacing = tree_spacing(air)
+    chain = RelayPolicy(air).altitudes.chain
+    assert spacing == air.link.chain_range(6, resolution=500, altitude=chain)
+    assert 2.5 < spacing < 3.5  # urban: the BS link needs elevation
+    for env, relays in ((plane, 1), (air, math.floor(9.0 / spacing))):
+        data = env.rollout(5, StayPolicy(env), tensordict=env.reset_with_landmarks(layout),
+                           auto_reset=False)  # fmt: skip
+        data["next", "agents", "episode_reward"] = data["next", "agents", "reward"].cumsum(1)
+        metrics = episode_metrics(data, env.link, tree_spacing(env))
+        assert metrics["excess_uavs"] == pytest.approx(-(1 + relays))
+    assert math.floor(9.0 / spacing) == 3

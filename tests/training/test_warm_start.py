@@ -170,7 +170,17 @@ def test_mats_teacher_likelihood_is_teacher_forced_on_the_teachers_earlier_actio
 def test_the_teacher_weight_decays_per_iteration_and_bad_settings_are_named():
     cfg = compose_config("warm_start=relay", "algo.teacher_coeff=0.4", "algo.teacher_decay=0.5")
     assert [teacher_coeff_at(cfg.algo, i) for i in (1, 2, 3)] == [0.4, 0.2, 0.1]
+    # algo.teacher_iterations: the term's last iteration, PPO's alone after it.
+    cut = compose_config(
+        "warm_start=relay", "algo.teacher_coeff=0.4", "algo.teacher_decay=0.5",
+        "algo.teacher_iterations=2",
+    )  # fmt: skip
+    assert [teacher_coeff_at(cut.algo, i) for i in (1, 2, 3, 50)] == [0.4, 0.2, 0.0, 0.0]
     for overrides, message in (
+        (
+            ["warm_start=relay", "algo.teacher_iterations=0"],
+            "algo.teacher_iterations must be an integer >= 1",
+        ),
         (["algo.teacher_coeff=0.1"], "algo.teacher_coeff=0.1 needs a teacher: pass warm_start"),
         (["warm_start=relay", "algo.teacher_coeff=-1"], "algo.teacher_coeff must be >= 0"),
         (["warm_start=relay", "algo.teacher_decay=0"], "algo.teacher_decay must be in (0, 1]"),

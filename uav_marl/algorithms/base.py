@@ -76,6 +76,10 @@ class AlgorithmConfig:
     # the loss is PPO's alone. A run that uses it is labelled as taught (README, "Teachers").
     teacher_coeff: float = 0.0
     teacher_decay: float = 1.0
+    # The teacher term's last PPO iteration: after it its weight is 0, PPO's alone trains
+    # (the rollout is still labelled, so loss/teacher_agreement shows how far the policy
+    # drifts from the teacher). None: every iteration. The run stays labelled as taught.
+    teacher_iterations: Optional[int] = None
 
     # The model config class this algorithm builds (its YAML picks it by default).
     model_type: ClassVar[type] = object

@@ -10,6 +10,7 @@ from uav_marl.algorithms import AlgorithmConfig
 from uav_marl.builders import make_env
 from uav_marl.config import Config
 from uav_marl.metrics import episode_metrics
+from uav_marl.planning.relay_bound import tree_spacing
 
 
 @torch.no_grad()
@@ -58,7 +59,7 @@ def run_episodes(
         reset = env.reset()
         data = env.rollout(cfg.env.max_steps, policy, tensordict=reset, auto_reset=False)
     swarm = env.base_env
-    metrics = episode_metrics(data, swarm.link)
+    metrics = episode_metrics(data, swarm.link, tree_spacing(swarm))
     nxt = data["next"]  # [episodes, max_steps]: one episode per env, ending at the last step
     metrics["per_episode/team_return"] = nxt["agents", "reward"].sum((1, 2, 3)).tolist()
     metrics["per_episode/coverage_final"] = nxt["coverage"][:, -1].tolist()

@@ -16,6 +16,10 @@ A visited landmark stays visited and R_l no longer asks for it (``uav_marl.envs.
 the metric built on it (``excess_uavs`` in :mod:`uav_marl.metrics`) counts the open landmarks
 only: a swarm that visited every landmark and flew home needs nothing more.
 
+In the air (``env.dims=3``) a chain's links are not all ``L_wave`` long: under ``a2g`` the
+BS hears its first UAV only at an elevation, so the relays are spaced at the chain range of
+the altitude the relay flies its chains at (:func:`tree_spacing`), not at the plane's range.
+
 Batched over episodes: Prim's algorithm with one step per terminal (``m`` steps on
 ``[E, m + 1]`` tensors), no loop over episodes.
 """
@@ -23,6 +27,22 @@ Batched over episodes: Prim's algorithm with one step per terminal (``m`` steps 
 from __future__ import annotations
 
 import torch
+
+
+def tree_spacing(swarm) -> float:
+    """The spacing (env units) the bound spaces relays at in ``swarm`` (a ``UavSwarmEnv``):
+    its link model's :attr:`~uav_marl.envs.links.LinkModel.range` in the plane; in the air
+    the :meth:`~uav_marl.envs.links.LinkModel.chain_range` of a straight chain of the swarm
+    at the altitude the relay flies its chains at
+    (:func:`~uav_marl.envs.heuristics.relay_altitudes`): the widest spacing a chain from the
+    BS keeps its links at (the plane's range again under ``unit_disc``, at ``z_min = 0``;
+    0 where no chain holds at any spacing)."""
+    from uav_marl.envs.heuristics import relay_altitudes
+
+    if swarm.dims == 2:
+        return swarm.link.range
+    altitude = relay_altitudes(swarm).chain
+    return swarm.link.chain_range(swarm.n_uavs, resolution=500, altitude=altitude)
 
 
 def spanning_tree_relays(

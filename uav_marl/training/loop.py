@@ -36,6 +36,7 @@ from uav_marl.cpus import CpuLoad, usable_cores
 from uav_marl.envs.links import LinkModel
 from uav_marl.evaluation import teaching_record, write_evaluation
 from uav_marl.objectives import TeacherRegularisedLoss
+from uav_marl.planning.relay_bound import tree_spacing
 from uav_marl.training.checkpoint import CHECKPOINT_NAME, TrainingState
 from uav_marl.training.curriculum import Curriculum, stage_evaluation
 from uav_marl.training.lr_schedule import lr_at, set_lr
@@ -167,6 +168,7 @@ class Run:
     checkpoint_file: Path
     frames: int  # per iteration
     link: LinkModel  # the env's, for the routing metrics (train/net/*)
+    tree_spacing: float  # the env's relay spacing of the excess_uavs bounds (tree_spacing)
 
     def record(self, data: TensorDictBase, update: dict, times: dict) -> dict:
         """Count the iteration done and log it: its training time and frames (the warm start
@@ -181,7 +183,7 @@ class Run:
             "elapsed_s": state.elapsed_s,
             "total_frames": state.warm_start_frames + state.iteration * self.frames,
         }
-        metrics = iteration_metrics(data, update, self.frames, times, self.link)
+        metrics = iteration_metrics(data, update, self.frames, times, self.link, self.tree_spacing)
         if self.learner.objective is not None:  # the teacher term's weight this iteration
             metrics["loss/teacher_coeff"] = self.learner.objective.coeff
         if self.learner.algo.lr_schedule != "constant":  # the lr this iteration trained at
@@ -246,6 +248,7 @@ def build_run(cfg: Config, device, checkpoint: dict | None, run_dir: Path) -> Ru
     run = Run(
         learner, collector, state, curriculum, RunLog(cfg, run_dir, state.iteration, device),
         run_dir / "checkpoints" / CHECKPOINT_NAME, frames, env.base_env.link,
+        tree_spacing(env.base_env),
     )  # fmt: skip
     if taught is not None:  # saved at once: a kill from here on does not redo the warm start
         run.run_log.write(summary_scalars(taught), 0)

@@ -165,14 +165,20 @@ def periodic_evaluation(actor, cfg: Config, device, references: dict[str, float]
 
 
 def iteration_metrics(
-    data, update: dict[str, float], frames: int, times: dict, link: LinkModel | None = None
+    data,
+    update: dict[str, float],
+    frames: int,
+    times: dict,
+    link: LinkModel | None = None,
+    tree_spacing: float | None = None,
 ) -> dict:
     """What one iteration logs: ``train/*`` of the rollout's episodes (and per UAV; the
     routing metrics ``train/net/*`` with the env's ``link`` model),
     ``loss/*`` of the update, ``time/*`` (``times``: ``collect_s``, ``update_s``,
     ``iteration``, and where given ``elapsed_s`` and ``total_frames``, the run's training
-    seconds and env frames so far, its warm start included; and the resident memory)."""
-    rollout = episode_metrics(data, link)
+    seconds and env frames so far, its warm start included; and the resident memory;
+    ``tree_spacing``: :func:`~uav_marl.metrics.episode_metrics`')."""
+    rollout = episode_metrics(data, link, tree_spacing)
     metrics = {f"train/{k}": v for k, v in rollout.items() if not isinstance(v, list)}
     per_uav = rollout.get("episode_reward_per_uav", [])
     metrics.update({f"train/uav_{i}/episode_reward": r for i, r in enumerate(per_uav)})

@@ -79,6 +79,8 @@ def check_warm_start(cfg: Config) -> None:
         )
     check_range("algo.teacher_coeff", cfg.algo.teacher_coeff, 0)
     check_range("algo.teacher_decay", cfg.algo.teacher_decay, 0, 1, low_open=True)
+    if cfg.algo.teacher_iterations is not None:
+        check_range("algo.teacher_iterations", cfg.algo.teacher_iterations, 1, integer=True)
     if cfg.algo.teacher_coeff > 0 and ws.teacher is None:
         raise ValueError(
             f"algo.teacher_coeff={cfg.algo.teacher_coeff} needs a teacher: pass warm_start=relay "
@@ -125,7 +127,10 @@ def teacher_phrase(cfg: Config) -> str:
 
 def teacher_coeff_at(algo: AlgorithmConfig, iteration: int) -> float:
     """The teacher term's weight in PPO iteration ``iteration`` (1-based):
-    ``algo.teacher_coeff * algo.teacher_decay ** (iteration - 1)``."""
+    ``algo.teacher_coeff * algo.teacher_decay ** (iteration - 1)``, and 0 after
+    ``algo.teacher_iterations`` when that is set."""
+    if algo.teacher_iterations is not None and iteration > algo.teacher_iterations:
+        return 0.0
     return algo.teacher_coeff * algo.teacher_decay ** (iteration - 1)
 
 
