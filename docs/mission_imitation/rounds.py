@@ -69,7 +69,7 @@ def main(argv=None) -> None:
     for ax in axes[1:]:
         ax.set_ylim(0, 1.02)
     axes[0].legend(fontsize=7)
-    fig.suptitle("MAPPO 2 x 128 taught by the relay on experiment=mission (not pure RL)")
+    fig.suptitle("MAPPO 2 x 64 taught by the relay on experiment=mission (not pure RL)")
     fig.tight_layout()
     fig.savefig(args.folder / "rounds.png", dpi=110)
     print(args.folder / "rounds.png")
