@@ -176,6 +176,10 @@ def test_the_teacher_weight_decays_per_iteration_and_bad_settings_are_named():
         "algo.teacher_iterations=2",
     )  # fmt: skip
     assert [teacher_coeff_at(cut.algo, i) for i in (1, 2, 3, 50)] == [0.4, 0.2, 0.0, 0.0]
+    from uav_marl.evaluation import teaching_record
+
+    assert teaching_record(cut)["teacher_iterations"] == 2  # eval_metrics.json says so
+    assert "teacher_iterations" not in teaching_record(cfg)
     for overrides, message in (
         (
             ["warm_start=relay", "algo.teacher_iterations=0"],

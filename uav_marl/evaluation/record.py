@@ -17,10 +17,13 @@ from uav_marl.evaluation.score import normalised_score, scored_metrics, table_tw
 def teaching_record(cfg: Config, warm_start: dict | None = None) -> dict:
     """What ``eval_metrics.json`` says of how a trained policy was taught: ``teacher`` (the
     scripted policy of ``warm_start.teacher``, or None: pure RL), ``teacher_coeff`` (its term
-    in the PPO loss) and, for a warm-started run, ``warm_start`` (its summary without the
+    in the PPO loss; ``teacher_iterations`` too where the term ended after that iteration)
+    and, for a warm-started run, ``warm_start`` (its summary without the
     per-round rows); ``relay_slot_feature`` true where the observation carried the relay's
     slots (a scripted input: the policy was told the relay's plan)."""
     record = {"teacher": cfg.warm_start.teacher, "teacher_coeff": cfg.algo.teacher_coeff}
+    if cfg.algo.teacher_iterations is not None:
+        record["teacher_iterations"] = cfg.algo.teacher_iterations
     if cfg.env.relay_slot_feature:
         record["relay_slot_feature"] = True
     if warm_start is not None:
