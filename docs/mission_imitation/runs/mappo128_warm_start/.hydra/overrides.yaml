@@ -1,0 +1,8 @@
+- experiment=mission_taught
+- algo=mappo
+- model.num_cells=128
+- experiment.iterations=1
+- warm_start.eval_episodes=64
+- experiment.eval_episodes=64
+- experiment.torch_threads=1
+- experiment.seed=0

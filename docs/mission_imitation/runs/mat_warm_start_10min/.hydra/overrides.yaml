@@ -1,0 +1,10 @@
+- experiment=mission_taught
+- model=mat_swarm
+- warm_start.rounds=3
+- warm_start.critic_rounds=1
+- warm_start.steps=200
+- experiment.iterations=1
+- warm_start.eval_episodes=64
+- experiment.eval_episodes=64
+- experiment.torch_threads=1
+- experiment.seed=0
