@@ -1,0 +1,13 @@
+- experiment=mission
+- warm_start=planner
+- env.relay_slot_feature=true
+- algo=mappo
+- model.num_cells=128
+- algo.teacher_coeff=0.3
+- algo.teacher_decay=0.995
+- experiment.time_budget_s=2700
+- experiment.torch_threads=1
+- experiment.eval_every=25
+- experiment.eval_episodes=64
+- warm_start.eval_episodes=64
+- experiment.seed=0
