@@ -1,0 +1,12 @@
+- experiment=paper_mpe_taught
+- model=mat_swarm
+- env.relay_slot_feature=true
+- warm_start.rounds=3
+- warm_start.critic_rounds=1
+- warm_start.steps=200
+- experiment.time_budget_s=2700
+- experiment.torch_threads=1
+- experiment.eval_every=25
+- experiment.eval_episodes=64
+- warm_start.eval_episodes=64
+- experiment.seed=0
