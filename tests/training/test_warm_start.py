@@ -334,6 +334,22 @@ def test_the_smoke_preset_scales_the_warm_start_down_and_no_other_preset_does():
     assert compose_config("experiment=paper_mpe_taught").warm_start.round_frames == 12_800
 
 
+def test_the_short_relay_warm_start_is_the_relays_with_fewer_rounds_and_steps():
+    """warm_start=relay_short (MAT's 428-s warm start of issue 42): the relay group's teacher,
+    frames, minibatch and learning rate, 3 DAgger rounds + 1 critic round of 200 steps; it
+    replaces a preset's warm start (mission_taught's) without touching the rest."""
+    from dataclasses import asdict
+
+    full = compose_config("experiment=mission_taught", "model=mat_swarm")
+    short = compose_config("experiment=mission_taught", "model=mat_swarm", "warm_start=relay_short")
+    changed = {k for k, v in asdict(short.warm_start).items() if asdict(full.warm_start)[k] != v}
+    assert changed == {"rounds", "critic_rounds", "steps"}
+    ws = short.warm_start
+    assert (ws.teacher, ws.rounds, ws.critic_rounds, ws.steps) == ("relay", 3, 1, 200)
+    assert ws.steps * (1 + ws.rounds + ws.critic_rounds) == 1_000  # 3,300 in the full one
+    assert short.env.relay_slot_feature and short.algo.teacher_coeff == full.algo.teacher_coeff
+
+
 def test_mats_student_decoded_likelihood_feeds_each_uav_the_students_own_earlier_actions():
     """warm_start.clone_inputs=student: the decoder's input for UAV i is the action the student
     itself decodes (greedily) for the UAVs before it, so the teacher's actions of earlier UAVs
