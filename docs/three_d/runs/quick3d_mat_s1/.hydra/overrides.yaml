@@ -1,0 +1,4 @@
+- experiment=quick3d
+- experiment.torch_threads=1
+- experiment.eval_episodes=64
+- experiment.seed=1
