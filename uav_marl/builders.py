@@ -15,8 +15,11 @@ from torchrl.objectives import LossModule
 
 from uav_marl.algorithms import AlgorithmConfig, algorithm_config
 from uav_marl.config import EnvConfig
+from uav_marl.checks import check_range
 from uav_marl.envs import N_ACTIONS, UavSwarmEnv
+from uav_marl.envs.heuristics import allocation_fractions
 from uav_marl.metrics import EPISODE_REWARD_KEY
+from uav_marl.modules import SlotHead
 
 
 def resolve_device(device: str, name: str = "experiment.device") -> torch.device:
@@ -70,6 +73,27 @@ def make_env(
     return TransformedEnv(base, Compose(*transforms), compile=bool(compile))
 
 
+def make_slot_head(
+    model_cfg, *, obs_dim: int, n_agents: int, n_landmarks: int | None, dims: int, device
+) -> SlotHead | None:
+    """The policy's slot head of ``model.slot_head`` (None for ``"none"``): the relay's
+    allocation of ``n_agents`` UAVs among ``n_landmarks`` as its classes
+    (:func:`~uav_marl.envs.heuristics.allocation_fractions`)."""
+    kind = getattr(model_cfg, "slot_head", "none")
+    if kind == "none":
+        return None
+    if n_landmarks is None:
+        raise ValueError(f"model.slot_head={kind!r} needs the swarm's n_landmarks to build it")
+    check_range("model.slot_cells", model_cfg.slot_cells, 1, integer=True)
+    check_range("model.slot_depth", model_cfg.slot_depth, 0, integer=True)
+    return SlotHead(
+        obs_dim, n_landmarks, allocation_fractions(n_agents), kind=kind,
+        num_cells=model_cfg.slot_cells, depth=model_cfg.slot_depth,
+        inputs=getattr(model_cfg, "slot_inputs", "observation"), n_agents=n_agents, dims=dims,
+        device=device,
+    )  # fmt: skip
+
+
 def make_loss(
     algo_cfg: AlgorithmConfig,
     model_cfg,
@@ -79,20 +103,31 @@ def make_loss(
     device: torch.device,
     compile: bool = False,
     n_actions: int = N_ACTIONS,
+    n_landmarks: int | None = None,
+    dims: int = 2,
 ) -> LossModule:
     """The algorithm's loss module for the swarm's observations ``[*B, n_agents, obs_dim]``
     and its ``n_actions`` actions (5 in the plane, 7 in the air: the env's ``n_actions``): it
     holds the policy (``loss.actor_network``) and the critic
-    (:meth:`~uav_marl.algorithms.AlgorithmConfig.make_loss`)."""
+    (:meth:`~uav_marl.algorithms.AlgorithmConfig.make_loss`). With ``model.slot_head`` the
+    policy reads its observation through a :class:`~uav_marl.modules.SlotHead` (which needs
+    the swarm's ``n_landmarks`` and ``dims``)."""
     if not isinstance(algo_cfg, algorithm_config(algo_cfg.name)):
         raise ValueError(
             f"algo.name={algo_cfg.name!r} does not match its config {type(algo_cfg).__name__}"
         )
+    device = torch.device(device)
+    slot_head = make_slot_head(
+        model_cfg, obs_dim=obs_dim, n_agents=n_agents, n_landmarks=n_landmarks, dims=dims,
+        device=device,
+    )  # fmt: skip
+    extra = {} if slot_head is None else {"actor_input": slot_head}
     return algo_cfg.make_loss(
         model_cfg,
         obs_dim=obs_dim,
         n_agents=n_agents,
         n_actions=n_actions,
-        device=torch.device(device),
+        device=device,
         compile=compile,
+        **extra,
     )

@@ -197,6 +197,12 @@ class WarmStartConfig:
     lr: float = 7e-4
     critic_coeff: float = 1.0  # weight of the critic's squared error (normalised values)
     eval_episodes: int = 32  # greedy score of the student before PPO, on the eval seeds
+    # A slot head (model.slot_head) fitted alone before the clone on states of fresh layouts
+    # (training.teaching.fresh_states, a new layout for every state): slot_steps Adam steps at
+    # slot_lr of slot_batch states each (0: none; the head then learns in the fits only).
+    slot_steps: int = 0
+    slot_batch: int = 256
+    slot_lr: float = 3e-3
     # MAT's decoder inputs while it is fitted to the teacher: "teacher" (teacher forcing on
     # the teacher's earlier actions) or "student" (its own greedy earlier actions, the
     # inputs it acts on). Also the teacher term's in PPO. No effect on an MLP actor.

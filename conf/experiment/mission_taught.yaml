@@ -1,11 +1,14 @@
 # @package _global_
 # The mission (experiment=mission: the paper's swarm under the MPE actuation, Table II's terms
-# and R_v) *taught* by the scripted relay through a student that observes the relay's slots
-# (issue 42, docs/mission_imitation/README.md): the paper's observation plus, per UAV, where the
-# relay's allocation puts it (env.relay_slot_feature, a scripted input), a warm start from the
-# relay (clone + DAgger + critic), then PPO with the relay's cross-entropy decaying. Every
-# result of it is taught and observes the relay's slots: never pure RL on the paper's
-# observation.
+# and R_v) *taught* by the scripted relay, the student on the paper's own observation (issue 49,
+# docs/mission_imitation/README.md): a slot head in front of the actor works out each UAV's place
+# in the relay's chains as a choice (home, or landmark j at a hop fraction: model.slot_head=choice,
+# the slot rebuilt exactly from the observation), and the actor acts on the observation and that
+# slot. The relay teaches its actions and its allocation at training time only (a warm start of
+# clone + DAgger + critic, then PPO with the relay's cross-entropy decaying and the head's
+# cross-entropy to the allocation, algo.slot_coeff); the policy reads the paper's observation
+# alone. Every result of it is taught, never pure RL. The slot-input variant (the relay's slots
+# in the observation, a scripted input) is experiment=mission_slots.
 defaults:
   - mission
   - override /warm_start: relay
@@ -13,8 +16,11 @@ defaults:
 experiment:
   name: mission_taught
   eval_every: 10
-env:
-  relay_slot_feature: true
+model:
+  slot_head: choice
 algo:
   teacher_coeff: 0.3
   teacher_decay: 0.995
+  slot_coeff: 1.0
+warm_start:
+  slot_steps: 4000  # the head alone on 1,024,000 states of fresh layouts before the clone

@@ -21,3 +21,12 @@ actor: transformer  # mlp: MAPPO's decentralised MLP in the transformer's place 
 actor_cells: 64  # that MLP's width (2 hidden layers)
 actor_activation: relu  # that MLP's activation: relu (MAPPO's), tanh, gelu (MAT's)
 actor_norm: before  # that MLP's LayerNorms: before (TorchRL's) or after the activation (MAT's)
+# A slot head in front of the actor (a taught run: the teacher's allocation trains it):
+# none | choice (home, or landmark j at a hop fraction: the slot rebuilt exactly from the
+# observation) | coordinate (a regression); an MLP of slot_depth x slot_cells with LayerNorm
+slot_head: none
+slot_cells: 128
+slot_depth: 2
+# what the head reads: observation (all of it) | geometry (the landmarks where they are, their
+# flags and the UAV's id, read off the observation)
+slot_inputs: observation

@@ -13,3 +13,7 @@ minibatch: 2048
 lr: 7.0e-4
 critic_coeff: 1.0
 eval_episodes: 32
+# model.slot_head only: the head fitted alone on states of fresh layouts before the clone
+slot_steps: 0
+slot_batch: 256
+slot_lr: 3.0e-3

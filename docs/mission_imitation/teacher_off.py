@@ -1,5 +1,5 @@
 """Item 2's lever, the teacher term ended after a point: the curves of two MAPPO runs on
-``experiment=mission_taught`` from the same warm start (seed 0), one with the relay's term
+``experiment=mission_slots`` from the same warm start (seed 0), one with the relay's term
 decaying all run (0.3 x 0.995^k) and one with it ended after iteration 100
 (``algo.teacher_iterations=100``): greedy score and coverage on the 64 held-out episodes, the
 policy's agreement with the relay on its rollouts, its entropy and PPO's approximate KL.
@@ -54,7 +54,7 @@ def main(argv=None) -> None:
         ax.set_xlabel("PPO iteration")
     axes[0].legend(fontsize=7)
     fig.suptitle(
-        "MAPPO 2 x 64 on experiment=mission_taught (taught by the relay, observing its slots)"
+        "MAPPO 2 x 64 on experiment=mission_slots (taught by the relay, observing its slots)"
     )
     fig.tight_layout()
     fig.savefig(args.out, dpi=110)

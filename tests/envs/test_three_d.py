@@ -14,12 +14,15 @@ from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs
 
 from uav_marl.envs import RelayPolicy, UavSwarmEnv, UavSwarmGymEnv
+from uav_marl.envs.heuristics import bs_reach, relay_allocation, relay_altitudes
 from uav_marl.envs.air_to_ground import ENVIRONMENTS, excess_loss_db, mean_path_loss_db
 from uav_marl.envs.graph import node_positions, pairwise_distance
 from uav_marl.envs.links import AirToGround, Sinr, UnitDisc, make_link
 
 QUICK3D = dict(n_uavs=3, n_landmarks=1, limit=6.0, accel=5.0, visit_radius=1.0,
-               shared_reward=True, dims=3, link={"name": "a2g"})  # fmt: skip
+               shared_reward=True, dims=3, link={"name": "a2g"})
+PAPER3D = dict(n_uavs=6, n_landmarks=2, limit=13.0, accel=5.0, dims=3, link="a2g",
+               z_min=0.0, z_max=3.0)  # fmt: skip  # fmt: skip
 pytestmark = pytest.mark.filterwarnings("ignore:.*(infinity|ignoring unknown reset|tested using)")
 
 
@@ -177,7 +180,8 @@ def test_the_relay_flies_quick3d_high_for_the_bs_and_low_over_the_landmark():
     env = UavSwarmEnv(num_envs=32, seed=11, **QUICK3D)
     relay = RelayPolicy(env)
     assert relay.altitudes.visit == pytest.approx(env.link.best_altitude(1.0, 0.0, 3.0))
-    assert relay.altitudes.chain > relay.altitudes.visit  # the BS link wants elevation
+    # The first hop high where the BS hears farthest, the rest low at the footprint's best.
+    assert relay.first_hop.altitude > relay.altitudes.chain == relay.altitudes.visit
     nxt = env.rollout(100, relay)["next"]
     assert float(nxt["coverage"][:, -1].mean()) >= 0.95
     assert float(nxt["connected"].float().mean()) >= 0.99
@@ -260,7 +264,9 @@ def test_the_excess_uavs_bound_in_the_air_spaces_relays_at_the_relays_chain_rang
     disc_air = UavSwarmEnv(**kwargs, dims=3)
     assert tree_spacing(plane) == tree_spacing(disc_air) == plane.link.range == 5.0
     spacing = tree_spacing(air)
-    chain = RelayPolicy(air).altitudes.chain
+    # The one-altitude relay's chain range (the bound has not followed the air relay's first
+    # hop yet: issue 51's note).
+    chain = relay_altitudes(air).chain
     assert spacing == air.link.chain_range(6, resolution=500, altitude=chain)
     assert 2.5 < spacing < 3.5  # urban: the BS link needs elevation
     for env, relays in ((plane, 1), (air, math.floor(9.0 / spacing))):
@@ -270,3 +276,60 @@ def test_the_excess_uavs_bound_in_the_air_spaces_relays_at_the_relays_chain_rang
         metrics = episode_metrics(data, env.link, tree_spacing(env))
         assert metrics["excess_uavs"] == pytest.approx(-(1 + relays))
     assert math.floor(9.0 / spacing) == 3
+
+
+def test_the_air_relays_first_hop_flies_where_the_bs_link_reaches_farthest():
+    """Under a2g the first hop's altitude is the one of [z_min, z_max] at which the BS's link
+    reaches farthest (within the search's resolution, 0.05 units), and the BS hears no farther
+    than 0.9 x that reach there (the spacing)."""
+    env = UavSwarmEnv(num_envs=2, seed=0, **PAPER3D)
+    hop = RelayPolicy(env).first_hop
+    fine = torch.linspace(env.z_min, env.z_max, 301).tolist()
+    reach = [bs_reach(env.link, h, resolution=500) for h in fine]
+    best = fine[max(range(len(fine)), key=lambda i: reach[i])]
+    assert hop.altitude == pytest.approx(best, abs=0.05)
+    assert hop.reach == pytest.approx(0.9 * max(reach), rel=0.01)
+    assert 2.2 < hop.altitude < 2.8  # urban: steep enough for the BS, below z_max = 3
+    # Above the best altitude or below it, the BS hears a shorter way.
+    assert bs_reach(env.link, hop.altitude) > bs_reach(env.link, hop.altitude - 0.5)
+    assert bs_reach(env.link, hop.altitude) > bs_reach(env.link, env.z_max) - 1e-6
+
+
+@pytest.mark.parametrize("distance", [0.8, 3.0, 6.0, 9.5, 14.0])
+def test_the_air_relays_chain_holds_every_link_on_a_static_layout(distance):
+    """Every UAV parked at its slot (one landmark at ``distance``, the other far out of reach
+    of the swarm's last chain): the chain to the near landmark keeps every link to the BS,
+    its last UAV visits it, and the first hop is the only one high."""
+    env = UavSwarmEnv(num_envs=1, seed=0, **PAPER3D)
+    relay = RelayPolicy(env)
+    landmarks = torch.tensor([[[distance * 0.6, distance * 0.8], [30.0, 30.0]]])
+    env.reset_with_landmarks(landmarks)
+    td = env.reset_with_landmarks(landmarks)
+    slots = relay.targets(td)  # [1, n, 3]
+    chain = (slots[0, :, :2].norm(dim=-1) > 1e-6) | (slots[0, :, 2] > 0)
+    env._pos = slots.clone()
+    terms = env._observe(_terms_of(env))
+    assert bool(terms["connected"].all()), slots
+    assert bool(env._newly_visited()[0, 0])
+    high = slots[0, chain, 2] > relay.altitudes.chain + 1e-6
+    assert int(high.sum()) == (1 if int(chain.sum()) > 1 else 0)
+
+
+def _terms_of(env):
+    from uav_marl.envs.rewards import reward_terms
+
+    return reward_terms(env._pos, env._landmarks, env._visited, link=env.link,
+                        bs_radius=env.bs_radius)  # fmt: skip
+
+
+def test_the_relay_in_the_plane_and_under_the_unit_disc_in_the_air_flies_as_before():
+    """Off a2g the relay is the one-altitude relay: no first hop, the chains at one altitude,
+    and its slots are ceil(D / spacing) UAVs spread evenly (the plane's relay)."""
+    for kwargs in ({"dims": 2}, {"dims": 3, "link": "unit_disc", "z_max": 3.0}):
+        env = UavSwarmEnv(num_envs=4, seed=3, n_uavs=6, n_landmarks=2, accel=5.0, **kwargs)
+        relay = RelayPolicy(env)
+        assert relay.first_hop is None
+        td = env.reset()
+        slots = relay.targets(td)[..., :2]
+        weight = relay_allocation(td["landmark_position"], td["landmark_visited"], 6, 4.5).weight
+        torch.testing.assert_close(slots, weight @ td["landmark_position"])

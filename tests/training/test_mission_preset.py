@@ -73,8 +73,8 @@ def logged(path) -> list[float]:
 @pytest.mark.slow
 @pytest.mark.filterwarnings("ignore:score is NaN")
 @pytest.mark.parametrize("model", [("algo=mat", "model=mat_swarm"), ("algo=mappo",)])
-def test_the_taught_mission_smoke_trains_and_says_it_was_taught_everywhere(model, tmp_path):
-    """``experiment=mission_taught`` (the mission, the relay's warm start, its slots in the
+def test_the_slot_input_mission_smoke_trains_and_says_it_was_taught_everywhere(model, tmp_path):
+    """``experiment=mission_slots`` (the mission, the relay's warm start, its slots in the
     observation) trains MAT and MAPPO, and the run says it was taught by the relay and observed
     its slots in train.log, the checkpoint, eval_metrics.json and the report's rows."""
     from tests.helpers import run
@@ -84,7 +84,7 @@ def test_the_taught_mission_smoke_trains_and_says_it_was_taught_everywhere(model
             "warm_start.critic_rounds=0", "warm_start.steps=3", "warm_start.minibatch=64",
             "warm_start.eval_episodes=2")  # fmt: skip
     run_dir = tmp_path / "run"
-    run("uav_marl.cli.train", "experiment=mission_taught", *model, *SMALL, *tiny,
+    run("uav_marl.cli.train", "experiment=mission_slots", *model, *SMALL, *tiny,
         f"hydra.run.dir={run_dir}")  # fmt: skip
     log = (run_dir / "train.log").read_text()
     assert "taught by the relay, observing the relay's slots" in log

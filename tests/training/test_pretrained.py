@@ -67,7 +67,7 @@ def test_greedy_evaluation_on_eight_episodes_reproduces_the_shipped_figures(ship
 
 
 def test_the_mission_policy_is_mat_on_the_mission_observing_the_relays_slots():
-    """``pretrained/mission``: MAT (``model=mat_swarm``) on ``experiment=mission_taught`` (R_v
+    """``pretrained/mission``: MAT (``model=mat_swarm``) on ``experiment=mission_slots`` (R_v
     at 3000, the relay's slot in the observation), 45 minutes of training, and on its 64
     held-out episodes it covers what the relay covers with every UAV connected."""
     folder, _ = SHIPPED["mission"]
@@ -120,7 +120,7 @@ RESUME = {
     "paper_mpe": ["experiment=paper_mpe", "model=mat_swarm"],
     "paper_mpe_mat_taught": ["experiment=paper_mpe_taught", "model=mat_swarm"],
     "paper_mpe_taught": ["experiment=paper_mpe_taught", "algo=mappo", "model.num_cells=128"],
-    "mission": ["experiment=mission_taught", "model=mat_swarm"],
+    "mission": ["experiment=mission_slots", "model=mat_swarm"],
 }
 
 

@@ -337,11 +337,11 @@ def test_the_smoke_preset_scales_the_warm_start_down_and_no_other_preset_does():
 def test_the_short_relay_warm_start_is_the_relays_with_fewer_rounds_and_steps():
     """warm_start=relay_short (MAT's 428-s warm start of issue 42): the relay group's teacher,
     frames, minibatch and learning rate, 3 DAgger rounds + 1 critic round of 200 steps; it
-    replaces a preset's warm start (mission_taught's) without touching the rest."""
+    replaces a preset's warm start (mission_slots') without touching the rest."""
     from dataclasses import asdict
 
-    full = compose_config("experiment=mission_taught", "model=mat_swarm")
-    short = compose_config("experiment=mission_taught", "model=mat_swarm", "warm_start=relay_short")
+    full = compose_config("experiment=mission_slots", "model=mat_swarm")
+    short = compose_config("experiment=mission_slots", "model=mat_swarm", "warm_start=relay_short")
     changed = {k for k, v in asdict(short.warm_start).items() if asdict(full.warm_start)[k] != v}
     assert changed == {"rounds", "critic_rounds", "steps"}
     ws = short.warm_start

@@ -80,6 +80,12 @@ class AlgorithmConfig:
     # (the rollout is still labelled, so loss/teacher_agreement shows how far the policy
     # drifts from the teacher). None: every iteration. The run stays labelled as taught.
     teacher_iterations: Optional[int] = None
+    # With a slot head (model.slot_head): the weight of its auxiliary loss on every PPO batch
+    # and in the warm start, the head's cross-entropy to the teacher's allocation (choice) or
+    # its squared error to the teacher's slot (coordinate); labels from warm_start.teacher at
+    # training time only (uav_marl.modules.SlotHead). 0: the head learns nothing after the
+    # warm start.
+    slot_coeff: float = 1.0
 
     # The model config class this algorithm builds (its YAML picks it by default).
     model_type: ClassVar[type] = object
@@ -95,12 +101,16 @@ class AlgorithmConfig:
         n_actions: int,
         device: torch.device,
         compile: bool = False,
+        actor_input: torch.nn.Module | None = None,
     ) -> LossModule:
         """The loss module (holding the policy and the critic) for observations
         ``[*B, n_agents, obs_dim]`` and ``n_actions`` discrete actions per agent.
 
         ``model`` is an instance of :attr:`model_type`; ``compile`` asks the algorithm to
-        ``torch.compile`` what it can (``compile=true`` of ``uav-marl-train``)."""
+        ``torch.compile`` what it can (``compile=true`` of ``uav-marl-train``);
+        ``actor_input``: a module ``[*B, n, obs_dim] -> [*B, n, actor_input.out_dim]`` the
+        policy reads its observation through (a :class:`~uav_marl.modules.SlotHead`); the
+        critic reads the observation itself."""
         raise NotImplementedError
 
     def param_groups(self, loss: LossModule) -> list[dict]:

@@ -20,7 +20,7 @@ from torch.distributions import Categorical
 from torchrl.modules import ProbabilisticActor
 
 from uav_marl.algorithms.base import AlgorithmConfig, make_value_norm
-from uav_marl.algorithms.models import MLPModelConfig
+from uav_marl.algorithms.models import SLOT_NETWORK_KEYS, MLPModelConfig
 from uav_marl.modules import DenormalisedValue, multi_agent_mlp
 from uav_marl.objectives import PerIterationMAPPOLoss
 
@@ -48,18 +48,21 @@ class MAPPOConfig(AlgorithmConfig):
         "model.depth",
         "model.activation",
         "model.layer_norm",
+        *SLOT_NETWORK_KEYS,
     )
     centralised_critic: ClassVar[bool] = True
     loss_class: ClassVar[type] = PerIterationMAPPOLoss
 
-    def make_loss(self, model, *, obs_dim, n_agents, n_actions, device, compile=False):
+    def make_loss(
+        self, model, *, obs_dim, n_agents, n_actions, device, compile=False, actor_input=None
+    ):
         """Actor and critic ``MultiAgentMLP`` in the loss (``compile`` changes nothing: these
-        networks are small)."""
+        networks are small); with ``actor_input`` the actor reads the observation through it."""
         self.check_model(model)
 
-        def mlp(n_outputs: int, centralised: bool, output_gain: float) -> nn.Module:
+        def mlp(n_outputs: int, centralised: bool, output_gain: float, width=obs_dim) -> nn.Module:
             return multi_agent_mlp(
-                obs_dim,
+                width,
                 n_outputs,
                 n_agents,
                 centralised=centralised,
@@ -72,8 +75,12 @@ class MAPPOConfig(AlgorithmConfig):
                 device=device,
             )
 
+        if actor_input is None:
+            network = mlp(n_actions, False, 0.01)
+        else:
+            network = nn.Sequential(actor_input, mlp(n_actions, False, 0.01, actor_input.out_dim))
         logits = TensorDictModule(
-            mlp(n_actions, False, 0.01), in_keys=[OBSERVATION_KEY], out_keys=[("agents", "logits")]
+            network, in_keys=[OBSERVATION_KEY], out_keys=[("agents", "logits")]
         )
         actor = ProbabilisticActor(
             logits,

@@ -13,7 +13,7 @@ from typing import ClassVar, Optional
 
 from uav_marl.algorithms.agent_order import RandomAgentOrder
 from uav_marl.algorithms.base import AlgorithmConfig, make_value_norm
-from uav_marl.algorithms.models import MATModelConfig
+from uav_marl.algorithms.models import SLOT_NETWORK_KEYS, MATModelConfig
 from uav_marl.checks import check_range
 from uav_marl.modules import (
     DecentralisedMLPCore,
@@ -72,6 +72,7 @@ class MATConfig(AlgorithmConfig):
         "model.actor_cells",
         "model.actor_activation",
         "model.actor_norm",
+        *SLOT_NETWORK_KEYS,
     )
 
     def param_groups(self, loss):
@@ -98,10 +99,17 @@ class MATConfig(AlgorithmConfig):
             return []
         return [RandomAgentOrder(n_agents, order_key=ORDER_KEY, seed=seed + 1)]
 
-    def make_loss(self, model, *, obs_dim, n_agents, n_actions, device, compile=False):
+    def make_loss(
+        self, model, *, obs_dim, n_agents, n_actions, device, compile=False, actor_input=None
+    ):
         """MAT actor and critic sharing one transformer (and the value normaliser) in a
         :class:`MATPPOLoss`. ``compile`` compiles the transformer's ``forward``, the
-        teacher-forced pass of every PPO step (sampling and the critic stay eager)."""
+        teacher-forced pass of every PPO step (sampling and the critic stay eager).
+        ``actor_input``: the transformer reads the observation through it (and so does the
+        encoder's critic, which shares the transformer; an MLP critic reads the observation)."""
+        critic_dim = obs_dim
+        if actor_input is not None:
+            obs_dim = actor_input.out_dim
         self.check_model(model)
         if model.critic not in CRITICS:
             raise ValueError(f"model.critic must be one of {CRITICS}, got {model.critic!r}")
@@ -158,12 +166,13 @@ class MATConfig(AlgorithmConfig):
             transformer,
             order_key=ORDER_KEY if model.random_order else None,
             encoder_value_key=ENCODER_VALUE_KEY if shared_critic else None,
+            observation_module=actor_input,
         )
         if shared_critic:
-            critic = MATCritic(transformer, value_norm=norm)
+            critic = MATCritic(transformer, value_norm=norm, observation_module=actor_input)
         else:  # MAPPO's centralised critic: every UAV's value reads every observation
             network = multi_agent_mlp(
-                obs_dim, 1, n_agents, centralised=True, num_cells=model.critic_cells,
+                critic_dim, 1, n_agents, centralised=True, num_cells=model.critic_cells,
                 device=device,
             )  # fmt: skip
             critic = SeparateCritic(network, value_norm=norm)

@@ -11,7 +11,27 @@ from dataclasses import dataclass
 
 
 @dataclass
-class MATModelConfig:
+class SlotHeadConfig:
+    """The slot head in front of the actor (:class:`~uav_marl.modules.SlotHead`), a key of
+    every model: ``slot_head`` ``"none"`` (the default: the actor reads the observation),
+    ``"choice"`` (the UAV's place in the relay's chains as a class: home, or landmark j at a
+    hop fraction) or ``"coordinate"`` (a regression of the slot); an MLP of ``slot_depth`` x
+    ``slot_cells``, reading ``slot_inputs``: ``"observation"`` (all of it) or ``"geometry"``
+    (the landmarks where they are, their flags and the UAV's id, read off the observation). It
+    reads the paper's observation only; the teacher's allocation trains it
+    (``algo.slot_coeff``), so a run with it is a taught run."""
+
+    slot_head: str = "none"
+    slot_cells: int = 128
+    slot_depth: int = 2
+    slot_inputs: str = "observation"
+
+
+SLOT_NETWORK_KEYS = ("model.slot_head", "model.slot_cells", "model.slot_depth", "model.slot_inputs")
+
+
+@dataclass
+class MATModelConfig(SlotHeadConfig):
     """``MultiAgentTransformer`` sizes and the decoding order (``model=mat``)."""
 
     name: str = "mat"
@@ -53,7 +73,7 @@ class MATModelConfig:
 
 
 @dataclass
-class MLPModelConfig:
+class MLPModelConfig(SlotHeadConfig):
     """``uav_marl.modules.multi_agent_mlp`` (TorchRL's ``MultiAgentMLP``) for the actor and the
     critic (``model=mlp``); parameters are shared across UAVs (they are alike; each sees its
     index in its observation with ``env.agent_id``)."""

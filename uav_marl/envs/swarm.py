@@ -26,8 +26,7 @@ from uav_marl.envs.dynamics import (
 )
 from uav_marl.envs.heuristics import (
     RELAY_SPACING,
-    relay_altitudes,
-    relay_link_length,
+    relay_plan,
     relay_slots,
 )
 from uav_marl.envs.links import LinkModel, make_link
@@ -254,16 +253,9 @@ class UavSwarmEnv(EnvBase):
         self._others = others_index(n, dev)
         self._agent_ids = torch.eye(n, device=dev) if self.agent_id else None
         self._obs_scale = self.observation_scale() if self.normalize_observations else None
-        self._slot_length = self._slot_altitudes = None
+        self._slot_plan = None
         if self.relay_slot_feature:
-            self._slot_altitudes = relay_altitudes(self) if d == 3 else None
-            self._slot_length = relay_link_length(
-                self.link,
-                n,
-                RELAY_SPACING,
-                "relay_slot_feature (leave it off)",
-                0.0 if d == 2 else self._slot_altitudes.chain,
-            )
+            self._slot_plan = relay_plan(self, RELAY_SPACING, "relay_slot_feature (leave it off)")
         self._make_specs()
 
         batch = (self.num_envs,)
@@ -621,6 +613,51 @@ class UavSwarmEnv(EnvBase):
         )
         return out
 
+    def observation_of(
+        self,
+        pos: torch.Tensor,
+        vel: torch.Tensor,
+        landmarks: torch.Tensor,
+        visited: torch.Tensor,
+        step_count: torch.Tensor | None = None,
+        *,
+        features: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """The observation ``[B', n, O]`` the env gives in any state, of any batch ``B'`` (the
+        env's own is ``observation_of(its state)``; a teacher's fresh states use it too).
+
+        Args:
+            pos, vel: ``[B', n, D]``; landmarks: ``[B', m, 2]`` (as ``landmark_position``);
+                visited: ``[B', m]`` bool; step_count: ``[B']`` long, the steps taken (the
+                time feature; None: 0).
+            features: the paper's features of that state when already computed (the
+                transition's), else None.
+        """
+        b, n = pos.shape[0], self.n_uavs
+        obs = features
+        if obs is None:
+            obs = observation(
+                pos,
+                vel,
+                on_ground(landmarks, self.dims),
+                visited,
+                self._others,
+                self._agent_ids,
+                self._obs_scale,
+            )
+        if self.time_feature:  # the state's step, [B'] -> [B', n, 1]
+            if step_count is None:
+                step_count = torch.zeros(b, dtype=torch.long, device=pos.device)
+            elapsed = (step_count.to(obs.dtype) / self.max_steps)[:, None, None]
+            obs = torch.cat([obs, elapsed.expand(b, n, 1)], dim=-1)
+        if self.relay_slot_feature:  # the relay's slot relative to each UAV, [B', n, D]
+            slot = relay_slots(landmarks, visited, n, *self._slot_plan)
+            slot = slot - pos
+            if self._obs_scale is not None:
+                slot = slot / self._obs_scale[0]
+            obs = torch.cat([obs, slot], dim=-1)
+        return obs
+
     def _observe(
         self, terms: Mapping[str, torch.Tensor], obs: torch.Tensor | None = None
     ) -> TensorDict:
@@ -628,27 +665,9 @@ class UavSwarmEnv(EnvBase):
         output TensorDict; ``terms`` are the unweighted reward terms ``[B, n]``."""
         b, n = self.num_envs, self.n_uavs
         pos, vel = self._pos, self._vel
-        if obs is None:
-            obs = observation(
-                pos,
-                vel,
-                on_ground(self._landmarks, self.dims),
-                self._visited,
-                self._others,
-                self._agent_ids,
-                self._obs_scale,
-            )
-        if self.time_feature:  # the new state's step, [B] -> [B, n, 1]
-            elapsed = (self._step_count.to(obs.dtype) / self.max_steps)[:, None, None]
-            obs = torch.cat([obs, elapsed.expand(b, n, 1)], dim=-1)
-        if self.relay_slot_feature:  # the relay's slot relative to each UAV, [B, n, D]
-            slot = relay_slots(
-                self._landmarks, self._visited, n, self._slot_length, self._slot_altitudes
-            )
-            slot = slot - pos
-            if self._obs_scale is not None:
-                slot = slot / self._obs_scale[0]
-            obs = torch.cat([obs, slot], dim=-1)
+        obs = self.observation_of(
+            pos, vel, self._landmarks, self._visited, self._step_count, features=obs
+        )
         agents = TensorDict(
             {
                 "observation": obs,

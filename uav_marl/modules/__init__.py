@@ -1,11 +1,12 @@
-"""Policy and value networks: MAT and its TensorDict wrappers, MAPPO's MLP, a value head (no
-env code)."""
+"""Policy and value networks: MAT and its TensorDict wrappers, MAPPO's MLP, a value head, the
+slot head in front of an actor (no env code)."""
 
 import warnings
 
 from uav_marl.modules.mat_actor import MATActor, MATCritic
 from uav_marl.modules.mlp import multi_agent_mlp
 from uav_marl.modules.mlp_core import DecentralisedMLPCore
+from uav_marl.modules.slot_head import SLOT_KINDS, SlotHead, find_slot_head
 from uav_marl.modules.transformer import MultiAgentTransformer
 from uav_marl.modules.value_head import DenormalisedValue, SeparateCritic
 
@@ -15,7 +16,10 @@ __all__ = [
     "MATActor",
     "MATCritic",
     "MultiAgentTransformer",
+    "SLOT_KINDS",
     "SeparateCritic",
+    "SlotHead",
+    "find_slot_head",
     "multi_agent_mlp",
 ]
 

@@ -45,13 +45,20 @@ class _MATModule(TensorDictModuleBase):
         observation_key: NestedKey,
         order_key: NestedKey | None,
         out_keys: Sequence[NestedKey],
+        observation_module: torch.nn.Module | None = None,
     ):
         super().__init__()
         self.transformer = transformer
+        self.observation_module = observation_module
         self.observation_key = observation_key
         self.order_key = order_key
         self.in_keys = [observation_key] + ([order_key] if order_key is not None else [])
         self.out_keys = list(out_keys)
+
+    def _observation(self, tensordict: TensorDictBase) -> torch.Tensor:
+        """The observation ``[*B, n, O]``, through ``observation_module`` when there is one."""
+        obs = tensordict.get(self.observation_key)
+        return obs if self.observation_module is None else self.observation_module(obs)
 
     def _order(self, tensordict: TensorDictBase) -> torch.Tensor | None:
         if self.order_key is None:
@@ -76,6 +83,8 @@ class MATActor(_MATModule):
             that sampling runs anyway, in the network's (normalised) space; ``MATPPOLoss``
             turns it into the rollout's values without a critic pass over the batch
             (:meth:`MATCritic.from_encoder`). None records nothing.
+        observation_module: a module ``[*B, n, O] -> [*B, n, O']`` the transformer reads the
+            observation through (a :class:`~uav_marl.modules.SlotHead`), None: as it is.
     """
 
     def __init__(
@@ -87,11 +96,12 @@ class MATActor(_MATModule):
         log_prob_key: NestedKey = ("agents", "action_log_prob"),
         order_key: NestedKey | None = None,
         encoder_value_key: NestedKey | None = ("agents", "encoder_value"),
+        observation_module: torch.nn.Module | None = None,
     ):
         out_keys = [action_key, log_prob_key]
         if encoder_value_key is not None:
             out_keys.append(encoder_value_key)
-        super().__init__(transformer, observation_key, order_key, out_keys)
+        super().__init__(transformer, observation_key, order_key, out_keys, observation_module)
         self.action_key = action_key
         self.log_prob_key = log_prob_key
         self.encoder_value_key = encoder_value_key
@@ -106,7 +116,7 @@ class MATActor(_MATModule):
         return [self.action_key]
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        obs = tensordict.get(self.observation_key)
+        obs = self._observation(tensordict)
         order = self._order(tensordict)
         if order is not None:
             obs = _permute(obs, order)
@@ -133,7 +143,7 @@ class MATActor(_MATModule):
             ``MATPPOLoss`` reuses them for the critic loss instead of running the encoder a
             second time.
         """
-        obs = tensordict.get(self.observation_key)
+        obs = self._observation(tensordict)
         action = tensordict.get(self.action_key)
         order = self._order(tensordict)
         if order is not None:
@@ -159,6 +169,8 @@ class MATCritic(_MATModule):
         transformer: the shared :class:`MultiAgentTransformer`.
         value_norm: optional value normaliser.
         observation_key, value_key: TensorDict keys.
+        observation_module: as :class:`MATActor`'s (the same one when they share the
+            transformer).
 
     The encoder has no positional embedding and unmasked attention, so values do not depend
     on the decoding order: the critic needs no ``order_key``.
@@ -171,8 +183,9 @@ class MATCritic(_MATModule):
         value_norm: torch.nn.Module | None = None,
         observation_key: NestedKey = ("agents", "observation"),
         value_key: NestedKey = ("agents", "state_value"),
+        observation_module: torch.nn.Module | None = None,
     ):
-        super().__init__(transformer, observation_key, None, [value_key])
+        super().__init__(transformer, observation_key, None, [value_key], observation_module)
         self.value_key = value_key
         self.value_norm = value_norm
 
@@ -181,6 +194,6 @@ class MATCritic(_MATModule):
         return value if self.value_norm is None else self.value_norm.denormalize(value)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        value, _ = self.transformer.encode(tensordict.get(self.observation_key))
+        value, _ = self.transformer.encode(self._observation(tensordict))
         tensordict.set(self.value_key, self.from_encoder(value))
         return tensordict

@@ -32,6 +32,12 @@ from torchrl.objectives import LossModule
 from uav_marl.checks import check_range
 
 TEACHER_ACTION_KEY = ("agents", "teacher_action")
+# A teacher's allocation beside its actions (training time only), for a policy's slot head
+# (uav_marl.modules.SlotHead): the class of each UAV [*B, n] and its slot relative to it
+# [*B, n, D] in observation units.
+TEACHER_SLOT_CLASS_KEY = ("agents", "teacher_slot_class")
+TEACHER_SLOT_KEY = ("agents", "teacher_slot")
+OBSERVATION_KEY = ("agents", "observation")
 ACTION_KEY = ("agents", "action")
 DECODER_INPUTS = ("teacher", "student")
 
@@ -69,6 +75,20 @@ def teacher_log_likelihood(
     return log_prob, agree
 
 
+def slot_head_loss(
+    head, tensordict: TensorDictBase, observation_key: NestedKey = OBSERVATION_KEY
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """``(loss, hit, error)`` per agent ``[*B, n]`` of a policy's
+    :class:`~uav_marl.modules.SlotHead` against the teacher's allocation stored in
+    ``tensordict`` (:data:`TEACHER_SLOT_CLASS_KEY`, :data:`TEACHER_SLOT_KEY`): see
+    :meth:`~uav_marl.modules.SlotHead.loss`."""
+    return head.loss(
+        tensordict.get(observation_key),
+        tensordict.get(TEACHER_SLOT_CLASS_KEY),
+        tensordict.get(TEACHER_SLOT_KEY),
+    )
+
+
 @torch.no_grad()
 def own_greedy_actions(actor, tensordict: TensorDictBase, action_key: NestedKey = ACTION_KEY):
     """The actions ``[*B, n]`` the policy decodes greedily on ``tensordict``'s observations
@@ -103,6 +123,10 @@ class TeacherRegularisedLoss:
             minibatches and chunks carry along with the PPO frames.
         decoder_inputs: MAT's earlier actions in the term, ``"teacher"`` or ``"student"``
             (:func:`teacher_log_likelihood`).
+        slot_head: the policy's :class:`~uav_marl.modules.SlotHead`, or None; with one, the
+            term ``loss_slot = slot_coeff * slot_head_loss`` (on the frames the teacher term
+            reads, labelled with the teacher's allocation) and the stat ``slot_accuracy``.
+        slot_coeff: its weight (>= 0).
     """
 
     def __init__(
@@ -113,9 +137,13 @@ class TeacherRegularisedLoss:
         teacher_action_key: NestedKey = TEACHER_ACTION_KEY,
         source: NestedKey | None = None,
         decoder_inputs: str = "teacher",
+        slot_head=None,
+        slot_coeff: float = 0.0,
     ):
         self.loss = loss
         self.coeff = coeff
+        self.slot_head = slot_head
+        self.slot_coeff = check_range("slot_coeff", slot_coeff, 0)
         self.teacher_action_key = teacher_action_key
         self.source = source
         self.decoder_inputs = decoder_inputs
@@ -143,4 +171,8 @@ class TeacherRegularisedLoss:
         )
         out.set("loss_teacher", -self.coeff * log_prob.mean())
         out.set("teacher_agreement", agree.float().mean())
+        if self.slot_head is not None:
+            slot_loss, hit, _ = slot_head_loss(self.slot_head, frames)
+            out.set("loss_slot", self.slot_coeff * slot_loss.mean())
+            out.set("slot_accuracy", hit.float().mean())
         return out

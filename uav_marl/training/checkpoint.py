@@ -267,6 +267,8 @@ def load_policy(checkpoint: dict, device: torch.device) -> tuple[TensorDictModul
         n_agents=cfg.env.n_uavs,
         device=device,
         n_actions=len(action_directions(cfg.env.dims)),
+        n_landmarks=cfg.env.n_landmarks,
+        dims=cfg.env.dims,
     )
     load_loss_state(loss, checkpoint["loss"], "checkpoint")
     policy = loss.actor_network

@@ -35,6 +35,7 @@ from uav_marl.config import Config
 from uav_marl.cpus import CpuLoad, usable_cores
 from uav_marl.envs.links import LinkModel
 from uav_marl.evaluation import teaching_record, write_evaluation
+from uav_marl.modules import find_slot_head
 from uav_marl.objectives import TeacherRegularisedLoss
 from uav_marl.planning.relay_bound import tree_spacing
 from uav_marl.training.checkpoint import CHECKPOINT_NAME, TrainingState
@@ -107,9 +108,11 @@ class Learner:
             group["initial_lr"] = group["lr"]
         objective = None
         if teacher is not None:
+            head = find_slot_head(loss.actor_network)
             objective = TeacherRegularisedLoss(
-                loss, algo.teacher_coeff, source=teacher.source, decoder_inputs=decoder_inputs
-            )
+                loss, algo.teacher_coeff, source=teacher.source, decoder_inputs=decoder_inputs,
+                slot_head=head, slot_coeff=algo.slot_coeff if head is not None else 0.0,
+            )  # fmt: skip
         gradient = make_gradient(loss, algo, device, objective)
         buffer = make_buffer(frames, algo.minibatches, device)
         decay = algo.lr_decay_iterations or iterations
@@ -127,7 +130,7 @@ class Learner:
         if self.teacher is not None:
             self.objective.coeff = teacher_coeff_at(self.algo, iteration)
             self.teacher(data)
-            extra = (self.teacher.key,)
+            extra = tuple(getattr(self.teacher, "keys", (self.teacher.key,)))
         return ppo_update(
             data, self.loss, self.gradient, self.optimizer, self.buffer, self.algo, extra
         )
@@ -211,17 +214,23 @@ def build_run(cfg: Config, device, checkpoint: dict | None, run_dir: Path) -> Ru
     loss = make_loss(
         cfg.algo, cfg.model, obs_dim=env.base_env.obs_dim, n_agents=env.base_env.n_uavs,
         device=device, compile=cfg.compile, n_actions=env.base_env.n_actions,
+        n_landmarks=env.base_env.n_landmarks, dims=env.base_env.dims,
     )  # fmt: skip
     taught = None  # the warm start's summary: this run is taught, never pure RL
     if checkpoint is None and cfg.warm_start.teacher is not None:
         taught = warm_start(loss, cfg, device, run_dir)  # before the collector draws
     frames = cfg.collector.num_envs * cfg.collector.steps_per_env
     teacher = None
-    if cfg.algo.teacher_coeff > 0:  # the teacher's cross-entropy on every PPO batch
+    slot_head = find_slot_head(loss.actor_network)
+    slot_term = slot_head is not None and cfg.algo.slot_coeff > 0
+    if cfg.algo.teacher_coeff > 0 or slot_term:  # the teacher's terms on every PPO batch
         if cfg.warm_start.teacher == PLANNER_TEACHER:  # on the plans' states
             teacher = PlanDemonstrations.from_run(run_dir, cfg, loss.actor_network, device)
         else:  # on the rollout's states, labelled by the scripted teacher
-            teacher = TeacherLabels(cfg.warm_start.teacher, env, **cfg.warm_start.teacher_kwargs)
+            teacher = TeacherLabels(
+                cfg.warm_start.teacher, env, slots=slot_head is not None,
+                **cfg.warm_start.teacher_kwargs,
+            )  # fmt: skip
     learner = Learner.build(
         loss, cfg.algo, device, frames, teacher, cfg.warm_start.clone_inputs,
         iterations=cfg.experiment.iterations,
@@ -258,6 +267,11 @@ def build_run(cfg: Config, device, checkpoint: dict | None, run_dir: Path) -> Ru
     if cfg.env.relay_slot_feature:
         log.warning("%s: env.relay_slot_feature puts the scripted relay's slot of each UAV in "
                     "its observation (not the paper's observation)", taught_by(cfg))  # fmt: skip
+    if cfg.model.slot_head != "none":
+        log.warning("%s: a slot head (model.slot_head=%s) works each UAV's place in the relay's "
+                    "chains out from the paper's observation; the relay's allocation trains it "
+                    "(algo.slot_coeff=%g), the policy reads the paper's observation alone",
+                    taught_by(cfg), cfg.model.slot_head, cfg.algo.slot_coeff)  # fmt: skip
     return run
 
 

@@ -71,14 +71,18 @@ def make_gradient(loss, algo: AlgorithmConfig, device, objective=None) -> Chunke
     gradient, chunk by chunk on worker threads (:class:`~uav_marl.objectives.ChunkedGradient`,
     :func:`gradient_settings`). ``objective``: a callable around ``loss`` to differentiate
     instead, e.g. a :class:`~uav_marl.objectives.TeacherRegularisedLoss` (its
-    ``loss_teacher`` joins the terms)."""
+    ``loss_teacher`` joins the terms, and ``loss_slot`` with a slot head)."""
     chunk_frames, workers = gradient_settings(algo, device)
-    taught = isinstance(objective, TeacherRegularisedLoss)
+    loss_keys, stat_keys = LOSS_TERMS, LOSS_STATS
+    if isinstance(objective, TeacherRegularisedLoss):
+        loss_keys, stat_keys = (*loss_keys, "loss_teacher"), (*stat_keys, "teacher_agreement")
+        if objective.slot_head is not None:
+            loss_keys, stat_keys = (*loss_keys, "loss_slot"), (*stat_keys, "slot_accuracy")
     return ChunkedGradient(
         loss if objective is None else objective,
         list(loss.parameters()),
-        loss_keys=(*LOSS_TERMS, "loss_teacher") if taught else LOSS_TERMS,
-        stat_keys=(*LOSS_STATS, "teacher_agreement") if taught else LOSS_STATS,
+        loss_keys=loss_keys,
+        stat_keys=stat_keys,
         chunk_frames=chunk_frames,
         workers=workers,
     )

@@ -29,6 +29,7 @@ from uav_marl.algorithms import AlgorithmConfig
 from uav_marl.checks import check_range
 from uav_marl.config import Config
 from uav_marl.envs.heuristics import RELAY_SLOTS_LABEL
+from uav_marl.modules import SLOT_KINDS
 from uav_marl.objectives.teacher import DECODER_INPUTS
 from uav_marl.training.teaching import dagger, expert_iteration
 from uav_marl.training.teaching.dagger import SCRIPTED_TEACHERS, TeacherLabels
@@ -77,6 +78,7 @@ def check_warm_start(cfg: Config) -> None:
             f"warm_start.clone_inputs must be one of {list(DECODER_INPUTS)}, got "
             f"{ws.clone_inputs!r}"
         )
+    check_slot_head(cfg)
     check_range("algo.teacher_coeff", cfg.algo.teacher_coeff, 0)
     check_range("algo.teacher_decay", cfg.algo.teacher_decay, 0, 1, low_open=True)
     if cfg.algo.teacher_iterations is not None:
@@ -96,11 +98,43 @@ def check_warm_start(cfg: Config) -> None:
         ("steps", 0),
         ("minibatch", 1),
         ("eval_episodes", 0),
+        ("slot_steps", 0),
+        ("slot_batch", 1),
     ):
         check_range(f"warm_start.{name}", getattr(ws, name), minimum, integer=True)
     check_range("warm_start.lr", ws.lr, 0, low_open=True)
     check_range("warm_start.critic_coeff", ws.critic_coeff, 0)
+    check_range("warm_start.slot_lr", ws.slot_lr, 0, low_open=True)
     TEACHERS[ws.teacher].check(cfg)
+
+
+def check_slot_head(cfg: Config) -> None:
+    """``model.slot_head`` (:class:`~uav_marl.modules.SlotHead`) learns the relay's
+    allocation: it needs the relay as ``warm_start.teacher`` (its labels), the plane
+    (``env.dims=2``) and the one-hot UAV index in the observation (``env.agent_id``: the
+    allocation goes by index)."""
+    kind = getattr(cfg.model, "slot_head", "none")
+    if kind not in ("none", *SLOT_KINDS):
+        raise ValueError(f"model.slot_head must be one of {['none', *SLOT_KINDS]}, got {kind!r}")
+    check_range("algo.slot_coeff", cfg.algo.slot_coeff, 0)
+    if kind == "none":
+        return
+    if cfg.warm_start.teacher not in SCRIPTED_TEACHERS:
+        raise ValueError(
+            f"model.slot_head={kind} learns the scripted relay's allocation: it needs "
+            f"warm_start=relay (or relay_short), got warm_start.teacher={cfg.warm_start.teacher!r}"
+        )
+    if cfg.env.dims != 2:
+        raise ValueError(f"model.slot_head={kind} works in the plane: env.dims must be 2")
+    if not cfg.env.agent_id:
+        raise ValueError(
+            f"model.slot_head={kind} needs env.agent_id=true: the relay allocates UAVs by index"
+        )
+    if cfg.env.relay_slot_feature:
+        raise ValueError(
+            f"model.slot_head={kind} works the slot out from the paper's observation; "
+            "env.relay_slot_feature=true hands the relay's slot in: choose one"
+        )
 
 
 def is_taught(cfg: Config) -> bool:
@@ -159,6 +193,7 @@ __all__ = [
     "PlanDemonstrations",
     "Teacher",
     "TeacherLabels",
+    "check_slot_head",
     "check_warm_start",
     "greedy_score",
     "is_taught",

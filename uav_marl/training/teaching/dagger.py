@@ -41,7 +41,9 @@ from tensordict import TensorDictBase
 from uav_marl.builders import make_env
 from uav_marl.config import Config
 from uav_marl.envs import RelayPolicy
-from uav_marl.objectives import TEACHER_ACTION_KEY
+from uav_marl.envs.heuristics import allocation_classes, allocation_fractions
+from uav_marl.objectives import TEACHER_ACTION_KEY, TEACHER_SLOT_CLASS_KEY, TEACHER_SLOT_KEY
+from uav_marl.training.teaching.fresh_states import pretrain_slot_head
 from uav_marl.training.teaching.fit import (
     LAYOUT_SEED_OFFSET,
     SUMMARY_FILE,
@@ -50,7 +52,9 @@ from uav_marl.training.teaching.fit import (
     greedy_agreement,
     greedy_score,
     rollout,
+    slot_figures,
 )
+from uav_marl.modules import find_slot_head
 
 # The scripted policies that teach by labelling any state the student reaches.
 SCRIPTED_TEACHERS = {"relay": RelayPolicy}
@@ -61,22 +65,43 @@ log = logging.getLogger("uav_marl.warm_start")
 class TeacherLabels:
     """Writes a scripted teacher's actions ``[*B, n]`` at ``key`` into rollouts ``[*B]`` (any
     leading dims: one batched call, the teacher reads the env's state keys). ``kwargs`` go to
-    the teacher's constructor (``warm_start.teacher_kwargs``)."""
+    the teacher's constructor (``warm_start.teacher_kwargs``).
+
+    With ``slots=True`` also the teacher's allocation, for a policy's slot head: each UAV's
+    class (:func:`~uav_marl.envs.heuristics.allocation_classes`) at
+    :data:`~uav_marl.objectives.TEACHER_SLOT_CLASS_KEY` and its slot relative to it, in the
+    observation's units, at :data:`~uav_marl.objectives.TEACHER_SLOT_KEY` (a teacher with an
+    ``allocation`` method: the relay)."""
 
     source = None  # the teacher term is on the rollout's own frames
 
-    def __init__(self, name: str, env, key=TEACHER_ACTION_KEY, **kwargs):
+    def __init__(self, name: str, env, key=TEACHER_ACTION_KEY, slots: bool = False, **kwargs):
         try:
             self.teacher = SCRIPTED_TEACHERS[name](env, **kwargs)
         except TypeError as err:
             raise ValueError(
                 f"warm_start.teacher_kwargs {kwargs} do not fit {name}: {err}"
             ) from err
-        self.key = key
+        self.env, self.key = env, key
+        self.slots = bool(slots)
+        self.keys = (key, TEACHER_SLOT_CLASS_KEY, TEACHER_SLOT_KEY) if self.slots else (key,)
+        if self.slots:
+            if not hasattr(self.teacher, "allocation"):
+                raise ValueError(f"a slot head needs a teacher with an allocation, not {name}")
+            swarm = getattr(env, "base_env", env)
+            self.fractions = allocation_fractions(swarm.n_uavs)
+            scale = swarm.observation_scale() if swarm.normalize_observations else (1.0, 1.0)
+            self.position_scale = scale[0]
 
     @torch.no_grad()
     def __call__(self, data: TensorDictBase) -> TensorDictBase:
-        labelled = self.teacher(data.select(*self.teacher.in_keys).clone(False))
+        state = data.select(*self.teacher.in_keys).clone(False)
+        if self.slots:
+            weight = self.teacher.allocation(state).weight
+            slot = weight @ state.get("landmark_position") - state.get(("agents", "position"))
+            data.set(TEACHER_SLOT_CLASS_KEY, allocation_classes(weight, self.fractions))
+            data.set(TEACHER_SLOT_KEY, slot / self.position_scale)
+        labelled = self.teacher(state)
         data.set(self.key, labelled.get(ACTION_KEY))
         return data
 
@@ -96,13 +121,20 @@ def dagger_warm_start(loss, cfg: Config, device, run_dir: Path | None, started: 
         cfg.env, cfg.algo, cfg.model, num_envs=num_envs, device=device,
         seed=cfg.experiment.seed + LAYOUT_SEED_OFFSET,
     )  # fmt: skip
-    label = TeacherLabels(ws.teacher, env, **ws.teacher_kwargs)
     actor = loss.actor_network
-    keep = list(dict.fromkeys([*actor.in_keys, TEACHER_ACTION_KEY]))
-    fit = Fit(loss, ws, cfg.algo.max_grad_norm)
+    head = find_slot_head(actor)
+    label = TeacherLabels(ws.teacher, env, slots=head is not None, **ws.teacher_kwargs)
+    keep = list(dict.fromkeys([*actor.in_keys, *label.keys]))
+    fit = Fit(loss, ws, cfg.algo.max_grad_norm, cfg.algo.slot_coeff)
     rounds: list[dict] = []
     frames = 0
     labels = None
+    pretrained = None
+    if head is not None and ws.slot_steps:
+        pretrained = pretrain_slot_head(head, label, ws)
+        log.info("warm start: slot head fitted on %d states of fresh layouts in %.0f s: "
+                 "held-out accuracy %.3f", pretrained["states"], pretrained["seconds"],
+                 pretrained["accuracy"])  # fmt: skip
     if ws.teacher_frames:
         shown = label(rollout(env, label.teacher, steps, ws.teacher_frames, greedy=True))
         frames += shown.numel()
@@ -114,6 +146,7 @@ def dagger_warm_start(loss, cfg: Config, device, run_dir: Path | None, started: 
         data = label(rollout(env, actor, steps, ws.round_frames, greedy=False))
         frames += data.numel()
         agreement = greedy_agreement(actor, data)  # held out: not trained on yet
+        slots = {} if head is None else slot_figures(head, data, label.position_scale)
         loss.compute_advantage(data, normalize=False)
         loss.update_value_norm(data)
         fresh = data.select(*keep).reshape(-1)
@@ -128,13 +161,15 @@ def dagger_warm_start(loss, cfg: Config, device, run_dir: Path | None, started: 
                 "coverage": float(data.get(("next", "coverage"))[:, -1].mean()),
                 "connected_rate": float(data.get(("next", "connected")).float().mean()),
                 "explained_variance": explained_variance(loss, data),
+                **{f"held_out_{k}": v for k, v in slots.items()},
                 **stats,
             }
         )
         log.info(
             "warm start round %d: agreement %.3f, coverage %.2f, connected %.2f, loss %.3f, "
-            "critic %.3f", index, agreement, rounds[-1]["coverage"],
+            "critic %.3f%s", index, agreement, rounds[-1]["coverage"],
             rounds[-1]["connected_rate"], stats["loss"], stats["loss_critic"],
+            "".join(f", {k} {v:.3f}" for k, v in slots.items()),
         )  # fmt: skip
     summary = {
         "teacher": ws.teacher,
@@ -143,6 +178,11 @@ def dagger_warm_start(loss, cfg: Config, device, run_dir: Path | None, started: 
         "agreement": rounds[-1].get("agreement", float("nan")) if rounds else float("nan"),
         "loss": rounds[-1]["loss"] if rounds else float("nan"),
     }
+    if head is not None:  # the head's figures on the last held-out rollout
+        summary["slot_head"] = head.kind
+        if pretrained is not None:
+            summary["slot_fresh_layouts"] = pretrained
+        summary.update({k: v for k, v in rounds[-1].items() if k.startswith("held_out_slot")})
     if ws.eval_episodes:
         summary.update(greedy_score(actor, cfg, ws.eval_episodes, device))
     summary["seconds"] = time.perf_counter() - started

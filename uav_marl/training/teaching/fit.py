@@ -12,7 +12,8 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from uav_marl.config import Config, WarmStartConfig
 from uav_marl.evaluation.score import normalised_score, scored_metrics
-from uav_marl.objectives import greedy_agreement, teacher_log_likelihood
+from uav_marl.modules import find_slot_head
+from uav_marl.objectives import greedy_agreement, slot_head_loss, teacher_log_likelihood
 
 SUMMARY_FILE = "warm_start.json"
 # The warm start's own stream of layouts: experiment.seed + this, apart from the training env's.
@@ -32,13 +33,16 @@ def rollout(env, policy, steps: int, frames: int, greedy: bool) -> TensorDictBas
 
 class Fit:
     """Gradient steps on the teacher's labels (all data so far) and on the critic's targets
-    (the latest student rollout), with their own Adam."""
+    (the latest student rollout), with their own Adam. A policy with a slot head also fits
+    the head to the teacher's allocation in the labels, weighted ``slot_coeff``."""
 
-    def __init__(self, loss, ws: WarmStartConfig, max_grad_norm: float):
+    def __init__(self, loss, ws: WarmStartConfig, max_grad_norm: float, slot_coeff: float = 1.0):
         self.loss, self.ws, self.max_grad_norm = loss, ws, max_grad_norm
         self.params = list(loss.parameters())
         self.optimizer = torch.optim.Adam(self.params, lr=ws.lr)
         self.steps = 0
+        self.slot_head = find_slot_head(loss.actor_network)
+        self.slot_coeff = slot_coeff
 
     def critic_error(self, batch: TensorDictBase) -> torch.Tensor:
         """Mean squared error of the critic in the value normaliser's space (per agent)."""
@@ -54,11 +58,18 @@ class Fit:
     def __call__(self, labels: TensorDictBase, critic_data: TensorDictBase | None) -> dict:
         actor = self.loss.actor_network
         stats = {"loss": [], "loss_critic": []}
+        if self.slot_head is not None:
+            stats.update(loss_slot=[], slot_accuracy=[])
         for _ in range(self.ws.steps):
             batch = labels[torch.randint(labels.shape[0], (self.ws.minibatch,))]
             log_prob, _ = teacher_log_likelihood(actor, batch, decoder_inputs=self.ws.clone_inputs)
             total = -log_prob.mean()
             stats["loss"].append(total.detach())
+            if self.slot_head is not None:
+                slot_loss, hit, _ = slot_head_loss(self.slot_head, batch)
+                stats["loss_slot"].append(slot_loss.mean().detach())
+                stats["slot_accuracy"].append(hit.float().mean())
+                total = total + self.slot_coeff * slot_loss.mean()
             if critic_data is not None and self.ws.critic_coeff > 0:
                 rows = torch.randint(critic_data.shape[0], (self.ws.minibatch,))
                 error = self.critic_error(critic_data[rows])
@@ -70,6 +81,23 @@ class Fit:
             self.optimizer.step()
             self.steps += 1
         return {k: float(torch.stack(v).mean()) if v else float("nan") for k, v in stats.items()}
+
+
+@torch.no_grad()
+def slot_figures(head, data: TensorDictBase, position_scale: float) -> dict[str, float]:
+    """A slot head's figures on rollout ``data`` labelled with the teacher's allocation (held
+    out: not trained on yet): the share of UAV-steps whose choice is right
+    (``slot_accuracy``), the median distance of the predicted slot from the teacher's
+    (``slot_error_median``, env units) and the shares of UAV-steps beyond 0.1 and 0.5 units
+    (``slot_beyond_0.1``, ``slot_beyond_0.5``)."""
+    _, hit, error = slot_head_loss(head, data)
+    error = error.flatten() * position_scale
+    return {
+        "slot_accuracy": float(hit.float().mean()),
+        "slot_error_median": float(error.median()),
+        "slot_beyond_0.1": float((error > 0.1).float().mean()),
+        "slot_beyond_0.5": float((error > 0.5).float().mean()),
+    }
 
 
 @torch.no_grad()
@@ -107,4 +135,5 @@ __all__ = [
     "greedy_agreement",
     "greedy_score",
     "rollout",
+    "slot_figures",
 ]
