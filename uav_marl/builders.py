@@ -14,8 +14,8 @@ from torchrl.envs import Compose, EnvBase, RewardSum, TransformedEnv
 from torchrl.objectives import LossModule
 
 from uav_marl.algorithms import AlgorithmConfig, algorithm_config
-from uav_marl.config import EnvConfig
 from uav_marl.checks import check_range
+from uav_marl.config import EnvConfig
 from uav_marl.envs import N_ACTIONS, UavSwarmEnv
 from uav_marl.envs.heuristics import allocation_fractions
 from uav_marl.metrics import EPISODE_REWARD_KEY

@@ -203,6 +203,9 @@ class WarmStartConfig:
     slot_steps: int = 0
     slot_batch: int = 256
     slot_lr: float = 3e-3
+    # ... and states of fresh layouts in the head's term of every fit step (clone and rounds),
+    # this many beside the minibatch's own (0: the labels' states only).
+    slot_fit_fresh: int = 0
     # MAT's decoder inputs while it is fitted to the teacher: "teacher" (teacher forcing on
     # the teacher's earlier actions) or "student" (its own greedy earlier actions, the
     # inputs it acts on). Also the teacher term's in PPO. No effect on an MLP actor.

@@ -22,5 +22,7 @@ algo:
   teacher_coeff: 0.3
   teacher_decay: 0.995
   slot_coeff: 1.0
+  slot_fresh: 256  # the head's PPO term also on 256 states of fresh layouts per minibatch
 warm_start:
   slot_steps: 4000  # the head alone on 1,024,000 states of fresh layouts before the clone
+  slot_fit_fresh: 256  # and 256 of them beside every fit step's own states (the head's term)

@@ -17,3 +17,4 @@ eval_episodes: 32
 slot_steps: 0
 slot_batch: 256
 slot_lr: 3.0e-3
+slot_fit_fresh: 0  # and this many states of fresh layouts in the head's term of every fit step

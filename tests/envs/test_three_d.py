@@ -14,13 +14,21 @@ from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs
 
 from uav_marl.envs import RelayPolicy, UavSwarmEnv, UavSwarmGymEnv
-from uav_marl.envs.heuristics import bs_reach, relay_allocation, relay_altitudes
 from uav_marl.envs.air_to_ground import ENVIRONMENTS, excess_loss_db, mean_path_loss_db
 from uav_marl.envs.graph import node_positions, pairwise_distance
+from uav_marl.envs.heuristics import bs_reach, relay_allocation, relay_altitudes
 from uav_marl.envs.links import AirToGround, Sinr, UnitDisc, make_link
 
-QUICK3D = dict(n_uavs=3, n_landmarks=1, limit=6.0, accel=5.0, visit_radius=1.0,
-               shared_reward=True, dims=3, link={"name": "a2g"})
+QUICK3D = dict(
+    n_uavs=3,
+    n_landmarks=1,
+    limit=6.0,
+    accel=5.0,
+    visit_radius=1.0,
+    shared_reward=True,
+    dims=3,
+    link={"name": "a2g"},
+)
 PAPER3D = dict(n_uavs=6, n_landmarks=2, limit=13.0, accel=5.0, dims=3, link="a2g",
                z_min=0.0, z_max=3.0)  # fmt: skip  # fmt: skip
 pytestmark = pytest.mark.filterwarnings("ignore:.*(infinity|ignoring unknown reset|tested using)")

@@ -35,7 +35,7 @@ def test_fresh_states_are_observed_as_the_env_observes_and_labelled_by_the_relay
     rel = (landmarks.unsqueeze(1) - pos.unsqueeze(2)) / scale
     torch.testing.assert_close(obs[..., 4:8], rel.flatten(-2))
     assert torch.equal(obs[..., 8:10], visited.float().unsqueeze(1).expand(-1, 3, -1))
-    assert obs.shape[-1] == env.obs_dim and 0 <= obs[..., -1].min() and obs[..., -1].max() < 1
+    assert obs.shape[-1] == env.obs_dim and obs[..., -1].min() >= 0 and obs[..., -1].max() < 1
     # Labels: the relay's allocation of each state, its slot in the observation's units.
     weight = relay_allocation(landmarks, visited, 3, label.teacher.link_length).weight
     classes = allocation_classes(weight, allocation_fractions(3))
@@ -108,3 +108,35 @@ def test_only_fresh_layouts_teach_the_head_the_allocation_of_layouts_it_never_sa
     """After the same 300 batches, fresh layouts: 0.64 of the held-out choices right; a fixed set
     of 16 layouts: 0.30 (it learns those layouts, not the allocation)."""
     assert fresh > 0.55 and fixed < 0.45 and fresh - fixed > 0.2, (fresh, fixed)
+
+
+def test_fresh_states_in_every_fit_step_keep_the_head_right_off_the_fits_own_layouts():
+    """The warm start's Fit on the labels of 8 layouts (one rollout of 8 envs): with
+    ``warm_start.slot_fit_fresh`` its head also learns from fresh layouts on every step and
+    is right far more often on layouts neither saw than with the labels' states alone."""
+    from dataclasses import replace
+    from functools import partial
+
+    from tests.helpers import compose_config
+    from uav_marl.builders import make_env, make_loss
+    from uav_marl.modules import find_slot_head
+    from uav_marl.training.teaching.fit import Fit, rollout
+
+    cfg = compose_config("experiment=mission_taught", "algo=mappo", "env.n_uavs=3")
+    accuracy = {}
+    for fresh_count in (0, 128):
+        torch.manual_seed(0)
+        env = make_env(cfg.env, cfg.algo, cfg.model, num_envs=8, device="cpu", seed=0)
+        loss = make_loss(cfg.algo, cfg.model, obs_dim=env.base_env.obs_dim, n_agents=3,
+                         device="cpu", n_landmarks=2, dims=2)  # fmt: skip
+        label = TeacherLabels("relay", env, slots=True)
+        labels = label(rollout(env, label.teacher, 100, 800, greedy=True)).reshape(-1)
+        ws = replace(cfg.warm_start, steps=300, minibatch=128, lr=3e-3, slot_fit_fresh=fresh_count)
+        draw = partial(fresh_states, label, generator=torch.Generator().manual_seed(1))
+        Fit(loss, ws, 1.0, 1.0, draw)(labels, None)
+        held = fresh_states(label, 1024, generator=torch.Generator().manual_seed(99))
+        with torch.no_grad():
+            head = find_slot_head(loss.actor_network)
+            _, hit, _ = head.loss(held[OBSERVATION], *(held[k] for k in label.keys[1:]))
+        accuracy[fresh_count] = float(hit.float().mean())
+    assert accuracy[128] > accuracy[0] + 0.15 and accuracy[128] > 0.5, accuracy

@@ -17,6 +17,7 @@ from uav_marl.objectives import TEACHER_SLOT_CLASS_KEY, TeacherRegularisedLoss
 from uav_marl.training.checkpoint import load_checkpoint, load_policy
 from uav_marl.training.teaching import check_warm_start, taught_by
 from uav_marl.training.teaching.dagger import TeacherLabels
+from uav_marl.training.teaching.fresh_states import fresh_states
 
 CPU = torch.device("cpu")
 OBSERVATION = ("agents", "observation")
@@ -82,6 +83,21 @@ def test_the_slot_head_term_is_the_heads_cross_entropy_to_the_relays_allocation(
     assert float(out["loss_slot"]) == pytest.approx(2.0 * float(expected), rel=1e-5)
     hit = (logits.argmax(-1) == data[TEACHER_SLOT_CLASS_KEY]).float().mean()
     assert float(out["slot_accuracy"]) == pytest.approx(float(hit))
+    # algo.slot_fresh: the term averages the frames' with that of states of fresh layouts.
+    label = TeacherLabels("relay", env, slots=True)
+    drawn = fresh_states(label, 32, generator=torch.Generator().manual_seed(0))
+    objective = TeacherRegularisedLoss(
+        loss, 0.0, slot_head=head, slot_coeff=2.0, slot_fresh=lambda count: drawn[:count],
+        slot_fresh_count=32,
+    )  # fmt: skip
+    fresh_logits = head.predict(drawn[OBSERVATION])
+    fresh_term = torch.nn.functional.cross_entropy(
+        fresh_logits.flatten(0, -2), drawn[TEACHER_SLOT_CLASS_KEY].flatten()
+    )
+    out = objective(data.reshape(-1))
+    assert float(out["loss_slot"]) == pytest.approx(float(expected + fresh_term), rel=1e-5)
+    with pytest.raises(ValueError, match="slot_fresh"):
+        TeacherRegularisedLoss(loss, 0.0, slot_head=head, slot_fresh=lambda c: drawn)
 
 
 def test_a_slot_head_without_the_relay_or_off_the_plane_is_refused_by_name():
@@ -103,6 +119,9 @@ def test_a_slot_head_without_the_relay_or_off_the_plane_is_refused_by_name():
     cfg = compose_config("experiment=mission_taught", "env.relay_slot_feature=true")
     with pytest.raises(ValueError, match="env.relay_slot_feature=true .* choose one"):
         check_warm_start(cfg)
+    cfg = compose_config("experiment=mission_taught", "algo.slot_fresh=-1")
+    with pytest.raises(ValueError, match="algo.slot_fresh"):
+        check_warm_start(cfg)
     cfg = compose_config("experiment=mission_taught", "warm_start.slot_batch=0")
     with pytest.raises(ValueError, match="warm_start.slot_batch"):
         check_warm_start(cfg)
@@ -111,8 +130,9 @@ def test_a_slot_head_without_the_relay_or_off_the_plane_is_refused_by_name():
 def test_the_slot_presets_keep_their_labels():
     """mission_taught: taught on the paper's observation; mission_slots: taught, observing the
     relay's slots (a scripted input)."""
-    taught, slots = compose_config("experiment=mission_taught"), compose_config(
-        "experiment=mission_slots"
+    taught, slots = (
+        compose_config("experiment=mission_taught"),
+        compose_config("experiment=mission_slots"),
     )
     assert taught.model.slot_head == "choice" and not taught.env.relay_slot_feature
     assert slots.model.slot_head == "none" and slots.env.relay_slot_feature
@@ -123,9 +143,7 @@ def test_the_slot_presets_keep_their_labels():
 @pytest.mark.slow
 @pytest.mark.filterwarnings("ignore:score is NaN")  # 20-step episodes: the relay cannot pay
 @pytest.mark.parametrize("algo", sorted(MODELS))
-def test_the_taught_mission_smoke_trains_its_head_and_says_it_was_taught_everywhere(
-    algo, tmp_path
-):
+def test_the_taught_mission_smoke_trains_its_head_and_says_it_was_taught_everywhere(algo, tmp_path):
     """``experiment=mission_taught`` trains MAT and MAPPO with the head's term in PPO, is
     labelled taught (not observing the relay's slots) in train.log, the checkpoint,
     eval_metrics.json and the report, and its checkpoint's policy reads the paper's

@@ -86,6 +86,10 @@ class AlgorithmConfig:
     # training time only (uav_marl.modules.SlotHead). 0: the head learns nothing after the
     # warm start.
     slot_coeff: float = 1.0
+    # ... and states of fresh layouts in that loss beside every PPO minibatch's own, this
+    # many (training.teaching.fresh_states; 0: the rollout's states only, whose few dozen
+    # layouts the head otherwise fits for the whole update).
+    slot_fresh: int = 0
 
     # The model config class this algorithm builds (its YAML picks it by default).
     model_type: ClassVar[type] = object

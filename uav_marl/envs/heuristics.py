@@ -95,7 +95,10 @@ def bs_reach(link, altitude: float, resolution: int = 2000) -> float:
     x = torch.linspace(0.0, link.range, resolution + 1)
     zero = torch.zeros_like(x)
     nodes = torch.stack(
-        [torch.stack([zero, zero, zero], -1), torch.stack([x, zero, torch.full_like(x, altitude)], -1)],
+        [
+            torch.stack([zero, zero, zero], -1),
+            torch.stack([x, zero, torch.full_like(x, altitude)], -1),
+        ],
         dim=-2,
     )  # [S, 2, 3]: the BS, the UAV
     node_dist = (nodes.unsqueeze(-2) - nodes.unsqueeze(-3)).norm(dim=-1)
@@ -119,7 +122,8 @@ def first_hop(swarm, spacing: float = RELAY_SPACING, n_candidates: int = 61) -> 
     ``[z_min, z_max]`` (``n_candidates`` evenly spaced, the lowest of the best) at which the
     BS's link reaches farthest (:func:`bs_reach`); ``reach`` that reach times ``spacing``;
     ``gap`` the horizontal part of a link of ``spacing`` times the UAV-UAV range between it
-    and the chain's altitude (the footprint's, :meth:`~uav_marl.envs.links.LinkModel.best_altitude`);
+    and the chain's altitude (the footprint's,
+    :meth:`~uav_marl.envs.links.LinkModel.best_altitude`);
     ``direct`` ``spacing`` times the BS's reach at the chain's altitude."""
     link, low, high = swarm.link, swarm.z_min, swarm.z_max
     candidates = torch.linspace(low, high, n_candidates).tolist()
@@ -183,9 +187,7 @@ def relay_allocation(
         chain = torch.ceil(dist / link_length).clamp(min=1).long()  # k_l: [*B, m]
     else:  # 1 within direct reach, else the first hop and 1 + ceil(rest / link_length)
         rest = (dist - first_hop.reach - first_hop.gap).clamp(min=0.0)
-        chain = torch.where(
-            dist <= first_hop.direct, 1, 2 + torch.ceil(rest / link_length).long()
-        )
+        chain = torch.where(dist <= first_hop.direct, 1, 2 + torch.ceil(rest / link_length).long())
     need = torch.where(open_, chain, 0)
     served = open_ & (need.cumsum(-1) <= n)
     # Offset of each chain: every chain before it that is still open, plus those visited
@@ -199,7 +201,9 @@ def relay_allocation(
     if first_hop is None:
         fraction = (rank + 1).to(landmarks.dtype) / chain.unsqueeze(-2).to(landmarks.dtype)
     else:
-        fraction = _air_fractions(rank, chain.unsqueeze(-2), dist.unsqueeze(-2), link_length, first_hop)
+        fraction = _air_fractions(
+            rank, chain.unsqueeze(-2), dist.unsqueeze(-2), link_length, first_hop
+        )
     sorted_weight = torch.where(member, fraction, 0.0)  # [*B, n, m] in service order
     # Back to the env's landmark order: column order[k] holds service position k.
     weight = torch.zeros_like(sorted_weight).scatter(
@@ -292,7 +296,9 @@ def relay_plan(swarm, spacing: float = RELAY_SPACING, needed_by: str = "the rela
     spaced at ``spacing`` times the UAV-UAV range. In the air otherwise: every chain at one
     altitude (:func:`relay_altitudes`), spaced at its chain range there."""
     if swarm.dims == 2:
-        return RelayPlan(relay_link_length(swarm.link, swarm.n_uavs, spacing, needed_by), None, None)
+        return RelayPlan(
+            relay_link_length(swarm.link, swarm.n_uavs, spacing, needed_by), None, None
+        )
     if not uses_altitude(swarm):
         altitudes = relay_altitudes(swarm)
         length = relay_link_length(swarm.link, swarm.n_uavs, spacing, needed_by, altitudes.chain)

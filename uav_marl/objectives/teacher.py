@@ -127,6 +127,11 @@ class TeacherRegularisedLoss:
             term ``loss_slot = slot_coeff * slot_head_loss`` (on the frames the teacher term
             reads, labelled with the teacher's allocation) and the stat ``slot_accuracy``.
         slot_coeff: its weight (>= 0).
+        slot_fresh: ``count -> TensorDict [count]`` of labelled states of fresh layouts
+            (:func:`~uav_marl.training.teaching.fresh_states.fresh_states`), or None; with
+            one, ``loss_slot`` averages the frames' term with that of ``slot_fresh_count`` of
+            them.
+        slot_fresh_count: how many (>= 1 with ``slot_fresh``).
     """
 
     def __init__(
@@ -139,11 +144,16 @@ class TeacherRegularisedLoss:
         decoder_inputs: str = "teacher",
         slot_head=None,
         slot_coeff: float = 0.0,
+        slot_fresh=None,
+        slot_fresh_count: int = 0,
     ):
         self.loss = loss
         self.coeff = coeff
         self.slot_head = slot_head
         self.slot_coeff = check_range("slot_coeff", slot_coeff, 0)
+        self.slot_fresh = slot_fresh
+        if slot_fresh is not None:
+            self.slot_fresh_count = check_range("slot_fresh", slot_fresh_count, 1, integer=True)
         self.teacher_action_key = teacher_action_key
         self.source = source
         self.decoder_inputs = decoder_inputs
@@ -173,6 +183,10 @@ class TeacherRegularisedLoss:
         out.set("teacher_agreement", agree.float().mean())
         if self.slot_head is not None:
             slot_loss, hit, _ = slot_head_loss(self.slot_head, frames)
-            out.set("loss_slot", self.slot_coeff * slot_loss.mean())
+            slot_loss = slot_loss.mean()
+            if self.slot_fresh is not None:
+                drawn = self.slot_fresh(self.slot_fresh_count)
+                slot_loss = 0.5 * (slot_loss + slot_head_loss(self.slot_head, drawn)[0].mean())
+            out.set("loss_slot", self.slot_coeff * slot_loss)
             out.set("slot_accuracy", hit.float().mean())
         return out

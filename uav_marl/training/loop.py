@@ -20,6 +20,7 @@ import os
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import torch
@@ -54,6 +55,7 @@ from uav_marl.training.teaching import (
     warm_start,
 )
 from uav_marl.training.teaching.expert_iteration import PlanDemonstrations
+from uav_marl.training.teaching.fresh_states import fresh_states
 from uav_marl.training.threads import START_WINDOW_S, choose_threads
 from uav_marl.training.update import (
     NonFiniteUpdate,
@@ -109,9 +111,13 @@ class Learner:
         objective = None
         if teacher is not None:
             head = find_slot_head(loss.actor_network)
+            fresh = None
+            if head is not None and algo.slot_fresh:
+                fresh = partial(fresh_states, teacher)
             objective = TeacherRegularisedLoss(
                 loss, algo.teacher_coeff, source=teacher.source, decoder_inputs=decoder_inputs,
                 slot_head=head, slot_coeff=algo.slot_coeff if head is not None else 0.0,
+                slot_fresh=fresh, slot_fresh_count=algo.slot_fresh,
             )  # fmt: skip
         gradient = make_gradient(loss, algo, device, objective)
         buffer = make_buffer(frames, algo.minibatches, device)

@@ -100,6 +100,7 @@ def check_warm_start(cfg: Config) -> None:
         ("eval_episodes", 0),
         ("slot_steps", 0),
         ("slot_batch", 1),
+        ("slot_fit_fresh", 0),
     ):
         check_range(f"warm_start.{name}", getattr(ws, name), minimum, integer=True)
     check_range("warm_start.lr", ws.lr, 0, low_open=True)
@@ -117,6 +118,7 @@ def check_slot_head(cfg: Config) -> None:
     if kind not in ("none", *SLOT_KINDS):
         raise ValueError(f"model.slot_head must be one of {['none', *SLOT_KINDS]}, got {kind!r}")
     check_range("algo.slot_coeff", cfg.algo.slot_coeff, 0)
+    check_range("algo.slot_fresh", cfg.algo.slot_fresh, 0, integer=True)
     if kind == "none":
         return
     if cfg.warm_start.teacher not in SCRIPTED_TEACHERS:

@@ -42,8 +42,8 @@ from uav_marl.builders import make_env
 from uav_marl.config import Config
 from uav_marl.envs import RelayPolicy
 from uav_marl.envs.heuristics import allocation_classes, allocation_fractions
+from uav_marl.modules import find_slot_head
 from uav_marl.objectives import TEACHER_ACTION_KEY, TEACHER_SLOT_CLASS_KEY, TEACHER_SLOT_KEY
-from uav_marl.training.teaching.fresh_states import pretrain_slot_head
 from uav_marl.training.teaching.fit import (
     LAYOUT_SEED_OFFSET,
     SUMMARY_FILE,
@@ -54,7 +54,7 @@ from uav_marl.training.teaching.fit import (
     rollout,
     slot_figures,
 )
-from uav_marl.modules import find_slot_head
+from uav_marl.training.teaching.fresh_states import fresh_states, pretrain_slot_head
 
 # The scripted policies that teach by labelling any state the student reaches.
 SCRIPTED_TEACHERS = {"relay": RelayPolicy}
@@ -125,7 +125,8 @@ def dagger_warm_start(loss, cfg: Config, device, run_dir: Path | None, started: 
     head = find_slot_head(actor)
     label = TeacherLabels(ws.teacher, env, slots=head is not None, **ws.teacher_kwargs)
     keep = list(dict.fromkeys([*actor.in_keys, *label.keys]))
-    fit = Fit(loss, ws, cfg.algo.max_grad_norm, cfg.algo.slot_coeff)
+    fresh = None if head is None else lambda count: fresh_states(label, count)
+    fit = Fit(loss, ws, cfg.algo.max_grad_norm, cfg.algo.slot_coeff, fresh)
     rounds: list[dict] = []
     frames = 0
     labels = None

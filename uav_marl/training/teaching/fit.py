@@ -6,6 +6,8 @@ decides *what* the labels are; this module fits them."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import torch
 from tensordict import TensorDictBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
@@ -36,13 +38,23 @@ class Fit:
     (the latest student rollout), with their own Adam. A policy with a slot head also fits
     the head to the teacher's allocation in the labels, weighted ``slot_coeff``."""
 
-    def __init__(self, loss, ws: WarmStartConfig, max_grad_norm: float, slot_coeff: float = 1.0):
+    def __init__(
+        self,
+        loss,
+        ws: WarmStartConfig,
+        max_grad_norm: float,
+        slot_coeff: float = 1.0,
+        fresh: Callable[[int], TensorDictBase] | None = None,
+    ):
         self.loss, self.ws, self.max_grad_norm = loss, ws, max_grad_norm
         self.params = list(loss.parameters())
         self.optimizer = torch.optim.Adam(self.params, lr=ws.lr)
         self.steps = 0
         self.slot_head = find_slot_head(loss.actor_network)
         self.slot_coeff = slot_coeff
+        # States of fresh layouts for the head's term of every step (ws.slot_fit_fresh of
+        # them, from ``fresh(count)``), beside the labels' own.
+        self.fresh = fresh if ws.slot_fit_fresh else None
 
     def critic_error(self, batch: TensorDictBase) -> torch.Tensor:
         """Mean squared error of the critic in the value normaliser's space (per agent)."""
@@ -67,9 +79,13 @@ class Fit:
             stats["loss"].append(total.detach())
             if self.slot_head is not None:
                 slot_loss, hit, _ = slot_head_loss(self.slot_head, batch)
-                stats["loss_slot"].append(slot_loss.mean().detach())
+                slot_loss = slot_loss.mean()
+                if self.fresh is not None:
+                    drawn, _, _ = slot_head_loss(self.slot_head, self.fresh(self.ws.slot_fit_fresh))
+                    slot_loss = 0.5 * (slot_loss + drawn.mean())
+                stats["loss_slot"].append(slot_loss.detach())
                 stats["slot_accuracy"].append(hit.float().mean())
-                total = total + self.slot_coeff * slot_loss.mean()
+                total = total + self.slot_coeff * slot_loss
             if critic_data is not None and self.ws.critic_coeff > 0:
                 rows = torch.randint(critic_data.shape[0], (self.ws.minibatch,))
                 error = self.critic_error(critic_data[rows])

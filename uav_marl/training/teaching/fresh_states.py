@@ -37,7 +37,9 @@ def fresh_states(label, count: int, *, generator: torch.Generator | None = None)
     swarm = getattr(label.env, "base_env", label.env)
     n, m, dims, dev = swarm.n_uavs, swarm.n_landmarks, swarm.dims, swarm.device
     if dims != 2:
-        raise ValueError(f"fresh slot states are drawn in the plane: env.dims must be 2, got {dims}")
+        raise ValueError(
+            f"fresh slot states are drawn in the plane: env.dims must be 2, got {dims}"
+        )
 
     def uniform(*shape):
         return torch.rand(*shape, generator=generator, device=dev) * 2 - 1

@@ -1,0 +1,8 @@
+- experiment=mission_taught
+- algo=mappo
+- warm_start.slot_fit_fresh=256
+- model.slot_inputs=geometry
+- experiment.iterations=1
+- warm_start.eval_episodes=64
+- experiment.eval_episodes=64
+- experiment.torch_threads=1

@@ -1,0 +1,8 @@
+- experiment=mission_taught
+- model=mat_swarm
+- warm_start=relay_short
+- warm_start.slot_steps=4000
+- experiment.iterations=1
+- warm_start.eval_episodes=64
+- experiment.eval_episodes=64
+- experiment.torch_threads=1
