@@ -4,8 +4,10 @@ paper's observation when it flies."""
 
 import json
 
+import numpy as np
 import pytest
 import torch
+from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 import uav_marl.envs.heuristics as heuristics
@@ -65,6 +67,44 @@ def test_the_students_policy_reads_the_papers_observation_alone(algo, monkeypatc
     monkeypatch.setattr(heuristics.RelayPolicy, "forward", no_relay)
     metrics, _ = run_episodes(policy, cfg, episodes=2, seed=1, device=CPU)
     assert "coverage_final" in metrics
+
+
+@pytest.mark.parametrize("algo", sorted(MODELS))
+def test_the_student_flies_through_the_gymnasium_and_pettingzoo_doors_without_the_relay(
+    algo, monkeypatch
+):
+    """The doors hand a user the paper's observation (numpy); the student acts on it alone,
+    every relay function broken."""
+    pytest.importorskip("pettingzoo")
+    from uav_marl.builders import env_keywords
+    from uav_marl.envs import UavSwarmGymEnv
+    from uav_marl.envs.pettingzoo import parallel_env
+
+    cfg, _, loss = student(*MODELS[algo])
+    policy = loss.actor_network
+
+    def no_relay(*args, **kwargs):
+        raise AssertionError("the relay was asked at run time")
+
+    monkeypatch.setattr(heuristics, "relay_allocation", no_relay)
+    monkeypatch.setattr(heuristics, "relay_slots", no_relay)
+    kwargs = {k: v for k, v in env_keywords(cfg.env).items() if k not in ("num_envs", "device")}
+
+    def act(obs):  # [n, O] numpy -> [n] actions
+        td = TensorDict({OBSERVATION: torch.as_tensor(obs).unsqueeze(0)}, batch_size=[1])
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+            return policy(td)["agents", "action"][0].numpy()
+
+    gym_env = UavSwarmGymEnv(**kwargs)
+    obs, _ = gym_env.reset(seed=3)
+    for _ in range(5):
+        obs, *_ = gym_env.step(act(obs))
+    par = parallel_env(**kwargs)
+    obs, _ = par.reset(seed=3)
+    for _ in range(5):
+        actions = act(np.stack([obs[a] for a in par.agents]))
+        obs, *_ = par.step(dict(zip(par.agents, actions.tolist(), strict=True)))
+    assert len(obs) == cfg.env.n_uavs
 
 
 def test_the_slot_head_term_is_the_heads_cross_entropy_to_the_relays_allocation():

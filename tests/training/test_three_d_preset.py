@@ -50,3 +50,31 @@ def test_quick3d_smoke_trains_with_seven_actions(algo, tmp_path):
     assert int(actions.max()) <= 6 and bool((actions >= 5).any())
     z = data["next", "agents", "position"][..., 2]
     assert float(z.min()) >= cfg.env.z_min and float(z.max()) <= cfg.env.z_max
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore:score is NaN")
+@pytest.mark.parametrize("algo", [("algo=mat",), ("algo=mappo",)])
+def test_paper3d_smoke_trains_and_its_taught_variant_says_so_everywhere(algo, tmp_path):
+    """``experiment=paper3d`` trains MAT and MAPPO (the paper's 6 UAVs in the air, 7 actions),
+    taught by the air relay: labelled taught in train.log, the checkpoint, eval_metrics.json
+    and the report."""
+    import json
+
+    from tests.helpers import run
+    from uav_marl.analysis.report import find_runs, table_rows
+
+    warm = ("warm_start=relay", "warm_start.teacher_frames=400", "warm_start.rounds=1",
+            "warm_start.round_frames=200", "warm_start.critic_rounds=0", "warm_start.steps=3",
+            "warm_start.minibatch=64", "warm_start.eval_episodes=2")  # fmt: skip
+    run_dir = tmp_path / "run"
+    run("uav_marl.cli.train", "experiment=paper3d", *algo, *SMALL, *warm,
+        f"hydra.run.dir={run_dir}")  # fmt: skip
+    assert "taught by the relay" in (run_dir / "train.log").read_text()
+    checkpoint = load_checkpoint(run_dir)
+    assert checkpoint["warm_start"]["teacher"] == "relay" and checkpoint["iteration"] == 3
+    policy, cfg = load_policy(checkpoint, torch.device("cpu"))
+    assert cfg.env.dims == 3 and cfg.env.n_uavs == 6
+    assert json.loads((run_dir / "eval_metrics.json").read_text())["teacher"] == "relay"
+    rows = table_rows(find_runs([run_dir]), reps=10)
+    assert {r["teacher"] for r in rows if r["runs"] != "-"} == {"relay (taught)"}
