@@ -12,7 +12,7 @@ HERE = Path(__file__).parent
 ROWS = (
     (
         "snapshots_mission_MAT_taught.png",
-        "MAT (pretrained/mission), taught by the relay, observing its slots",
+        "MAT (pretrained/mission_slots), taught by the relay, observing its slots",
     ),
     ("snapshots_mission_relay.png", "the scripted relay"),
 )

@@ -11,7 +11,8 @@ capacity under the link model (``snapshots_<preset>_<policy>.png``).
     python docs/reward_design/network.py --episodes 64 --out docs/reward_design
     python docs/reward_design/network.py --checkpoint "MAT mission=runs/mission/mat_s0"
     python docs/reward_design/network.py --presets mission --policies hovering,relay \
-        --episodes 16 --checkpoint "MAT taught=pretrained/mission" --out docs/mission_imitation
+        --episodes 16 --checkpoint "MAT taught=pretrained/mission_slots" \
+        --out docs/mission_imitation
 
 The planner's plans come from the plan cache when ``uav-marl-plan preset=<preset>
 episodes=64`` made them before (the same env, seed and planner keys), else they are planned

@@ -2,9 +2,10 @@
 pure RL), ``pretrained/paper_mpe_mat_taught`` (the same, taught by the relay),
 ``pretrained/paper_mpe_taught`` (MAPPO 2 x 128, taught) and the 2-hour run of MAT's preset
 that ``pretrained/paper_mpe`` was until issue 28 (``docs/mat_paper_mpe/mat_2h_preset``, which
-the docs' tables were measured on), and ``pretrained/mission`` (MAT on ``experiment=mission``,
-taught by the relay and observing its slots, issue 42): each is the paper's swarm, loads, and
-its greedy evaluation reproduces the figures shipped beside it; the taught ones say so."""
+the docs' tables were measured on), ``pretrained/mission_slots`` (MAT on the mission, taught by
+the relay and observing its slots, issue 42) and ``pretrained/mission`` (MAT on the mission,
+taught, on the paper's own observation, issue 49): each is the paper's swarm, loads, and its
+greedy evaluation reproduces the figures shipped beside it; the taught ones say so."""
 
 import json
 import shutil
@@ -24,6 +25,7 @@ SHIPPED = {
     "paper_mpe_mat_taught": (ROOT / "pretrained" / "paper_mpe_mat_taught", "relay"),
     "paper_mpe_taught": (ROOT / "pretrained" / "paper_mpe_taught", "relay"),
     "mat_2h_preset": (ROOT / "docs" / "mat_paper_mpe" / "mat_2h_preset", None),
+    "mission_slots": (ROOT / "pretrained" / "mission_slots", "relay"),
     "mission": (ROOT / "pretrained" / "mission", "relay"),
 }
 
@@ -67,10 +69,10 @@ def test_greedy_evaluation_on_eight_episodes_reproduces_the_shipped_figures(ship
 
 
 def test_the_mission_policy_is_mat_on_the_mission_observing_the_relays_slots():
-    """``pretrained/mission``: MAT (``model=mat_swarm``) on ``experiment=mission_slots`` (R_v
+    """``pretrained/mission_slots``: MAT (``model=mat_swarm``) on ``experiment=mission_slots`` (R_v
     at 3000, the relay's slot in the observation), 45 minutes of training, and on its 64
     held-out episodes it covers what the relay covers with every UAV connected."""
-    folder, _ = SHIPPED["mission"]
+    folder, _ = SHIPPED["mission_slots"]
     checkpoint = load_checkpoint(folder)
     _, cfg = load_policy(checkpoint, torch.device("cpu"))
     assert cfg.algo.name == "mat" and cfg.model.critic == "mlp"
@@ -96,10 +98,30 @@ def test_the_taught_policies_say_they_were_taught_and_the_pure_rl_ones_do_not(sh
         return
     assert checkpoint["warm_start"]["teacher"] == teacher == metrics["teacher"]
     assert cfg.warm_start.teacher == teacher and metrics["teacher_coeff"] > 0
-    # A policy that reads the relay's slots says so too (issue 42's pretrained/mission).
+    # A policy that reads the relay's slots says so too (issue 42's pretrained/mission_slots).
     assert metrics.get("relay_slot_feature", False) == cfg.env.relay_slot_feature
     summary = json.loads((folder / "warm_start.json").read_text())
     assert metrics["warm_start"]["frames"] == summary["frames"] == checkpoint["warm_start_frames"]
+
+
+def test_the_mission_policy_is_mat_on_the_papers_own_observation_with_a_slot_head():
+    """``pretrained/mission`` (issue 49): MAT (``model=mat_swarm``) on
+    ``experiment=mission_taught``, taught by the relay, reading the paper's observation alone
+    (36 features, no relay slot; its slot head works the slot out), 45 minutes of training; on
+    its 64 held-out episodes it flies the mission, below the relay."""
+    folder, _ = SHIPPED["mission"]
+    checkpoint = load_checkpoint(folder)
+    policy, cfg = load_policy(checkpoint, torch.device("cpu"))
+    assert cfg.algo.name == "mat" and cfg.model.critic == "mlp"
+    assert cfg.model.slot_head == "choice" and not cfg.env.relay_slot_feature
+    assert list(policy.in_keys) == [("agents", "observation")] and checkpoint["obs_dim"] == 36
+    assert cfg.env.w_visit == 3000.0 and cfg.warm_start.teacher == "relay"
+    assert cfg.experiment.time_budget_s == 2700 <= checkpoint["elapsed_s"] < 2700 + 60
+    metrics = json.loads((folder / "eval_metrics.json").read_text())
+    assert metrics["episodes"] == 64 and "relay_slot_feature" not in metrics
+    # Shipped at 0.828 / 0.933: the mission on the paper's observation, below the relay's
+    # 0.906 / 1.00 (issue 49's PPO target, connected >= 0.95, is not met yet).
+    assert metrics["coverage_final"] >= 0.8 and metrics["connected_rate"] >= 0.9
 
 
 @pytest.mark.parametrize("name", ["paper_mpe", "paper_mpe_mat_taught"])
@@ -120,7 +142,8 @@ RESUME = {
     "paper_mpe": ["experiment=paper_mpe", "model=mat_swarm"],
     "paper_mpe_mat_taught": ["experiment=paper_mpe_taught", "model=mat_swarm"],
     "paper_mpe_taught": ["experiment=paper_mpe_taught", "algo=mappo", "model.num_cells=128"],
-    "mission": ["experiment=mission_slots", "model=mat_swarm"],
+    "mission_slots": ["experiment=mission_slots", "model=mat_swarm"],
+    "mission": ["experiment=mission_taught", "model=mat_swarm", "warm_start=relay_short"],
 }
 
 

@@ -116,11 +116,11 @@ def test_the_slot_head_term_is_the_heads_cross_entropy_to_the_relays_allocation(
     objective = TeacherRegularisedLoss(loss, 0.0, slot_head=head, slot_coeff=2.0)
     loss.compute_advantage(data, normalize=False)
     out = objective(data.reshape(-1))
-    logits = head.predict(data[OBSERVATION])
+    logits = head.predict(data[OBSERVATION]).detach()
     expected = torch.nn.functional.cross_entropy(
         logits.flatten(0, -2), data[TEACHER_SLOT_CLASS_KEY].flatten()
     )
-    assert float(out["loss_slot"]) == pytest.approx(2.0 * float(expected), rel=1e-5)
+    assert float(out["loss_slot"].detach()) == pytest.approx(2.0 * float(expected), rel=1e-5)
     hit = (logits.argmax(-1) == data[TEACHER_SLOT_CLASS_KEY]).float().mean()
     assert float(out["slot_accuracy"]) == pytest.approx(float(hit))
     # algo.slot_fresh: the term averages the frames' with that of states of fresh layouts.
@@ -130,12 +130,12 @@ def test_the_slot_head_term_is_the_heads_cross_entropy_to_the_relays_allocation(
         loss, 0.0, slot_head=head, slot_coeff=2.0, slot_fresh=lambda count: drawn[:count],
         slot_fresh_count=32,
     )  # fmt: skip
-    fresh_logits = head.predict(drawn[OBSERVATION])
+    fresh_logits = head.predict(drawn[OBSERVATION]).detach()
     fresh_term = torch.nn.functional.cross_entropy(
         fresh_logits.flatten(0, -2), drawn[TEACHER_SLOT_CLASS_KEY].flatten()
     )
     out = objective(data.reshape(-1))
-    assert float(out["loss_slot"]) == pytest.approx(float(expected + fresh_term), rel=1e-5)
+    assert float(out["loss_slot"].detach()) == pytest.approx(float(expected + fresh_term), rel=1e-5)
     with pytest.raises(ValueError, match="slot_fresh"):
         TeacherRegularisedLoss(loss, 0.0, slot_head=head, slot_fresh=lambda c: drawn)
 
