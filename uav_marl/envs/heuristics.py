@@ -383,12 +383,16 @@ class RelayPolicy(_ScriptedPolicy):
       its UAVs while the landmarks before it are visited;
     - every other UAV (all of them, once every landmark is visited) flies to the BS.
 
-    In the air (``env.dims=3``, :func:`relay_altitudes`) the chains fly at the altitude whose
-    straight chain keeps its links at the widest spacing (under ``a2g`` high, where the BS
-    sees its first UAV steeply: 2.65 units in urban), the spacing is that chain range's, the
-    last UAV of each chain comes down to the altitude of the widest footprint over its
-    landmark (``a2g`` urban: ``visit_radius tan(42.44 deg)``), and the UAVs at home sit at
-    ``z_min``; the controller below picks among the three axes (5 up, 6 down).
+    In the air (``env.dims=3``; :func:`relay_plan`): under ``a2g`` without interference
+    (:func:`uses_altitude`) the first UAV of every chain of two or more flies high, at the
+    altitude where the BS's link reaches farthest (:func:`first_hop`: 2.65 units in urban),
+    at most 0.9 of that reach out, and the rest of the chain low, at the altitude of the
+    widest footprint (``visit_radius tan(42.44 deg)`` in urban), spaced at ``spacing`` times
+    the UAV-UAV range (free space at any altitude); otherwise (the unit disc, ``sinr``,
+    interference) the chains fly at the one altitude whose straight chain keeps its links at
+    the widest spacing (:func:`relay_altitudes`) and the last UAV comes down to the
+    footprint's altitude over its landmark. The UAVs at home sit at ``z_min``; the controller
+    below picks among the three axes (5 up, 6 down).
 
     Under the same thrust along the same line the UAVs of a chain move together, the nearer
     stopping first, so the chain stays linked on the way out and back. (Without any velocity
