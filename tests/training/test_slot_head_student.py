@@ -140,30 +140,22 @@ def test_the_slot_head_term_is_the_heads_cross_entropy_to_the_relays_allocation(
         TeacherRegularisedLoss(loss, 0.0, slot_head=head, slot_fresh=lambda c: drawn)
 
 
-def test_a_slot_head_without_the_relay_or_off_the_plane_is_refused_by_name():
-    cfg = compose_config("experiment=mission_taught", "warm_start=none", "algo.teacher_coeff=0")
-    with pytest.raises(ValueError, match="model.slot_head=choice .* warm_start=relay"):
-        check_warm_start(cfg)
-    cfg = compose_config("experiment=mission_taught", "env.agent_id=false")
-    with pytest.raises(ValueError, match="env.agent_id=true"):
-        check_warm_start(cfg)
-    cfg = compose_config("experiment=mission_taught", "env.dims=3")
-    with pytest.raises(ValueError, match="env.dims must be 2"):
-        check_warm_start(cfg)
-    cfg = compose_config("experiment=mission_taught", "model.slot_head=pointer")
-    with pytest.raises(ValueError, match="model.slot_head must be one of"):
-        check_warm_start(cfg)
-    cfg = compose_config("experiment=mission_taught", "algo.slot_coeff=-1")
-    with pytest.raises(ValueError, match="algo.slot_coeff"):
-        check_warm_start(cfg)
-    cfg = compose_config("experiment=mission_taught", "env.relay_slot_feature=true")
-    with pytest.raises(ValueError, match="env.relay_slot_feature=true .* choose one"):
-        check_warm_start(cfg)
-    cfg = compose_config("experiment=mission_taught", "algo.slot_fresh=-1")
-    with pytest.raises(ValueError, match="algo.slot_fresh"):
-        check_warm_start(cfg)
-    cfg = compose_config("experiment=mission_taught", "warm_start.slot_batch=0")
-    with pytest.raises(ValueError, match="warm_start.slot_batch"):
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (("warm_start=none", "algo.teacher_coeff=0"), "model.slot_head=choice .* warm_start=relay"),
+        (("env.agent_id=false",), "env.agent_id=true"),
+        (("env.dims=3",), "env.dims must be 2"),
+        (("model.slot_head=pointer",), "model.slot_head must be one of"),
+        (("algo.slot_coeff=-1",), "algo.slot_coeff"),
+        (("env.relay_slot_feature=true",), "env.relay_slot_feature=true .* choose one"),
+        (("algo.slot_fresh=-1",), "algo.slot_fresh"),
+        (("warm_start.slot_batch=0",), "warm_start.slot_batch"),
+    ],
+)
+def test_a_slot_head_without_the_relay_or_off_the_plane_is_refused_by_name(overrides, message):
+    cfg = compose_config("experiment=mission_taught", *overrides)
+    with pytest.raises(ValueError, match=message):
         check_warm_start(cfg)
 
 
