@@ -33,6 +33,7 @@ from __future__ import annotations
 import json
 import logging
 import time
+from functools import partial
 from pathlib import Path
 
 import torch
@@ -125,8 +126,8 @@ def dagger_warm_start(loss, cfg: Config, device, run_dir: Path | None, started: 
     head = find_slot_head(actor)
     label = TeacherLabels(ws.teacher, env, slots=head is not None, **ws.teacher_kwargs)
     keep = list(dict.fromkeys([*actor.in_keys, *label.keys]))
-    fresh = None if head is None else lambda count: fresh_states(label, count)
-    fit = Fit(loss, ws, cfg.algo.max_grad_norm, cfg.algo.slot_coeff, fresh)
+    draw = None if head is None else partial(fresh_states, label)  # states of fresh layouts
+    fit = Fit(loss, ws, cfg.algo.max_grad_norm, cfg.algo.slot_coeff, draw)
     rounds: list[dict] = []
     frames = 0
     labels = None
