@@ -36,7 +36,7 @@ def test_ci_runs_what_the_readme_says():
     quick_start = section("Quick start")
     command = re.search(r'pip install -e "\.\[dev\]" && (.*?)\s+#', quick_start).group(1)
     assert f'pip install -e ".[dev]" && {command}' in ci
-    for claim in ("pytest -m slow", "ruff check .", "ruff format --check ."):
+    for claim in ("pytest -m slow", "pytest -m netsim", "ruff check .", "ruff format --check ."):
         assert claim in section("Development") and claim in ci, claim
 
 

@@ -26,6 +26,7 @@ from uav_marl.algorithms import (
     algorithm_config,
     model_config,
 )
+from uav_marl.netsim.options import NetsimOptions
 from uav_marl.planning import PlannerConfig
 
 
@@ -316,6 +317,34 @@ class EvalConfig:
         _default_link(self.env)
 
 
+@dataclass
+class NetsimConfig(NetsimOptions):
+    """``uav-marl-netsim``: the episodes of a policy replayed in ns-3 (``uav_marl.netsim``).
+    Which policy flies them is ``uav-marl-eval``'s choice (``policy=`` on ``env`` or
+    ``preset=``'s env, or ``checkpoint=`` on its own env plus ``overrides``), or
+    ``episodes_file=`` replays the ``episodes.npz`` of an earlier replay without flying; the
+    rest (:class:`~uav_marl.netsim.options.NetsimOptions`) is the stack, the traffic and the
+    mapping of units and steps to metres and seconds."""
+
+    checkpoint: Optional[str] = None
+    policy: Optional[str] = None
+    env: EnvConfig = field(default_factory=EnvConfig)
+    preset: Optional[str] = None
+    planner: PlannerConfig = field(default_factory=PlannerConfig)  # policy=planner's keys
+    overrides: dict[str, Any] = field(default_factory=dict)  # env keys to change (checkpoints)
+    episodes_file: Optional[str] = None  # an episodes.npz to replay instead of flying a policy
+    episodes: int = 16
+    seed: int = 12345
+    device: str = "auto"
+    # ns-3 worker processes (one simulator each); 0: the usable cores (uav_marl.cpus).
+    workers: int = 0
+    figures: bool = True
+    experiment: EvalExperimentConfig = field(default_factory=EvalExperimentConfig)
+
+    def __post_init__(self):
+        _default_link(self.env)
+
+
 def find_conf_dir() -> str:
     """``conf/`` of a source checkout (or editable install), else the copy a wheel installs
     inside the package (``uav_marl/conf``)."""
@@ -337,6 +366,7 @@ def register_configs() -> None:
     cs = ConfigStore.instance()
     cs.store(name="base_config", node=Config)
     cs.store(name="base_eval_config", node=EvalConfig)
+    cs.store(name="base_netsim_config", node=NetsimConfig)
     for name, schema in ALGORITHMS.items():
         cs.store(group="algo", name=f"{name}_schema", node=schema)
     for name, schema in MODELS.items():

@@ -67,62 +67,15 @@ def evaluate(eval_cfg: EvalConfig, out_dir: Path) -> dict:
     check_range("episodes", eval_cfg.episodes, 1, integer=True)
     device = resolve_device(eval_cfg.device, name="device")
     set_eval_threads(eval_cfg.experiment.torch_threads)
-    if eval_cfg.policy is not None:
-        if eval_cfg.write_to_run:
-            raise ValueError("write_to_run=true is for checkpoint=<run dir>, not policy=")
-        if eval_cfg.policy not in POLICIES:
-            raise ValueError(
-                f"policy must be one of {POLICIES} (a scripted policy or the planner), "
-                f"got {eval_cfg.policy!r}; for a trained one pass checkpoint=<run dir> instead"
-            )
-        if eval_cfg.checkpoint is not None:
-            raise ValueError("pass either policy= (a scripted policy) or checkpoint=, not both")
-        if eval_cfg.overrides:
-            raise ValueError("overrides.* is for checkpoints; set env.<key>=... for policy=")
-        cfg = Config(env=preset_env(eval_cfg.preset) if eval_cfg.preset else eval_cfg.env)
-        if eval_cfg.policy == "planner":
-            eval_cfg.planner.check()
-            policy = partial(
-                PlannerPolicy, env_kwargs=env_keywords(cfg.env), config=eval_cfg.planner
-            )
-        else:
-            policy = SCRIPTED_POLICIES[eval_cfg.policy]
-        if eval_cfg.policy == "random":
-            policy = partial(RandomPolicy, seed=eval_cfg.seed)
-        label = eval_cfg.policy
-        record = None
-    else:
-        if eval_cfg.write_to_run and eval_cfg.checkpoint is None:
-            raise ValueError("write_to_run=true writes beside a run: pass checkpoint=<run dir>")
-        if eval_cfg.checkpoint is None:
-            raise ValueError(
-                "pass checkpoint=<run dir or checkpoint.pt>, or policy=stay|random|relay"
-            )
-        if eval_cfg.preset is not None:
-            raise ValueError(
-                f"preset={eval_cfg.preset} is for policy=: a checkpoint is evaluated on its own "
-                "env (change keys with +overrides.<key>=...)"
-            )
-        env_overrides = _env_overrides_on_the_command_line()
-        if env_overrides:
-            raise ValueError(
-                "a checkpoint is evaluated on its own env: change env keys with "
-                f"+overrides.<key>=..., not {env_overrides}"
-            )
-        checkpoint = load_checkpoint(eval_cfg.checkpoint, map_location=device)
-        policy, cfg = load_policy(checkpoint, device)
-        for key, value in eval_cfg.overrides.items():
-            if key not in asdict(cfg.env):
-                raise ValueError(
-                    f"overrides.{key}: not an env key; choose from {sorted(asdict(cfg.env))}"
-                )
-            setattr(cfg.env, key, value)
-        label = "checkpoint"
-        record = teaching_record(cfg, checkpoint.get("warm_start"))
-        if eval_cfg.write_to_run:
-            out_dir = beside_the_run(eval_cfg)
-        elif record["teacher"] is not None:
-            print(f"this policy was {taught_by(cfg)}: its scores are a taught run's, not pure RL")
+    if eval_cfg.write_to_run and eval_cfg.policy is not None:
+        raise ValueError("write_to_run=true is for checkpoint=<run dir>, not policy=")
+    if eval_cfg.write_to_run and eval_cfg.checkpoint is None:
+        raise ValueError("write_to_run=true writes beside a run: pass checkpoint=<run dir>")
+    policy, cfg, label, record = choose_policy(eval_cfg, device)
+    if eval_cfg.write_to_run:
+        out_dir = beside_the_run(eval_cfg)
+    elif record is not None and record["teacher"] is not None:
+        print(f"this policy was {taught_by(cfg)}: its scores are a taught run's, not pure RL")
     yardstick = None
     if eval_cfg.yardstick:
         eval_cfg.planner.check()
@@ -150,6 +103,58 @@ def evaluate(eval_cfg: EvalConfig, out_dir: Path) -> dict:
     if eval_cfg.checkpoint is not None and not eval_cfg.write_to_run:
         print(f"(write_to_run=true writes them beside the run: {beside_the_run(eval_cfg)})")
     return metrics
+
+
+def choose_policy(eval_cfg, device: torch.device):
+    """The policy ``eval_cfg`` names and the config it runs on: ``(policy, cfg, label,
+    record)``. ``policy=<scripted|planner>`` on ``env`` or ``preset=``'s env, or
+    ``checkpoint=`` on its own env plus ``overrides``; ``label`` is ``policy``'s name or
+    ``"checkpoint"``, ``record`` a checkpoint's teaching record (None for a scripted policy).
+    Shared by ``uav-marl-eval`` and ``uav-marl-netsim`` (any config with their policy keys:
+    ``policy``, ``checkpoint``, ``preset``, ``env``, ``planner``, ``overrides``, ``seed``)."""
+    if eval_cfg.policy is not None:
+        if eval_cfg.policy not in POLICIES:
+            raise ValueError(
+                f"policy must be one of {POLICIES} (a scripted policy or the planner), "
+                f"got {eval_cfg.policy!r}; for a trained one pass checkpoint=<run dir> instead"
+            )
+        if eval_cfg.checkpoint is not None:
+            raise ValueError("pass either policy= (a scripted policy) or checkpoint=, not both")
+        if eval_cfg.overrides:
+            raise ValueError("overrides.* is for checkpoints; set env.<key>=... for policy=")
+        cfg = Config(env=preset_env(eval_cfg.preset) if eval_cfg.preset else eval_cfg.env)
+        if eval_cfg.policy == "planner":
+            eval_cfg.planner.check()
+            policy = partial(
+                PlannerPolicy, env_kwargs=env_keywords(cfg.env), config=eval_cfg.planner
+            )
+        else:
+            policy = SCRIPTED_POLICIES[eval_cfg.policy]
+        if eval_cfg.policy == "random":
+            policy = partial(RandomPolicy, seed=eval_cfg.seed)
+        return policy, cfg, eval_cfg.policy, None
+    if eval_cfg.checkpoint is None:
+        raise ValueError("pass checkpoint=<run dir or checkpoint.pt>, or policy=stay|random|relay")
+    if eval_cfg.preset is not None:
+        raise ValueError(
+            f"preset={eval_cfg.preset} is for policy=: a checkpoint is evaluated on its own "
+            "env (change keys with +overrides.<key>=...)"
+        )
+    env_overrides = _env_overrides_on_the_command_line()
+    if env_overrides:
+        raise ValueError(
+            "a checkpoint is evaluated on its own env: change env keys with "
+            f"+overrides.<key>=..., not {env_overrides}"
+        )
+    checkpoint = load_checkpoint(eval_cfg.checkpoint, map_location=device)
+    policy, cfg = load_policy(checkpoint, device)
+    for key, value in eval_cfg.overrides.items():
+        if key not in asdict(cfg.env):
+            raise ValueError(
+                f"overrides.{key}: not an env key; choose from {sorted(asdict(cfg.env))}"
+            )
+        setattr(cfg.env, key, value)
+    return policy, cfg, "checkpoint", teaching_record(cfg, checkpoint.get("warm_start"))
 
 
 def beside_the_run(eval_cfg: EvalConfig) -> Path:

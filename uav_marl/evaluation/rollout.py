@@ -23,6 +23,7 @@ def run_episodes(
     device: torch.device,
     greedy: bool = True,
     landmark_range: float | None = None,
+    all_positions: bool = False,
 ) -> tuple[dict[str, float | list[float]], dict]:
     """Run ``episodes`` episodes in one batched env seeded with ``seed`` (so every policy
     evaluated with the same seed meets the same landmarks).
@@ -87,4 +88,7 @@ def run_episodes(
     }
     if swarm.dims == 3:  # the side view's altitude band
         episode["z_max"] = swarm.z_max
+    if all_positions:
+        steps = nxt["agents", "position"]  # [episodes, T, n, D]
+        episode["positions"] = torch.cat([reset["agents", "position"].unsqueeze(1), steps], 1).cpu()
     return metrics, episode
