@@ -78,10 +78,11 @@ def make_slot_head(
 ) -> SlotHead | None:
     """The policy's slot head of ``model.slot_head`` (None for ``"none"``): the relay's
     allocation of ``n_agents`` UAVs among ``n_landmarks`` as its classes
-    (:func:`~uav_marl.envs.heuristics.allocation_fractions`)."""
-    kind = getattr(model_cfg, "slot_head", "none")
-    if kind == "none":
+    (:func:`~uav_marl.envs.heuristics.allocation_fractions`). ``model_cfg`` None: the
+    algorithm's default model, which has none."""
+    if model_cfg is None or model_cfg.slot_head == "none":
         return None
+    kind = model_cfg.slot_head
     if n_landmarks is None:
         raise ValueError(f"model.slot_head={kind!r} needs the swarm's n_landmarks to build it")
     check_range("model.slot_cells", model_cfg.slot_cells, 1, integer=True)
@@ -89,7 +90,7 @@ def make_slot_head(
     return SlotHead(
         obs_dim, n_landmarks, allocation_fractions(n_agents), kind=kind,
         num_cells=model_cfg.slot_cells, depth=model_cfg.slot_depth,
-        inputs=getattr(model_cfg, "slot_inputs", "observation"), n_agents=n_agents, dims=dims,
+        inputs=model_cfg.slot_inputs, n_agents=n_agents, dims=dims,
         device=device,
     )  # fmt: skip
 

@@ -268,6 +268,18 @@ def relay_slots(
         ``[*B, n, 2]`` (``[*B, n, 3]`` with ``altitudes``): where each UAV should be now.
     """
     allocation = relay_allocation(landmarks, visited, n, link_length, first_hop)
+    return slots_of(allocation, landmarks, altitudes, first_hop)
+
+
+def slots_of(
+    allocation: RelayAllocation,
+    landmarks: torch.Tensor,
+    altitudes: RelayAltitudes | None = None,
+    first_hop: FirstHop | None = None,
+) -> torch.Tensor:
+    """The slots ``[*B, n, 2]`` (``[*B, n, 3]`` with ``altitudes``) of an ``allocation``
+    (:func:`relay_allocation`) of landmarks ``[*B, m, 2]``: :func:`relay_slots` once the
+    allocation is known."""
     slots = allocation.weight @ landmarks  # [*B, n, 2]
     if altitudes is None:
         return slots
@@ -340,6 +352,13 @@ class StayPolicy(_ScriptedPolicy):
         super().__init__(env, [POSITION_KEY])
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        return self.act(tensordict)
+
+    def act(
+        self, tensordict: TensorDictBase, allocation: RelayAllocation | None = None
+    ) -> TensorDictBase:
+        """:meth:`forward`, with the state's ``allocation`` when the caller has it already (a
+        teacher labelling both: computed once)."""
         pos = tensordict.get(POSITION_KEY)  # [*B, n, 2]
         hover = torch.zeros(pos.shape[:-1], dtype=torch.long, device=pos.device)
         return self._write(tensordict, hover)
@@ -355,6 +374,13 @@ class RandomPolicy(_ScriptedPolicy):
         self.generator.manual_seed(int(seed))
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        return self.act(tensordict)
+
+    def act(
+        self, tensordict: TensorDictBase, allocation: RelayAllocation | None = None
+    ) -> TensorDictBase:
+        """:meth:`forward`, with the state's ``allocation`` when the caller has it already (a
+        teacher labelling both: computed once)."""
         pos = tensordict.get(POSITION_KEY)
         action = torch.randint(
             self.n_actions, pos.shape[:-1], generator=self.generator, device=pos.device
@@ -427,16 +453,15 @@ class RelayPolicy(_ScriptedPolicy):
         coast_gain = 1.0 / (1.0 - self.decay) if self.decay < 1.0 else 1.0
         self.deadband = 0.5 * self.accel * self.dt**2 * coast_gain
 
-    def targets(self, tensordict: TensorDictBase) -> torch.Tensor:
-        """Where each UAV should be now: ``[*B, n, D]`` (the BS is the origin)."""
-        return relay_slots(
-            tensordict.get("landmark_position"),
-            tensordict.get("landmark_visited"),
-            self.n_uavs,
-            self.link_length,
-            self.altitudes,
-            self.first_hop,
-        )
+    def targets(
+        self, tensordict: TensorDictBase, allocation: RelayAllocation | None = None
+    ) -> torch.Tensor:
+        """Where each UAV should be now: ``[*B, n, D]`` (the BS is the origin), from
+        ``allocation`` when it is known already (:meth:`allocation` of the same state)."""
+        if allocation is None:
+            allocation = self.allocation(tensordict)
+        landmarks = tensordict.get("landmark_position")
+        return slots_of(allocation, landmarks, self.altitudes, self.first_hop)
 
     def allocation(self, tensordict: TensorDictBase) -> RelayAllocation:
         """Which chain each UAV belongs to now, and where in it (:func:`relay_allocation`; in
@@ -450,13 +475,20 @@ class RelayPolicy(_ScriptedPolicy):
         )
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        return self.act(tensordict)
+
+    def act(
+        self, tensordict: TensorDictBase, allocation: RelayAllocation | None = None
+    ) -> TensorDictBase:
+        """:meth:`forward`, with the state's ``allocation`` when the caller has it already (a
+        teacher labelling both: computed once)."""
         pos = tensordict.get(POSITION_KEY)
         vel = tensordict.get(VELOCITY_KEY)
         if self.decay < 1.0:
             coast = vel * (self.dt * self.decay / (1.0 - self.decay))
         else:
             coast = vel * vel.abs() / (2 * self.accel)
-        miss = self.targets(tensordict) - (pos + coast)  # [*B, n, D]
+        miss = self.targets(tensordict, allocation) - (pos + coast)  # [*B, n, D]
         axis = miss.abs().argmax(-1, keepdim=True)  # 0: x, 1: y (2: z in the air)
         along = miss.gather(-1, axis).squeeze(-1)
         # MPE order: 1 +x, 2 -x, 3 +y, 4 -y (then 5 +z, 6 -z).
@@ -481,6 +513,7 @@ __all__ = [
     "relay_altitudes",
     "relay_plan",
     "relay_slots",
+    "slots_of",
     "uses_altitude",
 ]
 

@@ -87,7 +87,7 @@ class TeacherLabels:
         self.slots = bool(slots)
         self.keys = (key, TEACHER_SLOT_CLASS_KEY, TEACHER_SLOT_KEY) if self.slots else (key,)
         if self.slots:
-            if not hasattr(self.teacher, "allocation"):
+            if not hasattr(self.teacher, "allocation") or not hasattr(self.teacher, "act"):
                 raise ValueError(f"a slot head needs a teacher with an allocation, not {name}")
             swarm = getattr(env, "base_env", env)
             self.fractions = allocation_fractions(swarm.n_uavs)
@@ -97,12 +97,15 @@ class TeacherLabels:
     @torch.no_grad()
     def __call__(self, data: TensorDictBase) -> TensorDictBase:
         state = data.select(*self.teacher.in_keys).clone(False)
-        if self.slots:
-            weight = self.teacher.allocation(state).weight
-            slot = weight @ state.get("landmark_position") - state.get(("agents", "position"))
-            data.set(TEACHER_SLOT_CLASS_KEY, allocation_classes(weight, self.fractions))
-            data.set(TEACHER_SLOT_KEY, slot / self.position_scale)
-        labelled = self.teacher(state)
+        if not self.slots:
+            data.set(self.key, self.teacher(state).get(ACTION_KEY))
+            return data
+        allocation = self.teacher.allocation(state)  # once, for the slots and the actions
+        weight = allocation.weight
+        slot = weight @ state.get("landmark_position") - state.get(("agents", "position"))
+        data.set(TEACHER_SLOT_CLASS_KEY, allocation_classes(weight, self.fractions))
+        data.set(TEACHER_SLOT_KEY, slot / self.position_scale)
+        labelled = self.teacher.act(state, allocation)
         data.set(self.key, labelled.get(ACTION_KEY))
         return data
 
