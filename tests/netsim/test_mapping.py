@@ -126,6 +126,7 @@ def test_unmatched_link_models_are_refused_by_name(link, message):
         ("ns3_seed", 0, r"ns3_seed must be an integer >= 1"),
         ("wifi_rate_mbps", 11, r"wifi_rate_mbps must be one of 802.11g's OFDM rates"),
         ("olsr_tc_s", 0.0, r"olsr_tc_s must be in \(0, 60\]"),
+        ("aodv_destination_only", 1, "aodv_destination_only must be true or false"),
     ],
 )
 def test_bad_options_are_refused_by_name(key, value, message):

@@ -184,3 +184,20 @@ def test_the_command_replays_the_evaluation_episodes(tmp_path):
     replayed = json.loads((again / "netsim.json").read_text())
     assert replayed["routing"] == "dsdv" and replayed["heard_share"] == summary["heard_share"]
     assert not (again / "episodes.npz").exists()  # replayed, not flown
+
+
+def test_aodv_destination_only_keeps_a_stacked_swarm_routable():
+    """Six UAVs stacked on the BS, one landmark in range, one out of it (the hovering swarm of
+    the study): under RFC 3561's default, where a node with a route answers a request for it,
+    the landmark in range is left with no route; answered at the destination only, it
+    delivers."""
+    uav, landmarks = _static([[0.0, 0.0]] * 6, [[3.0, 2.0], [-9.0, 7.0]], steps=100)
+    link = make_link(5.0)
+    pdr = {}
+    for only in (False, True):
+        options = NetsimOptions(routing="aodv", aodv_destination_only=only)
+        result = simulate(scenario_of(uav, landmarks, link, options), options)
+        pdr[only] = result["rx"][0] / result["tx"][0]
+    assert pdr[False] < 0.1 and pdr[True] >= 0.95, pdr
+    near = network_state(uav[1:], landmarks.expand(100, -1, -1), link)["landmark_capacity"]
+    assert bool((near[:, 0] > 0).all()) and not bool((near[:, 1] > 0).any())  # the graph's view

@@ -143,6 +143,7 @@ def _routing(ns, options: NetsimOptions):
     if options.routing == "aodv":
         helper = ns.AodvHelper()
         helper.Set("HelloInterval", ns.TimeValue(ns.Seconds(options.aodv_hello_s)))
+        helper.Set("DestinationOnly", ns.BooleanValue(options.aodv_destination_only))
     elif options.routing == "olsr":
         helper = ns.OlsrHelper()
         helper.Set("HelloInterval", ns.TimeValue(ns.Seconds(options.olsr_hello_s)))

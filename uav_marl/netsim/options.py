@@ -53,6 +53,10 @@ class NetsimOptions:
             directly. False (the default), as the env counts them: a landmark is heard only
             through the swarm.
         aodv_hello_s: AODV's hello interval, s, in (0, 60].
+        aodv_destination_only: AODV answers a route request at its destination only (no
+            intermediate node's reply). False, RFC 3561's default; true keeps a swarm stacked on
+            the BS routable (six UAVs at the BS all answering a landmark's request at once left
+            it with no route: docs/netsim.md).
         olsr_hello_s: OLSR's hello interval, s, in (0, 60] (ns-3's default 2).
         olsr_tc_s: OLSR's topology-control interval, s, in (0, 60] (ns-3's default 5).
         dsdv_update_s: DSDV's periodic update interval, s, in (0, 600] (ns-3's default 15).
@@ -68,6 +72,7 @@ class NetsimOptions:
     wifi_rate_mbps: int = 6
     ground_links: bool = False
     aodv_hello_s: float = 1.0
+    aodv_destination_only: bool = False
     olsr_hello_s: float = 2.0
     olsr_tc_s: float = 5.0
     dsdv_update_s: float = 15.0
@@ -83,8 +88,9 @@ class NetsimOptions:
                 f"wifi_rate_mbps must be one of 802.11g's OFDM rates {list(WIFI_RATES_MBPS)}, "
                 f"got {self.wifi_rate_mbps!r}"
             )
-        if not isinstance(self.ground_links, bool):
-            raise ValueError(f"ground_links must be true or false, got {self.ground_links!r}")
+        for key in ("ground_links", "aodv_destination_only"):
+            if not isinstance(getattr(self, key), bool):
+                raise ValueError(f"{key} must be true or false, got {getattr(self, key)!r}")
         check_range("seconds_per_step", self.seconds_per_step, 0, 60, low_open=True)
         check_range("rate_bps", self.rate_bps, 0, 1e8, low_open=True)
         check_range("packet_bytes", self.packet_bytes, 12, 1472, integer=True)

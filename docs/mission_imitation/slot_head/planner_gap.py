@@ -15,9 +15,11 @@ import argparse
 from functools import partial
 
 import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
 
-from tests.helpers import compose_config
 from uav_marl.builders import env_keywords, make_env
+from uav_marl.config import CONF_DIR, register_configs
 from uav_marl.envs import RelayPolicy, StayPolicy
 from uav_marl.planning import PlannerConfig, PlannerPolicy
 
@@ -58,7 +60,9 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=64)
     args = parser.parse_args()
     torch.set_num_threads(1)
-    cfg = compose_config("experiment=mission")
+    register_configs()
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = OmegaConf.to_object(compose("config", overrides=["experiment=mission"]))
     relay = fly(RelayPolicy, cfg, args.episodes, 12345)
     planner = fly(
         partial(PlannerPolicy, env_kwargs=env_keywords(cfg.env), config=PlannerConfig()),
@@ -114,5 +118,30 @@ def main() -> None:
     )
 
 
+def spacing_sweep(episodes: int = 64) -> None:
+    """The relay at other chain spacings (its one knob): how much of the gap a teacher closes by
+    spacing its chains nearer the separation term's preferred ``l_wave``."""
+    register_configs()
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = OmegaConf.to_object(compose("config", overrides=["experiment=mission"]))
+    stay = fly(StayPolicy, cfg, episodes, 12345)["team"].mean()
+    planner = fly(
+        partial(PlannerPolicy, env_kwargs=env_keywords(cfg.env), config=PlannerConfig()),
+        cfg,
+        episodes,
+        12345,
+    )["team"].mean()
+    print("| relay spacing | team return | score_best | coverage | connected | separation |")
+    print("|---:|---:|---:|---:|---:|---:|")
+    for spacing in (0.8, 0.9, 0.95, 0.98, 0.99, 0.999):
+        out = fly(partial(RelayPolicy, spacing=spacing), cfg, episodes, 12345)
+        best = (out["team"].mean() - stay) / (planner - stay)
+        print(
+            f"| {spacing} | {out['team'].mean():.0f} | {best:.3f} | {out['coverage'].mean():.3f} "
+            f"| {out['connected'].mean():.3f} | {out['terms']['separation'].mean():.0f} |"
+        )
+
+
 if __name__ == "__main__":
     main()
+    spacing_sweep()
