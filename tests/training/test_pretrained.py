@@ -119,9 +119,10 @@ def test_the_mission_policy_is_mat_on_the_papers_own_observation_with_a_slot_hea
     assert cfg.experiment.time_budget_s == 2700 <= checkpoint["elapsed_s"] < 2700 + 60
     metrics = json.loads((folder / "eval_metrics.json").read_text())
     assert metrics["episodes"] == 64 and "relay_slot_feature" not in metrics
-    # Shipped at 0.828 / 0.933: the mission on the paper's observation, below the relay's
-    # 0.906 / 1.00 (issue 49's PPO target, connected >= 0.95, is not met yet).
-    assert metrics["coverage_final"] >= 0.8 and metrics["connected_rate"] >= 0.9
+    # Shipped at 0.898 / 0.943 (the relay's term held, seed 1): the mission on the paper's
+    # observation, just below the relay's 0.906 / 1.00 (issue 49's connected >= 0.95 not met).
+    assert cfg.algo.teacher_decay == 1.0
+    assert metrics["coverage_final"] >= 0.85 and metrics["connected_rate"] >= 0.9
 
 
 @pytest.mark.parametrize("name", ["paper_mpe", "paper_mpe_mat_taught"])
@@ -143,7 +144,12 @@ RESUME = {
     "paper_mpe_mat_taught": ["experiment=paper_mpe_taught", "model=mat_swarm"],
     "paper_mpe_taught": ["experiment=paper_mpe_taught", "algo=mappo", "model.num_cells=128"],
     "mission_slots": ["experiment=mission_slots", "model=mat_swarm"],
-    "mission": ["experiment=mission_taught", "model=mat_swarm", "warm_start=relay_short"],
+    "mission": [
+        "experiment=mission_taught",
+        "model=mat_swarm",
+        "warm_start=relay_short",
+        "algo.teacher_decay=1.0",
+    ],
 }
 
 
