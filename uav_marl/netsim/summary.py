@@ -180,7 +180,7 @@ def plot_over_episode(summaries: dict[str, dict], path) -> None:
     top.plot([], [], color="grey", ls="--", lw=1, label="env: share heard (the graph's)")
     top.set_ylabel("delivered / sent")
     top.set_ylim(-0.02, 1.02)
-    top.legend(fontsize=7, loc="lower right")
+    top.legend(fontsize=6.5, loc="upper left", framealpha=0.8)
     bottom.set_ylabel("mean delay (ms)")
     bottom.set_yscale("log")
     bottom.set_xlabel("env step")
