@@ -11,8 +11,9 @@
 # in the observation, a scripted input) is experiment=mission_slots. Measured (64 held-out
 # episodes, seed 0): the warm start alone flies the mission (MAPPO 2 x 64: coverage 0.875,
 # connected 0.980 in 456 s; MAT model=mat_swarm warm_start=relay_short: 0.852 / 0.974); after
-# 45 min of PPO MAT 0.828 / 0.933 (pretrained/mission), MAPPO lost the chain once the relay's
-# term had decayed (0.633 / 0.455). Without the head's fresh layouts (the three slot_* keys
+# 45 min of PPO MAT 0.828 / 0.933, MAPPO lost the chain once the relay's term had decayed
+# (0.633 / 0.455); with the term held (algo.teacher_decay=1) both keep it: MAPPO IQM 0.85 /
+# 0.96 over 3 seeds, MAT 0.88 / 0.95 over 2 (seed 1: pretrained/mission, 0.898 / 0.943). Without the head's fresh layouts (the three slot_* keys
 # below) the head fits the rollouts' few layouts and forgets the rest.
 defaults:
   - mission

@@ -1,0 +1,146 @@
+env:
+  n_uavs: 6
+  n_landmarks: 2
+  l_wave: 5.0
+  link:
+    name: unit_disc
+    tx_power_dbm: 20.0
+    frequency_hz: 2400000000.0
+    bandwidth_hz: 20000000.0
+    noise_figure_db: 7.0
+    path_loss_exponent: 2.5
+    metres_per_unit: 100.0
+    reference_distance_m: 1.0
+  limit: 13.0
+  accel: 5.0
+  velocity_decay: 0.75
+  dt: 0.1
+  max_steps: 100
+  bs_radius: 0.5
+  visit_radius: 0.5
+  w_landmark: 1.0
+  w_separation: 1.0
+  w_connectivity: null
+  w_base: null
+  w_capacity: 0.0
+  capacity_rate: 100000000.0
+  w_visit: 3000.0
+  w_delivery: 0.0
+  delivery_rate: 0.0
+  shared_reward: true
+  agent_id: true
+  time_feature: false
+  relay_slot_feature: false
+  dims: 2
+  z_min: 0.0
+  z_max: 3.0
+  normalize_observations: true
+  check_actions: true
+algo:
+  name: mappo
+  clip_epsilon: 0.2
+  entropy_coeff: 0.01
+  critic_coeff: 0.5
+  gamma: 0.99
+  lmbda: 0.95
+  value_norm: true
+  value_norm_beta: 0.9
+  normalize_advantage: true
+  lr: 0.0007
+  lr_schedule: constant
+  lr_final: 0.0
+  lr_decay_iterations: null
+  adam_eps: 1.0e-05
+  max_grad_norm: 10.0
+  epochs: 5
+  minibatches: 4
+  chunk_frames: null
+  gradient_workers: 0
+  teacher_coeff: 0.3
+  teacher_decay: 1.0
+  teacher_iterations: null
+  slot_coeff: 1.0
+  slot_fresh: 256
+  loss_critic_type: l2
+  clip_value_loss: true
+model:
+  slot_head: choice
+  slot_cells: 128
+  slot_depth: 2
+  slot_inputs: observation
+  name: mlp
+  num_cells: 64
+  depth: 2
+  activation: relu
+  layer_norm: true
+  orthogonal_init: true
+collector:
+  num_envs: 64
+  steps_per_env: 100
+  stagger: false
+logger:
+  backend: csv
+  project: uav-marl
+  wandb_mode: offline
+experiment:
+  name: mission_taught
+  iterations: 5000
+  seed: 0
+  device: auto
+  torch_threads: 1
+  checkpoint_every: 25
+  eval_episodes: 64
+  eval_seed: 12345
+  eval_every: 25
+  stop_at_score: null
+  time_budget_s: 2700.0
+  figures: true
+  gif: true
+  progress: true
+  objective: table2/score
+warm_start:
+  teacher: relay
+  teacher_kwargs:
+    spacing: 0.95
+  teacher_frames: 102400
+  rounds: 8
+  round_frames: 12800
+  critic_rounds: 2
+  steps: 300
+  minibatch: 2048
+  lr: 0.0007
+  critic_coeff: 1.0
+  eval_episodes: 64
+  slot_steps: 4000
+  slot_batch: 256
+  slot_lr: 0.003
+  slot_fit_fresh: 256
+  clone_inputs: teacher
+  layout_seed: null
+  round_iterations: 10
+  round_confidence: 0.8
+  yardstick: false
+curriculum:
+  name: null
+  start: 0.3
+  iterations: 500
+  threshold: 0.8
+  step: 0.1
+  every: 10
+  episodes: 32
+  seed: 777
+  metric: coverage_final
+planner:
+  population: 256
+  elites: 25
+  iterations: 100
+  smoothing: 0.5
+  init: relay
+  init_confidence: 0.5
+  elite_memory: false
+  patience: 0
+  simplify_rounds: 0
+  simplify_window: 10
+  seed: 0
+resume: null
+compile: false

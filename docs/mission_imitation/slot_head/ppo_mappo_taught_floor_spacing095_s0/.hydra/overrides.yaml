@@ -1,0 +1,10 @@
+- experiment=mission_taught
+- algo=mappo
+- algo.teacher_decay=1.0
+- +warm_start.teacher_kwargs.spacing=0.95
+- experiment.seed=0
+- experiment.time_budget_s=2700
+- experiment.torch_threads=1
+- experiment.eval_every=25
+- experiment.eval_episodes=64
+- warm_start.eval_episodes=64
