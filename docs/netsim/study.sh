@@ -21,6 +21,9 @@ FLIGHTS=(
   "mission_sinr/hovering|mission_sinr|policy=stay preset=mission_sinr|"
   "mission_sinr/relay|mission_sinr|policy=relay preset=mission_sinr|"
   "mission_sinr/mat_taught|mission_sinr|checkpoint=pretrained/mission|+overrides.link={name:sinr,activity:0.5}"
+  "mission_sinr/planner|mission_sinr|policy=planner preset=mission_sinr|"
+  "mission_sinr/mat_slots|mission_sinr|checkpoint=pretrained/mission_slots|+overrides.link={name:sinr,activity:0.5}"
+  "mission_sinr/mat_pure_rl|mission_sinr|checkpoint=pretrained/paper_mpe|+overrides.link={name:sinr,activity:0.5}"
 )
 
 for flight in "${FLIGHTS[@]}"; do
