@@ -285,10 +285,12 @@ class EvalExperimentConfig:
 
 
 @dataclass
-class EvalConfig:
-    """``uav-marl-eval``: episodes of a checkpoint (``checkpoint=``, on its own env plus
-    ``overrides``) or of a scripted policy (``policy=stay|random|relay|planner``, on ``env``
-    or on a training preset's env, ``preset=``) on fixed seeds."""
+class PolicyChoice:
+    """The keys that choose which policy flies the held-out episodes, shared by
+    ``uav-marl-eval`` and ``uav-marl-netsim`` (``uav_marl.cli.evaluate.choose_policy``): a
+    checkpoint (``checkpoint=``, on its own env plus ``overrides``) or a scripted policy
+    (``policy=stay|random|relay|planner``, on ``env`` or on a training preset's env,
+    ``preset=``), on fixed seeds."""
 
     checkpoint: Optional[str] = None
     policy: Optional[str] = None
@@ -297,20 +299,11 @@ class EvalConfig:
     # (preset=quick: the env of uav-marl-train experiment=quick); env.* still changes it.
     preset: Optional[str] = None
     planner: PlannerConfig = field(default_factory=PlannerConfig)  # policy=planner's keys
-    # Also score against the best-known return of each episode (score_best: the best of
-    # hovering, the relay and the planner with planner.*; cached, uav_marl.planning.yardstick).
-    yardstick: bool = False
-    sampled: bool = True  # also evaluate with sampled actions (checkpoints, random)
+    overrides: dict[str, Any] = field(default_factory=dict)  # env keys to change
     episodes: int = 16
     seed: int = 12345
     device: str = "auto"
     figures: bool = True
-    gif: bool = True
-    overrides: dict[str, Any] = field(default_factory=dict)  # env keys to change
-    # checkpoint=: write eval_metrics.json and the figures beside the run, into
-    # <run dir>/evaluations/seed<seed>_episodes<episodes>[_<overrides>] (false: Hydra's
-    # outputs/eval/<date>/<time>; where it went is printed either way).
-    write_to_run: bool = False
     experiment: EvalExperimentConfig = field(default_factory=EvalExperimentConfig)
 
     def __post_init__(self):
@@ -318,31 +311,31 @@ class EvalConfig:
 
 
 @dataclass
-class NetsimConfig(NetsimOptions):
+class EvalConfig(PolicyChoice):
+    """``uav-marl-eval``: episodes of the policy :class:`PolicyChoice` names, scored."""
+
+    # Also score against the best-known return of each episode (score_best: the best of
+    # hovering, the relay and the planner with planner.*; cached, uav_marl.planning.yardstick).
+    yardstick: bool = False
+    sampled: bool = True  # also evaluate with sampled actions (checkpoints, random)
+    gif: bool = True
+    # checkpoint=: write eval_metrics.json and the figures beside the run, into
+    # <run dir>/evaluations/seed<seed>_episodes<episodes>[_<overrides>] (false: Hydra's
+    # outputs/eval/<date>/<time>; where it went is printed either way).
+    write_to_run: bool = False
+
+
+@dataclass
+class NetsimConfig(NetsimOptions, PolicyChoice):
     """``uav-marl-netsim``: the episodes of a policy replayed in ns-3 (``uav_marl.netsim``).
-    Which policy flies them is ``uav-marl-eval``'s choice (``policy=`` on ``env`` or
-    ``preset=``'s env, or ``checkpoint=`` on its own env plus ``overrides``), or
+    Which policy flies them is :class:`PolicyChoice`'s (``uav-marl-eval``'s choice), or
     ``episodes_file=`` replays the ``episodes.npz`` of an earlier replay without flying; the
     rest (:class:`~uav_marl.netsim.options.NetsimOptions`) is the stack, the traffic and the
     mapping of units and steps to metres and seconds."""
 
-    checkpoint: Optional[str] = None
-    policy: Optional[str] = None
-    env: EnvConfig = field(default_factory=EnvConfig)
-    preset: Optional[str] = None
-    planner: PlannerConfig = field(default_factory=PlannerConfig)  # policy=planner's keys
-    overrides: dict[str, Any] = field(default_factory=dict)  # env keys to change (checkpoints)
     episodes_file: Optional[str] = None  # an episodes.npz to replay instead of flying a policy
-    episodes: int = 16
-    seed: int = 12345
-    device: str = "auto"
     # ns-3 worker processes (one simulator each); 0: the usable cores (uav_marl.cpus).
     workers: int = 0
-    figures: bool = True
-    experiment: EvalExperimentConfig = field(default_factory=EvalExperimentConfig)
-
-    def __post_init__(self):
-        _default_link(self.env)
 
 
 def find_conf_dir() -> str:

@@ -13,8 +13,9 @@
 # connected 0.980 in 456 s; MAT model=mat_swarm warm_start=relay_short: 0.852 / 0.974); after
 # 45 min of PPO MAT 0.828 / 0.933, MAPPO lost the chain once the relay's term had decayed
 # (0.633 / 0.455); with the term held (algo.teacher_decay=1) both keep it: MAPPO IQM 0.85 /
-# 0.96 over 3 seeds, MAT 0.88 / 0.95 over 2 (seed 1: pretrained/mission, 0.898 / 0.943). Without the head's fresh layouts (the three slot_* keys
-# below) the head fits the rollouts' few layouts and forgets the rest.
+# 0.96 over 3 seeds, MAT 0.88 / 0.95 over 2 (seed 1: pretrained/mission, 0.898 / 0.943).
+# Without the head's fresh layouts (the three slot_* keys below) the head fits the rollouts'
+# few layouts and forgets the rest.
 defaults:
   - mission
   - override /warm_start: relay

@@ -12,6 +12,7 @@ import json
 import math
 from pathlib import Path
 
+from uav_marl.netsim.summary import format_cell as cell
 from uav_marl.netsim.summary import plot_over_episode
 
 ROUTING = ("aodv", "olsr", "dsdv")
@@ -29,12 +30,6 @@ KEYS = (
     "coverage_final",
     "connected_rate",
 )
-
-
-def cell(value, scale=1.0, digits=3):
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "n/a"
-    return f"{value * scale:.{digits}f}"
 
 
 def main() -> None:

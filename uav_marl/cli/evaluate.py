@@ -22,7 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from uav_marl.builders import env_keywords, resolve_device
 from uav_marl.checks import check_range
-from uav_marl.config import CONF_DIR, Config, EvalConfig, register_configs
+from uav_marl.config import CONF_DIR, Config, EvalConfig, PolicyChoice, register_configs
 from uav_marl.cpus import CpuLoad, usable_cores
 from uav_marl.envs import SCRIPTED_POLICIES, RandomPolicy
 from uav_marl.evaluation import teaching_record, write_evaluation
@@ -105,13 +105,13 @@ def evaluate(eval_cfg: EvalConfig, out_dir: Path) -> dict:
     return metrics
 
 
-def choose_policy(eval_cfg, device: torch.device):
+def choose_policy(eval_cfg: PolicyChoice, device: torch.device):
     """The policy ``eval_cfg`` names and the config it runs on: ``(policy, cfg, label,
     record)``. ``policy=<scripted|planner>`` on ``env`` or ``preset=``'s env, or
     ``checkpoint=`` on its own env plus ``overrides``; ``label`` is ``policy``'s name or
     ``"checkpoint"``, ``record`` a checkpoint's teaching record (None for a scripted policy).
-    Shared by ``uav-marl-eval`` and ``uav-marl-netsim`` (any config with their policy keys:
-    ``policy``, ``checkpoint``, ``preset``, ``env``, ``planner``, ``overrides``, ``seed``)."""
+    Shared by ``uav-marl-eval`` and ``uav-marl-netsim`` (their configs'
+    :class:`~uav_marl.config.PolicyChoice` keys)."""
     if eval_cfg.policy is not None:
         if eval_cfg.policy not in POLICIES:
             raise ValueError(

@@ -100,10 +100,9 @@ def netsim(cfg: NetsimConfig, out_dir: Path) -> dict:
         "connected_rate": sum(episodes.connected_rate) / episodes.count,
     }
     summary = summarise(results, graph_figures(episodes), meta=meta)
-    label = f"{episodes.policy}"
-    (out_dir / "netsim.md").write_text(markdown_table({label: summary}))
+    (out_dir / "netsim.md").write_text(markdown_table({episodes.policy: summary}))
     if cfg.figures:
-        plot_over_episode({label: summary}, out_dir / "netsim.png")
+        plot_over_episode({episodes.policy: summary}, out_dir / "netsim.png")
     tmp = out_dir / "netsim.json.tmp"
     tmp.write_text(json.dumps(summary, indent=2))
     tmp.replace(out_dir / "netsim.json")  # last: a netsim.json is always a finished replay

@@ -352,13 +352,6 @@ class StayPolicy(_ScriptedPolicy):
         super().__init__(env, [POSITION_KEY])
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        return self.act(tensordict)
-
-    def act(
-        self, tensordict: TensorDictBase, allocation: RelayAllocation | None = None
-    ) -> TensorDictBase:
-        """:meth:`forward`, with the state's ``allocation`` when the caller has it already (a
-        teacher labelling both: computed once)."""
         pos = tensordict.get(POSITION_KEY)  # [*B, n, 2]
         hover = torch.zeros(pos.shape[:-1], dtype=torch.long, device=pos.device)
         return self._write(tensordict, hover)
@@ -374,13 +367,6 @@ class RandomPolicy(_ScriptedPolicy):
         self.generator.manual_seed(int(seed))
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        return self.act(tensordict)
-
-    def act(
-        self, tensordict: TensorDictBase, allocation: RelayAllocation | None = None
-    ) -> TensorDictBase:
-        """:meth:`forward`, with the state's ``allocation`` when the caller has it already (a
-        teacher labelling both: computed once)."""
         pos = tensordict.get(POSITION_KEY)
         action = torch.randint(
             self.n_actions, pos.shape[:-1], generator=self.generator, device=pos.device

@@ -6,14 +6,14 @@ checked (:func:`load_episodes`), and the env's own graph figures of the same sta
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from uav_marl.builders import env_keywords
-from uav_marl.config import Config, EnvConfig
+from uav_marl.config import Config
 from uav_marl.envs.links import LinkModel, make_link
 from uav_marl.envs.network import network_state
 
@@ -85,15 +85,9 @@ def save_episodes(episodes: Episodes, path: Path) -> None:
         tmp,
         uav_position=episodes.uav_position.numpy(),
         landmark_position=episodes.landmark_position.numpy(),
-        header=np.array(json.dumps(header, default=_jsonable)),
+        header=np.array(json.dumps(header)),
     )
     tmp.replace(path)
-
-
-def _jsonable(value):
-    if hasattr(value, "__dataclass_fields__"):
-        return asdict(value)
-    raise TypeError(f"{type(value).__name__} is not JSON serialisable")
 
 
 def load_episodes(path: str | Path) -> Episodes:
@@ -165,9 +159,3 @@ def graph_figures(episodes: Episodes) -> dict[str, torch.Tensor]:
     landmarks = episodes.landmark_position.unsqueeze(1).expand(-1, steps.shape[1], -1, -1)
     net = network_state(steps, landmarks, link)
     return {"heard": net["landmark_capacity"] > 0, "route_bps": net["landmark_route"]}
-
-
-def env_of(episodes: Episodes) -> EnvConfig:
-    """The episodes' env config as an :class:`EnvConfig` (its link as a mapping)."""
-    keys = {k: v for k, v in episodes.env.items() if k in EnvConfig.__dataclass_fields__}
-    return EnvConfig(**keys)

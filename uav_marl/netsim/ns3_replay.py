@@ -284,7 +284,8 @@ def simulate(
         flow_source: dict[int, tuple[int, int]] = {}  # flow id -> (node, port)
 
         def counters() -> dict[int, tuple]:
-            """(node, port) -> (tx, rx, rx_bytes, delay_sum_s) of the data flows so far."""
+            """(node, port) -> (rx, rx_bytes, delay_sum_s) of the data flows so far (what was
+            sent comes from the schedule, :func:`offered_per_step`)."""
             out = {}
             for entry in monitor.GetFlowStats():
                 flow = int(entry.first)
@@ -298,7 +299,6 @@ def simulate(
                 if source[1] in (DATA_PORT, TELEMETRY_PORT):
                     stats = entry.second
                     out[source] = (
-                        int(stats.txPackets),
                         int(stats.rxPackets),
                         int(stats.rxBytes),
                         float(stats.delaySum.GetSeconds()),
@@ -306,11 +306,8 @@ def simulate(
             return out
 
         def landmark_counts(now: dict) -> np.ndarray:
-            """[m, 4] of the landmarks' flows (zeros before a flow's first packet)."""
-            rows = np.zeros((m, 4))
-            for j in range(m):
-                rows[j] = now.get((1 + n + j, DATA_PORT), (0, 0, 0, 0.0))
-            return rows
+            """[m, 3] of the landmarks' flows (zeros before a flow's first packet)."""
+            return np.array([now.get((1 + n + j, DATA_PORT), (0, 0, 0.0)) for j in range(m)])
 
         positions = []
 
@@ -344,37 +341,34 @@ def simulate(
         sent = offered_per_step(options, steps)  # [T], each source's
         monitor.CheckForLostPackets()
         final = counters()
-        histograms = []
-        for j in range(m):
-            histogram: dict[int, int] = {}
-            for entry in monitor.GetFlowStats():
-                if flow_source.get(int(entry.first)) == (1 + n + j, DATA_PORT):
-                    delays = entry.second.delayHistogram
-                    for b in range(delays.GetNBins()):
-                        count = int(delays.GetBinCount(b))
-                        if count:
-                            histogram[b] = histogram.get(b, 0) + count
-            histograms.append(histogram)
-        counts = landmark_counts(final)
-        telemetry = [final.get((1 + i, TELEMETRY_PORT), (0, 0, 0, 0.0)) for i in range(n)]
-        per_step = np.stack(step_counts) if step_counts else np.zeros((0, m, 4))
-        per_step[..., 0] = sent[:, None]
-        counts[:, 0] = sent.sum()
+        histograms: list[dict[int, int]] = [{} for _ in range(m)]
+        for entry in monitor.GetFlowStats():  # one pass: each landmark's data flows
+            node, port = flow_source.get(int(entry.first), (-1, -1))
+            if port == DATA_PORT and 1 + n <= node < 1 + n + m:
+                histogram = histograms[node - 1 - n]
+                delays = entry.second.delayHistogram
+                for b in range(delays.GetNBins()):
+                    count = int(delays.GetBinCount(b))
+                    if count:
+                        histogram[b] = histogram.get(b, 0) + count
+        counts = landmark_counts(final)  # [m, 3]: rx, rx_bytes, delay_sum_s
+        telemetry_rx = sum(final.get((1 + i, TELEMETRY_PORT), (0, 0, 0.0))[0] for i in range(n))
+        per_step = np.stack(step_counts) if step_counts else np.zeros((0, m, 3))
         result = {
-            "tx": counts[:, 0].astype(int).tolist(),
-            "rx": counts[:, 1].astype(int).tolist(),
-            "rx_bytes": counts[:, 2].astype(int).tolist(),
-            "delay_sum_s": counts[:, 3].tolist(),
+            "tx": [int(sent.sum())] * m,
+            "rx": counts[:, 0].astype(int).tolist(),
+            "rx_bytes": counts[:, 1].astype(int).tolist(),
+            "delay_sum_s": counts[:, 2].tolist(),
             "delay_histogram": histograms,
-            "step_tx": per_step[..., 0].astype(int).tolist(),
-            "step_rx": per_step[..., 1].astype(int).tolist(),
-            "step_delay_sum_s": per_step[..., 3].tolist(),
+            "step_tx": np.repeat(sent[:, None], m, axis=1).tolist(),
+            "step_rx": per_step[..., 0].astype(int).tolist(),
+            "step_delay_sum_s": per_step[..., 2].tolist(),
             "telemetry_tx": (
                 n * int(offered_per_step(options, steps, options.telemetry_bps).sum())
                 if options.telemetry_bps > 0
                 else 0
             ),
-            "telemetry_rx": int(sum(row[1] for row in telemetry)),
+            "telemetry_rx": int(telemetry_rx),
             "control_packets": int(cppyy.gbl.uav_marl_netsim.control_packets),
             "control_bytes": int(cppyy.gbl.uav_marl_netsim.control_bytes),
             "duration_s": steps * sps,

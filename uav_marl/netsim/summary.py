@@ -131,7 +131,8 @@ def summarise(results: list[dict], graph: dict, *, meta: dict) -> dict:
     }
 
 
-def _cell(value, scale=1.0, digits=3) -> str:
+def format_cell(value, scale=1.0, digits=3) -> str:
+    """A table cell: ``value * scale`` at ``digits`` decimals, ``n/a`` for None or NaN."""
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "n/a"
     return f"{value * scale:.{digits}f}"
@@ -148,16 +149,20 @@ def markdown_table(summaries: dict[str, dict]) -> str:
     rows = []
     for label, s in summaries.items():
         parts = [
-            ("all", s, _cell(s["control_packets"], digits=0)),
+            ("all", s, format_cell(s["control_packets"], digits=0)),
             *((str(j), row, "") for j, row in enumerate(s["per_landmark"])),
         ]
         for name, row, control in parts:
-            rows.append(
-                f"| {label} | {s['routing']} | {name} | {_cell(row['pdr'])} "
-                f"| {_cell(row['heard_share'])} | {_cell(row['delay_mean_s'], 1e3, 1)} "
-                f"| {_cell(row['delay_p95_s'], 1e3, 1)} | {_cell(row['throughput_bps'], 1e-3, 1)} "
-                f"| {_cell(row['route_mbps'], digits=1)} | {control} |"
+            cells = (
+                format_cell(row["pdr"]),
+                format_cell(row["heard_share"]),
+                format_cell(row["delay_mean_s"], 1e3, 1),
+                format_cell(row["delay_p95_s"], 1e3, 1),
+                format_cell(row["throughput_bps"], 1e-3, 1),
+                format_cell(row["route_mbps"], digits=1),
+                control,
             )
+            rows.append(f"| {label} | {s['routing']} | {name} | " + " | ".join(cells) + " |")
     return head + "\n".join(rows) + "\n"
 
 
