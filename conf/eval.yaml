@@ -1,6 +1,6 @@
 # Evaluation config:
 # `uav-marl-eval checkpoint=<run dir>` (its own env; +overrides.<key>=... changes one) or
-# `uav-marl-eval policy=relay env=mpe env.n_uavs=4` (stay, random, relay on the env group).
+# `uav-marl-eval policy=relay env=mpe env.n_uavs=4` (stay, random, relay, scout on the env group).
 defaults:
   - base_eval_config
   - env: paper

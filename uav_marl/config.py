@@ -289,7 +289,7 @@ class PolicyChoice:
     """The keys that choose which policy flies the held-out episodes, shared by
     ``uav-marl-eval`` and ``uav-marl-netsim`` (``uav_marl.cli.evaluate.choose_policy``): a
     checkpoint (``checkpoint=``, on its own env plus ``overrides``) or a scripted policy
-    (``policy=stay|random|relay|planner``, on ``env`` or on a training preset's env,
+    (``policy=stay|random|relay|scout|planner``, on ``env`` or on a training preset's env,
     ``preset=``), on fixed seeds."""
 
     checkpoint: Optional[str] = None

@@ -29,7 +29,7 @@ from uav_marl.envs.dynamics import on_ground
 from uav_marl.envs.links import LinkModel
 from uav_marl.envs.network import network_state
 from uav_marl.envs.rewards import OPTIONAL_TERMS
-from uav_marl.planning.relay_bound import minimum_uavs
+from uav_marl.planning.relay_bound import AirSpacing, minimum_uavs, spacing_range
 
 EPISODE_REWARD_KEY = ("agents", "episode_reward")  # written by the env's RewardSum transform
 
@@ -288,7 +288,9 @@ COLUMNS = tuple(m for m in METRICS if m.column is not None)
 
 
 def episode_metrics(
-    data: TensorDictBase, link: LinkModel | None = None, tree_spacing: float | None = None
+    data: TensorDictBase,
+    link: LinkModel | None = None,
+    tree_spacing: float | AirSpacing | None = None,
 ) -> dict[str, float | list[float]]:
     """Every metric of :data:`METRICS` over a rollout ``[B, T]`` (those over episodes only
     when an episode finished in it, with ``episodes``: how many did; the routing metrics
@@ -300,8 +302,9 @@ def episode_metrics(
     ``term_per_step/<k>``: the mean unweighted reward term per UAV and step;
     ``connected_rate``, ``n_flying_mean``: per-step means; ``coverage_final``: the landmarks
     visited at the end of finished episodes. ``tree_spacing``: the relay spacing of the
-    ``excess_uavs`` bounds (:func:`~uav_marl.planning.relay_bound.tree_spacing` of the env;
-    None: ``link.range``, the plane's).
+    ``excess_uavs`` bounds (:func:`~uav_marl.planning.relay_bound.tree_spacing` of the env,
+    an :class:`~uav_marl.planning.relay_bound.AirSpacing` under the air relay's tree; None:
+    ``link.range``, the plane's).
     """
     nxt = data.get("next")
     done = nxt.get("done").squeeze(-1)
@@ -317,7 +320,7 @@ def episode_metrics(
         open_ = None if visited is None else ~visited.flatten(0, 1)
         spacing = link.range if tree_spacing is None else tree_spacing
         flat = landmarks.flatten(0, 1)
-        if spacing > 0:
+        if spacing_range(spacing) > 0:
             need = minimum_uavs(flat, spacing, open_=open_).clamp(max=n)
             mission = minimum_uavs(flat, spacing).clamp(max=n)
         else:  # no chain keeps its links at any spacing: the bound is the whole swarm

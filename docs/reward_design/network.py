@@ -99,6 +99,15 @@ def network_rows(cfg: Config, policy, *, episodes: int, seed: int) -> dict:
     hops = net["hops"].float()
     reached = hops >= 0
     altitude = nxt["agents", "position"][..., 2] if cfg.env.dims == 3 else None  # [E, T, n]
+    by_hop = "-"
+    if altitude is not None:  # the flying UAVs' mean altitude at hop 1, 2, 3 and 4+ of the BS
+        flying = nxt["agents", "reward_terms", "base"].squeeze(-1) != 0  # [E, T, n]
+        uav_hops = net["hops"]
+        bands = [uav_hops == 1, uav_hops == 2, uav_hops == 3, uav_hops >= 4]
+        by_hop = " / ".join(
+            f"{float(altitude[flying & band].mean()):.2f}" if bool((flying & band).any()) else "-"
+            for band in bands
+        )
     return {
         "rate_mbps": float(capacity.mean()),
         "heard": float((capacity > 0).float().mean()),
@@ -110,6 +119,7 @@ def network_rows(cfg: Config, policy, *, episodes: int, seed: int) -> dict:
         "rate_over_time": capacity.mean((0, 2)).tolist(),
         "altitude": float("nan") if altitude is None else float(altitude.mean()),
         "altitude_over_time": None if altitude is None else altitude.mean((0, 2)).tolist(),
+        "altitude_by_hop": by_hop,
     }
 
 
@@ -139,8 +149,9 @@ def main(argv=None) -> None:
         "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     air = [name for name, label in presets.items() if label.endswith("in the air")]
-    if air:  # a column of the mean altitude
-        lines = [lines[0] + " mean altitude |", lines[1] + "---:|"]
+    if air:  # columns of the mean altitude, and the flying UAVs' by hop from the BS
+        lines = [lines[0] + " mean altitude | altitude of the flying UAVs at hop 1 / 2 / 3 / 4+ |",
+                 lines[1] + "---:|---|"]  # fmt: skip
         fig_z, axes_z = plt.subplots(1, len(air), figsize=(6 * len(air), 4), squeeze=False)
         altitude_axes = dict(zip(air, axes_z[0], strict=True))
     fig, axes = plt.subplots(1, len(presets), figsize=(6 * len(presets), 4), sharey=True)
@@ -150,11 +161,13 @@ def main(argv=None) -> None:
             if scripted is not None and name not in checkpoints and name not in scripted:
                 continue
             row = network_rows(run_cfg, policy, episodes=args.episodes, seed=args.seed)
+            altitude_cells = "" if not air else " - | - |"
+            if preset in air:
+                altitude_cells = f" {row['altitude']:.2f} | {row['altitude_by_hop']} |"
             lines.append(
                 f"| {preset} ({label}) | {name} | {row['rate_mbps']:.1f} | {row['heard']:.2f} | "
                 f"{row['hops']:.2f} | {row['uavs_flown']:.2f} | {row['coverage']:.2f} | "
-                f"{row['connected']:.2f} | {row['team_return']:,.0f} |"
-                + ("" if not air else f" {row['altitude']:.2f} |" if preset in air else " - |")
+                f"{row['connected']:.2f} | {row['team_return']:,.0f} |{altitude_cells}"
             )
             if preset in air:
                 altitude_axes[preset].plot(np.arange(1, len(row["altitude_over_time"]) + 1),

@@ -162,3 +162,19 @@ def test_reset_with_landmarks_rejects_a_wrong_shape():
     env = UavSwarmEnv(num_envs=2, n_landmarks=2)
     with pytest.raises(ValueError, match="landmark_position"):
         env.reset_with_landmarks([[1.0, 2.0, 3.0]])
+
+
+def test_the_lone_scout_visits_every_landmark_with_one_uav_nearest_first():
+    """ScoutPolicy: UAV 0 alone visits the landmarks, the nearer to the BS first, and comes
+    home; the others never leave the BS; beyond L_wave nothing links it back (cut off)."""
+    from uav_marl.envs import ScoutPolicy
+
+    env = UavSwarmEnv(num_envs=1, n_uavs=3, n_landmarks=2, max_steps=100, **MPE)
+    data = rollout(env, ScoutPolicy(env), env.reset_with_landmarks([[[0.0, 6.0], [2.0, 0.0]]]))
+    visited = data["next", "landmark_visited"][0]  # [T, m]
+    first = visited.float().argmax(0)
+    assert bool(visited[-1].all()) and int(first[1]) < int(first[0])  # (2, 0) first
+    pos = data["next", "agents", "position"][0]  # [T, n, 2]
+    assert float(pos[:, 1:].abs().max()) == 0.0  # the others hover at the BS
+    assert float(pos[-1, 0].norm()) <= env.bs_radius  # home once both are visited
+    assert not bool(data["next", "connected"].all())  # 6 units out alone: cut off

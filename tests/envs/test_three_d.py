@@ -16,7 +16,7 @@ from torchrl.envs.utils import check_env_specs
 from uav_marl.envs import RelayPolicy, UavSwarmEnv, UavSwarmGymEnv
 from uav_marl.envs.air_to_ground import ENVIRONMENTS, excess_loss_db, mean_path_loss_db
 from uav_marl.envs.graph import node_positions, pairwise_distance
-from uav_marl.envs.heuristics import bs_reach, relay_allocation, relay_altitudes
+from uav_marl.envs.heuristics import bs_reach, relay_allocation, relay_altitudes, slots_of
 from uav_marl.envs.links import AirToGround, Sinr, UnitDisc, make_link
 
 QUICK3D = dict(
@@ -256,34 +256,52 @@ def test_a_landmark_is_heard_in_the_air_as_al_hourani_allows_not_as_the_disc_doe
     assert heard(aside, disc) == 1.0 and heard(aside, a2g) == 0.0
 
 
-def test_the_excess_uavs_bound_in_the_air_spaces_relays_at_the_relays_chain_range():
+def test_the_excess_uavs_bound_in_the_air_follows_the_air_relays_tree():
     """A landmark 9 units out: in the plane (L_wave 5) a UAV at it and floor(9 / 5) = 1
-    relay; in the air under a2g urban the BS hears its first UAV only at an elevation, so the
-    relays are spaced at the chain range of the relay's chain altitude (about 3 units):
-    floor(9 / 2.97) = 3 relays. Hovering flies none: excess -(1 + relays)."""
+    relay. In the air under a2g urban the BS hears a UAV far only at an elevation: the bound's
+    edge from the BS pays for a high first hop (within the BS's farthest reach, 2.96 units)
+    and a UAV-UAV link down to the footprint's altitude (4.49 more) before relays 5 apart:
+    floor((9 - 7.45) / 5) + 2 = 2 relays; an edge between landmarks is the plane's (free
+    space). Hovering flies none: excess -(landmarks + relays). With interference the air relay
+    flies one altitude and the bound spaces relays at its chain range there (about 3 units)."""
     from uav_marl.envs import StayPolicy
     from uav_marl.metrics import episode_metrics
-    from uav_marl.planning.relay_bound import tree_spacing
+    from uav_marl.planning.relay_bound import AirSpacing, spanning_tree_relays, tree_spacing
 
-    layout = torch.tensor([[9.0, 0.0]])
-    kwargs = dict(num_envs=2, n_uavs=6, n_landmarks=1, accel=5.0, max_steps=5)
+    kwargs = dict(num_envs=2, n_uavs=6, n_landmarks=2, accel=5.0, max_steps=5)
     plane = UavSwarmEnv(**kwargs)
     air = UavSwarmEnv(**kwargs, dims=3, link={"name": "a2g"})
     disc_air = UavSwarmEnv(**kwargs, dims=3)
+    noisy = UavSwarmEnv(**kwargs, dims=3, link={"name": "a2g", "activity": 0.3})
     assert tree_spacing(plane) == tree_spacing(disc_air) == plane.link.range == 5.0
     spacing = tree_spacing(air)
-    # The one-altitude relay's chain range (the bound has not followed the air relay's first
-    # hop yet: issue 51's note).
-    chain = relay_altitudes(air).chain
-    assert spacing == air.link.chain_range(6, resolution=500, altitude=chain)
-    assert 2.5 < spacing < 3.5  # urban: the BS link needs elevation
-    for env, relays in ((plane, 1), (air, math.floor(9.0 / spacing))):
+    assert isinstance(spacing, AirSpacing) and spacing.range == 5.0
+    hop = first_hop_of(air)
+    assert spacing.first == pytest.approx(bs_reach(air.link, hop.altitude) + 4.49, abs=0.02)
+    assert 7.3 < spacing.first < 7.6 and 0.9 < spacing.direct < 1.3
+    one_altitude = tree_spacing(noisy)
+    chain = relay_altitudes(noisy).chain
+    assert one_altitude == noisy.link.chain_range(6, resolution=500, altitude=chain) < 5.0
+    # Edges: the BS to (9, 0) pays the first hop; (9, 0) to (13, 0) is 4 of free space.
+    layout = torch.tensor([[9.0, 0.0], [13.0, 0.0]])
+    assert spanning_tree_relays(layout[None], spacing).tolist() == [2]
+    assert spanning_tree_relays(layout[None], 5.0).tolist() == [1]
+    # 3 units out: the BS hears no low UAV there, so one high first hop; a landmark within
+    # the BS's low reach needs none, and one beyond it links that landmark's UAV for free.
+    near = torch.tensor([[[3.0, 0.0], [3.0, 0.5]]])
+    assert spanning_tree_relays(near, spacing).tolist() == [1]
+    assert spanning_tree_relays(near, 5.0).tolist() == [0]
+    assert spanning_tree_relays(torch.tensor([[[0.5, 0.0], [3.0, 0.0]]]), spacing).tolist() == [0]
+    for env, relays in ((plane, 1), (air, 2)):
         data = env.rollout(5, StayPolicy(env), tensordict=env.reset_with_landmarks(layout),
                            auto_reset=False)  # fmt: skip
         data["next", "agents", "episode_reward"] = data["next", "agents", "reward"].cumsum(1)
         metrics = episode_metrics(data, env.link, tree_spacing(env))
-        assert metrics["excess_uavs"] == pytest.approx(-(1 + relays))
-    assert math.floor(9.0 / spacing) == 3
+        assert metrics["excess_uavs"] == pytest.approx(-(2 + relays))
+
+
+def first_hop_of(env):
+    return RelayPolicy(env).first_hop
 
 
 def test_the_air_relays_first_hop_flies_where_the_bs_link_reaches_farthest():
@@ -341,3 +359,119 @@ def test_the_relay_in_the_plane_and_under_the_unit_disc_in_the_air_flies_as_befo
         slots = relay.targets(td)[..., :2]
         weight = relay_allocation(td["landmark_position"], td["landmark_visited"], 6, 4.5).weight
         torch.testing.assert_close(slots, weight @ td["landmark_position"])
+
+
+def _parked(env, relay, landmarks, positions=None):
+    """Every UAV parked at the air relay's slot for ``landmarks [1, m, 2]`` (from
+    ``positions`` when given): the slots, whether the swarm is connected and which landmarks
+    its UAVs visit."""
+    td = env.reset_with_landmarks(landmarks)
+    if positions is not None:
+        td["agents", "position"] = positions
+    slots = relay.targets(td)
+    env._pos = slots.clone()
+    connected = bool(env._observe(_terms_of(env))["connected"].all())
+    return slots, connected, env._newly_visited()[0]
+
+
+def test_the_air_relays_tree_serves_two_landmarks_that_two_first_hops_could_not():
+    """Landmarks 10.4 and 11.6 units out, 6.7 apart (a held-out layout of paper3d): a chain
+    with its own first hop each needs 3 + 4 = 7 UAVs, more than the swarm's 6, so the
+    one-hub-per-chain relay served one at a time. One hub toward both serves both with 6, and
+    parked at its slots every link holds, both landmarks are visited and only the hub is high."""
+    env = UavSwarmEnv(num_envs=1, seed=0, **PAPER3D)
+    relay = RelayPolicy(env)
+    hop = relay.first_hop
+    theta = math.acos((10.4**2 + 11.6**2 - 6.7**2) / (2 * 10.4 * 11.6))
+    landmarks = torch.tensor([[[10.4, 0.0], [11.6 * math.cos(theta), 11.6 * math.sin(theta)]]])
+    per_chain = [2 + math.ceil((d - hop.reach - hop.gap) / relay.link_length) for d in (10.4, 11.6)]
+    assert sum(per_chain) == 7 > env.n_uavs
+    slots, connected, visited = _parked(env, relay, landmarks)
+    allocation = relay.allocation(env.reset_with_landmarks(landmarks))
+    assert bool((allocation.weight > 0).any(-2).all())  # both landmarks have a chain
+    assert connected and bool(visited.all())
+    high = slots[0, :, 2] > relay.altitudes.chain + 1e-6
+    assert high.tolist() == [True] + [False] * 5  # the hub is UAV 0
+
+
+def test_the_air_relays_hub_stays_where_it_is_when_that_fits_the_swarm():
+    """A hub up at its altitude, at a place from which the swarm still reaches the open
+    landmark, keeps that place as its slot (the chain re-forms around it instead of breaking
+    while it flies to the cheapest hub), pulled back within the BS's reach when beyond it. On
+    its way up (at reset), or from a place that does not fit, it flies to the first of the
+    fewest UAVs (toward the landmark)."""
+    env = UavSwarmEnv(num_envs=1, seed=0, **PAPER3D)
+    relay = RelayPolicy(env)
+    reach, altitude = relay.first_hop.reach, relay.first_hop.altitude
+    # 6 units out (the second beyond the swarm's reach): from a hub toward it 2 UAVs, from
+    # one above the BS 3.
+    landmarks = torch.tensor([[[6.0, 0.0], [40.0, 40.0]]])
+    td = env.reset_with_landmarks(landmarks)
+    cases = (([0.0, 0.0, 0.0], [reach, 0.0]), ([0.0, 0.0, altitude], [0.0, 0.0]),
+             ([0.0, -2.0, altitude], [0.0, -2.0]), ([0.0, -5.0, altitude], [0.0, -reach]),
+             ([0.0, -2.0, 0.5 * altitude], [reach, 0.0]))  # fmt: skip
+    for hub_at, expected in cases:
+        positions = td["agents", "position"].clone()
+        positions[0, 0] = torch.tensor(hub_at)
+        slots, connected, visited = _parked(env, relay, landmarks, positions)
+        assert slots[0, 0, :2].tolist() == pytest.approx(expected, abs=1e-5), hub_at
+        assert connected and bool(visited[0])
+    # 19.5 units out: from the BS's reach behind it the chain would need 7 UAVs; toward it, 5.
+    far = torch.tensor([[[19.5, 0.0], [60.0, 60.0]]])
+    positions = env.reset_with_landmarks(far)["agents", "position"].clone()
+    positions[0, 0] = torch.tensor([-reach, 0.0, altitude])
+    slots, connected, visited = _parked(env, relay, far, positions)
+    assert slots[0, 0, :2].tolist() == pytest.approx([reach, 0.0], abs=1e-5)
+    assert connected and bool(visited[0])
+
+
+@pytest.mark.parametrize("distance", [3.0, 6.0, 9.5, 14.0])
+def test_with_one_landmark_the_tree_is_one_first_hop_and_a_chain_spread_by_one_factor(distance):
+    """One landmark served and no hub out yet to keep: the hub at min(reach, D) toward it,
+    then the chain's UAVs at gaps gap, L, L, ... scaled by one factor so that the last is over
+    the landmark, from UAV 1 (the nearest landmark's visitor) up, the fewest UAVs that
+    hold: the chain the one-hub-per-chain relay flew."""
+    env = UavSwarmEnv(num_envs=1, seed=0, **PAPER3D)
+    relay = RelayPolicy(env)
+    hop, length = relay.first_hop, relay.link_length
+    landmarks = torch.tensor([[[distance, 0.0], [40.0, 40.0]]])
+    allocation = relay_allocation(landmarks, torch.zeros(1, 2, dtype=torch.bool), 6, length, hop)
+    slots = slots_of(allocation, landmarks, relay.altitudes, hop)[0]
+    after = 1 + max(0, math.ceil((distance - hop.reach - hop.gap) / length))
+    x0 = min(hop.reach, distance)
+    scale = min(1.0, (distance - x0) / (hop.gap + (after - 1) * length))
+    chain = [x0 + scale * (hop.gap + q * length) for q in reversed(range(after))]
+    expected = [x0] + chain + [0.0] * (5 - after)
+    assert slots[:, 0].tolist() == pytest.approx(expected, abs=1e-4)
+    assert slots[1, :2].tolist() == pytest.approx([distance, 0.0], abs=1e-4)
+
+
+def test_the_air_relays_chains_keep_their_uavs_when_the_other_chain_changes_length():
+    """A held-out layout of paper3d (landmarks 5.1 and 6.2 units out, on opposite sides):
+    the hub moving by 0.08 units changes the length of the chain toward the farther
+    landmark; the nearer landmark's chain keeps the same UAVs in the same roles (it had
+    flickered between two UAVs and was never visited), and so does the farther one's when
+    the nearer is visited."""
+    env = UavSwarmEnv(num_envs=1, seed=0, **PAPER3D)
+    relay = RelayPolicy(env)
+    landmarks = torch.tensor([[[4.7641, -3.9968], [-4.6192, 2.2578]]])
+    td = env.reset_with_landmarks(landmarks)
+    altitude = relay.first_hop.altitude
+
+    def chains(hub_xy, visited=(False, False)):
+        state = td.clone()
+        state["agents", "position"][0, 0] = torch.tensor([*hub_xy, altitude])
+        state["landmark_visited"] = torch.tensor([visited])
+        allocation = relay.allocation(state)
+        members = [set((allocation.weight[0, :, j] > 0).nonzero()[:, 0].tolist()) for j in (0, 1)]
+        return members, allocation.last[0].nonzero()[:, 0].tolist()
+
+    toward = landmarks[0, 0] / landmarks[0, 0].norm()  # the hub on the way to the farther
+    gap = relay.first_hop.gap  # within it of the hub, one UAV serves the farther landmark
+    near_edge = float(landmarks[0, 0].norm()) - gap
+    (far_a, near_a), last_a = chains((toward * (near_edge - 0.04)).tolist())
+    (far_b, near_b), last_b = chains((toward * (near_edge + 0.04)).tolist())
+    assert len(far_a) != len(far_b)  # the farther chain's length changed
+    assert near_a == near_b and min(near_a) == 1 and 1 in last_a and 1 in last_b
+    (far_c, near_c), _ = chains((toward * (near_edge + 0.04)).tolist(), visited=(False, True))
+    assert not near_c and far_c == far_b

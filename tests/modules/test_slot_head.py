@@ -40,7 +40,7 @@ def test_the_allocation_is_the_relays_slots_with_one_weight_per_uav():
     generator = torch.Generator().manual_seed(3)
     landmarks = (torch.rand(4096, 3, 2, generator=generator) * 2 - 1) * 13
     visited = torch.rand(4096, 3, generator=generator) < 0.3
-    weight, last, _ = relay_allocation(landmarks, visited, 6, 4.5)
+    weight, last, _, _ = relay_allocation(landmarks, visited, 6, 4.5)
     assert ((weight > 0).sum(-1) <= 1).all()  # at most one chain per UAV
     assert torch.equal(weight @ landmarks, relay_slots(landmarks, visited, 6, 4.5))
     assert torch.equal(last, (weight == 1.0).any(-1))  # the last of a chain sits on it

@@ -200,6 +200,30 @@ def test_the_mission_terms_switched_off_keep_the_cache_keys_of_earlier_plans():
     assert len(keys) == 3 and plan_key(now, landmarks, config, "cpu") not in keys
 
 
+def test_the_air_relays_revision_is_in_the_air_keys_only(monkeypatch):
+    """The relay starts the planner and scores the yardstick, so the air relay's revision
+    (issue 51's shared hub) is part of every key in the air: a plan or a yardstick made with
+    an earlier air relay is not reused. The plane's keys do not carry it."""
+    from uav_marl.planning import plan_cache
+    from uav_marl.planning.plan_cache import plan_key
+    from uav_marl.planning.yardstick import cache_key
+
+    plane, landmarks = quick_kwargs(), layouts(2, 1, 6.0)
+    air = {**plane, "dims": 3, "link": {"name": "a2g"}}
+    config = PlannerConfig()
+
+    def keys():
+        return [plan_key(kw, landmarks, config, "cpu") for kw in (plane, air)] + [
+            cache_key(kw, config, 8, 1) for kw in (plane, air)
+        ]
+
+    before = keys()
+    monkeypatch.setattr(plan_cache, "AIR_RELAY_REVISION", plan_cache.AIR_RELAY_REVISION + 1)
+    after = keys()
+    assert before[0] == after[0] and before[2] == after[2]  # the plane's keys
+    assert before[1] != after[1] and before[3] != after[3]  # the air's
+
+
 def test_elite_memory_with_one_elite_keeps_planning_the_episodes_that_improve():
     """elites=1 with elite_memory and a relay start: the memory is the first elite set, not a
     view of the best plan (writing it there made every improvement look like none, so

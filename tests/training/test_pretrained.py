@@ -3,8 +3,10 @@ pure RL), ``pretrained/paper_mpe_mat_taught`` (the same, taught by the relay),
 ``pretrained/paper_mpe_taught`` (MAPPO 2 x 128, taught) and the 2-hour run of MAT's preset
 that ``pretrained/paper_mpe`` was until issue 28 (``docs/mat_paper_mpe/mat_2h_preset``, which
 the docs' tables were measured on), ``pretrained/mission_slots`` (MAT on the mission, taught by
-the relay and observing its slots, issue 42) and ``pretrained/mission`` (MAT on the mission,
-taught, on the paper's own observation, issue 49): each is the paper's swarm, loads, and its
+the relay and observing its slots, issue 42), ``pretrained/mission`` (MAT on the mission,
+taught, on the paper's own observation, issue 49) and ``pretrained/paper3d_slots`` (MAT on the
+paper's swarm in the air, taught by the air relay and observing its slots, issue 51): each is
+the paper's swarm, loads, and its
 greedy evaluation reproduces the figures shipped beside it; the taught ones say so."""
 
 import json
@@ -27,6 +29,7 @@ SHIPPED = {
     "mat_2h_preset": (ROOT / "docs" / "mat_paper_mpe" / "mat_2h_preset", None),
     "mission_slots": (ROOT / "pretrained" / "mission_slots", "relay"),
     "mission": (ROOT / "pretrained" / "mission", "relay"),
+    "paper3d_slots": (ROOT / "pretrained" / "paper3d_slots", "relay"),
 }
 
 
@@ -172,3 +175,21 @@ def test_a_shipped_checkpoint_resumes_through_the_safe_path(name, tmp_path):
     )  # fmt: skip
     written = torch.load(run_dir / "checkpoints" / "checkpoint.pt", weights_only=True)
     assert written["iteration"] == start + 1 and written["format_version"] == FORMAT_VERSION
+
+
+def test_the_air_policy_is_mat_in_the_air_taught_by_the_air_relay_observing_its_slots():
+    """``pretrained/paper3d_slots`` (issue 51): MAT (``model=mat_swarm``) on
+    ``experiment=paper3d_taught`` with the relay's 3-D slot in its observation (a scripted
+    input, labelled), 45 minutes; on its 64 held-out episodes it flies the air relay's
+    mission (coverage >= 0.85, connected >= 0.95) at 7 actions in 3-D."""
+    folder, _ = SHIPPED["paper3d_slots"]
+    checkpoint = load_checkpoint(folder)
+    _, cfg = load_policy(checkpoint, torch.device("cpu"))
+    assert cfg.algo.name == "mat" and cfg.model.critic == "mlp"
+    assert cfg.env.dims == 3 and cfg.env.link.name == "a2g" and cfg.env.relay_slot_feature
+    assert checkpoint["obs_dim"] == 50 + 3  # the paper's observation in the air, the slot
+    assert cfg.warm_start.teacher == "relay" and cfg.algo.teacher_decay == 1.0
+    assert cfg.experiment.time_budget_s == 2700 <= checkpoint["elapsed_s"] < 2700 + 60
+    metrics = json.loads((folder / "eval_metrics.json").read_text())
+    assert metrics["episodes"] == 64 and metrics["relay_slot_feature"]
+    assert metrics["coverage_final"] >= 0.85 and metrics["connected_rate"] >= 0.95

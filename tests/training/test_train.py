@@ -151,7 +151,10 @@ def test_the_planner_and_a_presets_env_are_evaluated_like_a_scripted_policy(tmp_
 @pytest.mark.parametrize(
     "overrides,message",
     [
-        (["policy=teleport"], "policy must be one of ['random', 'relay', 'stay', 'planner']"),
+        (
+            ["policy=teleport"],
+            "policy must be one of ['random', 'relay', 'scout', 'stay', 'planner']",
+        ),
         (["policy=relay", "preset=nowhere"], "preset='nowhere' is not a training preset"),
         (["checkpoint={run}", "preset=quick"], "preset=quick is for policy="),
         (["policy=planner", "planner.elites=0"], "planner.elites must be"),

@@ -14,6 +14,7 @@ from uav_marl.envs.heuristics import (
     SCRIPTED_POLICIES,
     RandomPolicy,
     RelayPolicy,
+    ScoutPolicy,
     StayPolicy,
 )
 from uav_marl.envs.rewards import REWARD_TERMS, reward_terms
@@ -28,6 +29,7 @@ __all__ = [
     "SCRIPTED_POLICIES",
     "RandomPolicy",
     "RelayPolicy",
+    "ScoutPolicy",
     "StayPolicy",
     "UavSwarmEnv",
     "UavSwarmGymEnv",

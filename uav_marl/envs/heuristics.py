@@ -10,6 +10,7 @@ policy is batched over any leading dims ``[*B]``; no Python loop over envs or UA
   home" reference (score 0).
 - :class:`RandomPolicy`: uniform random actions from its own generator.
 - :class:`RelayPolicy`: chains of relays from the BS to the landmarks (score 1).
+- :class:`ScoutPolicy`: one UAV visits the landmarks alone, the others hover at the BS.
 """
 
 from __future__ import annotations
@@ -75,12 +76,12 @@ def relay_altitudes(swarm, n_candidates: int = 61) -> RelayAltitudes:
 
 
 class FirstHop(NamedTuple):
-    """The air relay's first hop (:func:`first_hop`; env units, horizontal distances): the
-    UAV nearest the BS of every chain of two or more flies at ``altitude``, where the BS's
-    link reaches farthest, at most ``reach`` from the BS; the next UAV, at the chain's
-    altitude (:attr:`RelayAltitudes.chain`), at most ``gap`` beyond it; a landmark within
-    ``direct`` of the BS is served by one UAV at the chain's altitude, linked to the BS itself.
-    """
+    """The air relay's first hop (:func:`first_hop`; env units, horizontal distances): its
+    hub, the UAV every chain of two or more starts from, flies at ``altitude``, where the
+    BS's link reaches farthest, at most ``reach`` from the BS; a chain's next UAV, at the
+    chain's altitude (:attr:`RelayAltitudes.chain`), at most ``gap`` beyond it; a landmark
+    within ``direct`` of the BS is served by one UAV at the chain's altitude, linked to the BS
+    itself (:func:`air_tree_allocation`)."""
 
     altitude: float
     reach: float
@@ -151,11 +152,38 @@ class RelayAllocation(NamedTuple):
     that fraction of the way from the BS (``(rank + 1) / chain``: 1 over the landmark; the air
     relay's, :class:`FirstHop`, its own); a row of zeros is a UAV at home (the BS). ``last``:
     the UAV over its landmark (fraction 1); ``first``: the one nearest the BS of a chain of
-    two or more."""
+    two or more (in the air relay's tree, the hub every chain starts from). ``slot``: the air
+    relay's horizontal slots, where the weights are fractions of the way from the hub."""
 
     weight: torch.Tensor  # [*B, n, m]
     last: torch.Tensor  # [*B, n] bool
     first: torch.Tensor  # [*B, n] bool: the UAV nearest the BS of a chain of two or more
+    # [*B, n, 2]: the air relay's horizontal slots (:func:`air_tree_allocation`), whose chains
+    # start at a shared hub, not the BS; None where ``weight @ landmarks`` is the slot.
+    slot: torch.Tensor | None = None
+
+
+class ServiceOrder(NamedTuple):
+    """The landmarks in the relay's service order, nearest the BS first (:func:`service_order`)."""
+
+    order: torch.Tensor  # [*B, m]: service position k holds landmark order[k]
+    dist: torch.Tensor  # [*B, m]: their distances from the BS, ascending
+    open_: torch.Tensor  # [*B, m] bool: not visited yet
+
+
+def service_order(landmarks: torch.Tensor, visited: torch.Tensor) -> ServiceOrder:
+    """Landmarks ``[*B, m, 2]`` and their flags ``[*B, m]`` sorted nearest to the BS first."""
+    dist = landmarks.norm(dim=-1)  # [*B, m]
+    order = dist.argsort(dim=-1)
+    return ServiceOrder(order, dist.gather(-1, order), ~visited.gather(-1, order))
+
+
+def to_env_order(sorted_weight: torch.Tensor, order: torch.Tensor) -> torch.Tensor:
+    """Weights ``[*B, n, m]`` in service order back to the env's landmark order (column
+    ``order[k]`` holds service position ``k``)."""
+    return torch.zeros_like(sorted_weight).scatter(
+        -1, order.unsqueeze(-2).expand_as(sorted_weight), sorted_weight
+    )
 
 
 def relay_allocation(
@@ -164,6 +192,7 @@ def relay_allocation(
     n: int,
     link_length: float,
     first_hop: FirstHop | None = None,
+    positions: torch.Tensor | None = None,
 ) -> RelayAllocation:
     """The scripted relay's allocation (:class:`RelayPolicy`): chains of
     ``ceil(D_l / link_length)`` UAVs to the open landmarks, nearest first, on consecutive
@@ -173,21 +202,18 @@ def relay_allocation(
     Args:
         landmarks: ``[*B, m, 2]``; visited: ``[*B, m]`` bool; n: the number of UAVs;
             link_length: the largest horizontal gap between neighbours of a chain (> 0).
-        first_hop: the air relay's (:func:`first_hop`): a chain's first UAV high, at most
-            ``reach`` out, the rest at most ``gap`` then ``link_length`` apart, spread
-            evenly by one factor (``ceil`` of the same kind: the fewest UAVs that hold); a
-            landmark within ``direct`` one UAV. None: ``ceil(D / link_length)`` UAVs evenly
-            spaced, today's relay.
+        first_hop: the air relay's (:func:`first_hop`): its allocation is then
+            :func:`air_tree_allocation` (one high hub shared by every chain, the chains low
+            from it; ``slot`` set, the weights fractions of the way from the hub). None:
+            ``ceil(D / link_length)`` UAVs evenly spaced, the plane's relay.
+        positions: the UAVs' ``[*B, n, D]``, which the air relay's tree reads (a hub up at
+            its altitude stays where it is when that fits the swarm); the plane's allocation
+            does not.
     """
-    dist = landmarks.norm(dim=-1)  # [*B, m]
-    order = dist.argsort(dim=-1)  # service order: nearest first
-    dist = dist.gather(-1, order)
-    open_ = ~visited.gather(-1, order)
-    if first_hop is None:
-        chain = torch.ceil(dist / link_length).clamp(min=1).long()  # k_l: [*B, m]
-    else:  # 1 within direct reach, else the first hop and 1 + ceil(rest / link_length)
-        rest = (dist - first_hop.reach - first_hop.gap).clamp(min=0.0)
-        chain = torch.where(dist <= first_hop.direct, 1, 2 + torch.ceil(rest / link_length).long())
+    if first_hop is not None:
+        return air_tree_allocation(landmarks, visited, n, link_length, first_hop, positions)
+    order, dist, open_ = service_order(landmarks, visited)
+    chain = torch.ceil(dist / link_length).clamp(min=1).long()  # k_l: [*B, m]
     need = torch.where(open_, chain, 0)
     served = open_ & (need.cumsum(-1) <= n)
     # Offset of each chain: every chain before it that is still open, plus those visited
@@ -198,32 +224,131 @@ def relay_allocation(
     uav = torch.arange(n, device=landmarks.device)  # [n]
     rank = (uav.view(n, 1) - start.unsqueeze(-2)) % n  # [*B, n, m]: index inside chain
     member = served.unsqueeze(-2) & (rank < chain.unsqueeze(-2))  # at most one per UAV
-    if first_hop is None:
-        fraction = (rank + 1).to(landmarks.dtype) / chain.unsqueeze(-2).to(landmarks.dtype)
-    else:
-        fraction = _air_fractions(
-            rank, chain.unsqueeze(-2), dist.unsqueeze(-2), link_length, first_hop
-        )
+    fraction = (rank + 1).to(landmarks.dtype) / chain.unsqueeze(-2).to(landmarks.dtype)
     sorted_weight = torch.where(member, fraction, 0.0)  # [*B, n, m] in service order
-    # Back to the env's landmark order: column order[k] holds service position k.
-    weight = torch.zeros_like(sorted_weight).scatter(
-        -1, order.unsqueeze(-2).expand_as(sorted_weight), sorted_weight
-    )
+    weight = to_env_order(sorted_weight, order)
     last = (member & (rank + 1 == chain.unsqueeze(-2))).any(-1)
     first = (member & (rank == 0) & (chain.unsqueeze(-2) > 1)).any(-1)
     return RelayAllocation(weight, last, first)
 
 
-def _air_fractions(rank, chain, dist, link_length: float, hop: FirstHop) -> torch.Tensor:
-    """The air relay's hop fractions ``[*B, n, m]`` (of ``rank [*B, n, m]``, ``chain`` and
-    ``dist`` ``[*B, 1, m]``): the first hop at ``min(reach, D)``, the others after it at gaps
-    ``gap, link_length, ...`` scaled by one factor so that the last is over the landmark."""
-    x0 = dist.clamp(max=hop.reach)
-    span = hop.gap + (chain - 2).clamp(min=0).to(dist.dtype) * link_length
-    scale = ((dist - x0) / span).clamp(max=1.0)
-    out = x0 + scale * (hop.gap + (rank - 1).clamp(min=0).to(dist.dtype) * link_length)
-    x = torch.where(chain == 1, dist, torch.where(rank == 0, x0, out))
-    return x / dist.clamp(min=1e-9)
+HUB_DIRECTIONS = 24  # the air relay's hub candidates: toward each landmark, and 24 bearings
+HUB_UP = 0.9  # the hub is up (and stays where it is) from this fraction of its altitude
+
+
+def air_tree_allocation(
+    landmarks: torch.Tensor,
+    visited: torch.Tensor,
+    n: int,
+    link_length: float,
+    hop: FirstHop,
+    positions: torch.Tensor | None = None,
+    n_directions: int = HUB_DIRECTIONS,
+) -> RelayAllocation:
+    """The air relay's allocation (:func:`uses_altitude`, issue 51): one high hub shared by
+    every chain, the chains low from it. The BS hears a UAV far only at a steep angle, so the
+    hub (UAV 0) flies at ``hop.altitude`` within ``hop.reach`` of the BS; a chain to landmark
+    ``j`` is ``1 + ceil((|l_j - H| - hop.gap) / link_length)`` UAVs after the hub ``H`` (the
+    first at most ``hop.gap`` from it, then at most ``link_length`` apart, spread by one factor
+    so that the last is over the landmark), or one UAV linked to the BS itself for a landmark
+    within ``hop.direct``. The hub serves the longest prefix of the open landmarks in service
+    order (nearest first) with ``n`` UAVs; the others wait, as the plane's relay's do. Its
+    candidates: where the hub UAV is now (pulled within ``reach``), ``min(reach, D_j)``
+    toward each landmark, ``reach`` toward ``n_directions`` bearings, and the BS itself. A
+    hub up at its altitude (``HUB_UP`` of it) stays where it is wherever that fits the swarm,
+    so no chain breaks while it flies to a cheaper place (measured: connected 0.985 -> 1.00 on
+    paper3d's held-out episodes); else (on its way up, or where its place no longer fits) it
+    takes the first of the fewest UAVs. The chains take the UAV indices alternately from the
+    bottom (UAV 1 up) and the top (UAV ``n - 1`` down) in service order (nearest first,
+    visited landmarks counted), each from its landmark's end (the nearest landmark's visitor
+    is UAV 1, the next one's UAV ``n - 1``), so with two landmarks no chain's UAVs change
+    roles when the other chain grows, shrinks or is done (measured: one landmark of 128 was
+    never visited while a chain's length flickered). With one landmark served and no hub up
+    to keep, it is the chain the one-hub-per-chain relay flew (its first hop at
+    ``min(reach, D)``).
+
+    Args:
+        landmarks: ``[*B, m, 2]``; visited: ``[*B, m]`` bool; n: the number of UAVs;
+            link_length: the largest gap between neighbours of a chain after its first UAV.
+        positions: the UAVs' ``[*B, n, D]``: UAV 0's place is the first hub candidate (None:
+            no such candidate).
+
+    Returns:
+        :class:`RelayAllocation` with ``slot [*B, n, 2]`` (``weight``: each member's fraction
+        of the way from its chain's origin, the hub or the BS, to its landmark).
+    """
+    dtype, dev = landmarks.dtype, landmarks.device
+    m = landmarks.shape[-2]
+    order, dist, open_ = service_order(landmarks, visited)
+    points = landmarks.gather(-2, order.unsqueeze(-1).expand_as(landmarks))  # [*B, m, 2]
+    direct = dist <= hop.direct  # [*B, m]: one UAV, linked to the BS
+    unit = points / dist.clamp(min=1e-9).unsqueeze(-1)
+    toward = unit * dist.clamp(max=hop.reach).unsqueeze(-1)  # [*B, m, 2]
+    bearing = torch.arange(n_directions, device=dev, dtype=dtype) * (2 * torch.pi / n_directions)
+    around = hop.reach * torch.stack([bearing.cos(), bearing.sin()], -1)  # [A, 2]
+    at_bs = torch.zeros(1, 2, device=dev, dtype=dtype)
+    fixed = torch.cat([around, at_bs]).expand(*points.shape[:-2], -1, -1)
+    hubs = [toward, fixed]
+    if positions is not None:  # where the hub is now, pulled within reach of the BS
+        now = positions[..., 0, :2]
+        now = now * (hop.reach / now.norm(dim=-1, keepdim=True).clamp(min=hop.reach))
+        hubs.insert(0, now.unsqueeze(-2))
+    hubs = torch.cat(hubs, dim=-2)  # [*B, C, 2]
+    beyond = (points.unsqueeze(-3) - hubs.unsqueeze(-2)).norm(dim=-1)  # [*B, C, m]
+    after = 1 + torch.ceil(((beyond - hop.gap) / link_length).clamp(min=0.0)).long()
+    count = torch.where(direct.unsqueeze(-2), 1, after)  # [*B, C, m]: UAVs of each chain
+    # Served prefixes p = 1..m of the open landmarks: [*B, P, m]; UAVs each needs per hub.
+    prefix = torch.arange(1, m + 1, device=dev)
+    served = open_.unsqueeze(-2) & (open_.long().cumsum(-1).unsqueeze(-2) <= prefix.view(m, 1))
+    hub_needed = (served & ~direct.unsqueeze(-2)).any(-1)  # [*B, P]
+    total = hub_needed.unsqueeze(-1) + (served.unsqueeze(-2) * count.unsqueeze(-3)).sum(-1)
+    fewest, choice = total.min(-1)  # [*B, P]: the first hub of the fewest UAVs
+    if positions is not None:  # a hub up at its altitude stays where it is if that fits
+        up = positions[..., 0, 2] >= HUB_UP * hop.altitude  # [*B]
+        choice = torch.where(up.unsqueeze(-1) & (total[..., 0] <= n), 0, choice)
+    longest = torch.where(fewest <= n, prefix, 0).amax(-1)  # [*B]: 0 serves none
+    pick = (longest - 1).clamp(min=0)
+    served = served.gather(-2, pick.view(*pick.shape, 1, 1).expand(*pick.shape, 1, m)).squeeze(-2)
+    served = served & (longest > 0).unsqueeze(-1)
+    hub_on = (served & ~direct).any(-1)  # [*B]
+    c = choice.gather(-1, pick.unsqueeze(-1))  # [*B, 1]
+    hub = hubs.gather(-2, c.unsqueeze(-1).expand(*c.shape, 2)).squeeze(-2)  # [*B, 2]
+    chain = torch.where(
+        served, count.gather(-2, c.unsqueeze(-1).expand(*c.shape, m)).squeeze(-2), 0
+    )
+    # Indices: the chains alternate between the bottom (from UAV 1 up) and the top (from UAV
+    # n - 1 down) in service order (visited landmarks included), each with its visitor at its
+    # outer end, so no chain's UAVs change roles when another chain's length changes or
+    # another landmark is visited (with two landmarks).
+    side = torch.arange(m, device=dev).expand_as(served) % 2  # [*B, m]: 0 bottom, 1 top
+    below = torch.where(side == 0, chain, 0)
+    above = torch.where(side == 1, chain, 0)
+    start = 1 + below.cumsum(-1) - below  # [*B, m]: a bottom chain's visitor
+    end = n - (above.cumsum(-1) - above)  # a top chain's visitor is end - 1
+    uav = torch.arange(n, device=dev).view(n, 1)
+    from_end = torch.where(
+        (side == 0).unsqueeze(-2), uav - start.unsqueeze(-2), end.unsqueeze(-2) - 1 - uav
+    )  # [*B, n, m]: 0 over the landmark
+    member = (from_end >= 0) & (from_end < chain.unsqueeze(-2))
+    step = (
+        (chain.unsqueeze(-2) - 1 - from_end).clamp(min=0).to(dtype)
+    )  # [*B, n, m]: 0 nearest the hub
+    origin = torch.where(direct.unsqueeze(-1), 0.0, hub.unsqueeze(-2))  # [*B, m, 2]
+    span = (points - origin).norm(dim=-1)  # [*B, m]
+    room = hop.gap + (chain - 1).clamp(min=0).to(dtype) * link_length
+    scale = (span / room.clamp(min=1e-9)).clamp(max=1.0).unsqueeze(-2)  # [*B, 1, m]
+    along = torch.where(
+        direct.unsqueeze(-2), span.unsqueeze(-2), scale * (hop.gap + step * link_length)
+    )
+    fraction = torch.where(
+        span.unsqueeze(-2) > 1e-9, along / span.clamp(min=1e-9).unsqueeze(-2), 1.0
+    )
+    sorted_weight = torch.where(member, fraction, 0.0)  # [*B, n, m] in service order
+    slot = sorted_weight @ (points - origin) + member.to(dtype) @ origin  # [*B, n, 2]
+    first = hub_on.unsqueeze(-1) & (uav.view(n) == 0)  # [*B, n]
+    slot = torch.where(first.unsqueeze(-1), hub.unsqueeze(-2), slot)
+    last = (member & (from_end == 0)).any(-1)
+    return RelayAllocation(to_env_order(sorted_weight, order), last, first, slot)
 
 
 def allocation_fractions(n: int) -> torch.Tensor:
@@ -254,6 +379,7 @@ def relay_slots(
     link_length: float,
     altitudes: RelayAltitudes | None = None,
     first_hop: FirstHop | None = None,
+    positions: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """The scripted relay's slot of every UAV (:class:`RelayPolicy`'s allocation,
     :func:`relay_allocation`): ``weight @ landmarks``, the BS (the origin) for a UAV at home.
@@ -263,11 +389,12 @@ def relay_slots(
             link_length: the largest horizontal gap between neighbours of a chain (> 0).
         altitudes: in the air, where the chains fly (:func:`relay_plan`); None in the plane.
         first_hop: the air relay's first hop (:func:`first_hop`), or None.
+        positions: the UAVs' ``[*B, n, D]`` (the air relay's tree reads them).
 
     Returns:
         ``[*B, n, 2]`` (``[*B, n, 3]`` with ``altitudes``): where each UAV should be now.
     """
-    allocation = relay_allocation(landmarks, visited, n, link_length, first_hop)
+    allocation = relay_allocation(landmarks, visited, n, link_length, first_hop, positions)
     return slots_of(allocation, landmarks, altitudes, first_hop)
 
 
@@ -280,13 +407,15 @@ def slots_of(
     """The slots ``[*B, n, 2]`` (``[*B, n, 3]`` with ``altitudes``) of an ``allocation``
     (:func:`relay_allocation`) of landmarks ``[*B, m, 2]``: :func:`relay_slots` once the
     allocation is known."""
-    slots = allocation.weight @ landmarks  # [*B, n, 2]
+    slots = allocation.weight @ landmarks if allocation.slot is None else allocation.slot
     if altitudes is None:
         return slots
     height = torch.where(allocation.last, altitudes.visit, altitudes.chain)
+    away = (allocation.weight > 0).any(-1)  # [*B, n]
     if first_hop is not None:
         height = torch.where(allocation.first, first_hop.altitude, height)
-    z = torch.where((allocation.weight > 0).any(-1), height, altitudes.home).unsqueeze(-1)
+        away = away | allocation.first
+    z = torch.where(away, height, altitudes.home).unsqueeze(-1)
     return torch.cat([slots, z], dim=-1)
 
 
@@ -303,9 +432,10 @@ class RelayPlan(NamedTuple):
 def relay_plan(swarm, spacing: float = RELAY_SPACING, needed_by: str = "the relay") -> RelayPlan:
     """The relay's plan in ``swarm`` (a ``UavSwarmEnv``). In the plane: chains spaced at
     ``spacing`` times the link model's chain range. In the air under :func:`uses_altitude`
-    (``a2g``, no interference; issue 51): the first hop of every chain high where the BS
-    hears farthest (:func:`first_hop`), the rest at the altitude of the widest footprint,
-    spaced at ``spacing`` times the UAV-UAV range. In the air otherwise: every chain at one
+    (``a2g``, no interference; issue 51): one hub shared by the chains high where the BS
+    hears farthest (:func:`first_hop`), the chains at the altitude of the widest footprint,
+    spaced at ``spacing`` times the UAV-UAV range (:func:`air_tree_allocation`). In the air
+    otherwise: every chain at one
     altitude (:func:`relay_altitudes`), spaced at its chain range there."""
     if swarm.dims == 2:
         return RelayPlan(
@@ -396,15 +526,15 @@ class RelayPolicy(_ScriptedPolicy):
     - every other UAV (all of them, once every landmark is visited) flies to the BS.
 
     In the air (``env.dims=3``; :func:`relay_plan`): under ``a2g`` without interference
-    (:func:`uses_altitude`) the first UAV of every chain of two or more flies high, at the
+    (:func:`uses_altitude`) one hub (UAV 0) shared by every chain flies high, at the
     altitude where the BS's link reaches farthest (:func:`first_hop`: 2.65 units in urban),
-    at most 0.9 of that reach out, and the rest of the chain low, at the altitude of the
+    at most 0.9 of that reach out, and the chains low from it, at the altitude of the
     widest footprint (``visit_radius tan(42.44 deg)`` in urban), spaced at ``spacing`` times
-    the UAV-UAV range (free space at any altitude); otherwise (the unit disc, ``sinr``,
-    interference) the chains fly at the one altitude whose straight chain keeps its links at
-    the widest spacing (:func:`relay_altitudes`) and the last UAV comes down to the
-    footprint's altitude over its landmark. The UAVs at home sit at ``z_min``; the controller
-    below picks among the three axes (5 up, 6 down).
+    the UAV-UAV range (free space at any altitude; :func:`air_tree_allocation`); otherwise
+    (the unit disc, ``sinr``, interference) the chains fly at the one altitude whose straight
+    chain keeps its links at the widest spacing (:func:`relay_altitudes`) and the last UAV
+    comes down to the footprint's altitude over its landmark. The UAVs at home sit at
+    ``z_min``; the controller below picks among the three axes (5 up, 6 down).
 
     Under the same thrust along the same line the UAVs of a chain move together, the nearer
     stopping first, so the chain stays linked on the way out and back. (Without any velocity
@@ -458,6 +588,7 @@ class RelayPolicy(_ScriptedPolicy):
             self.n_uavs,
             self.link_length,
             self.first_hop,
+            tensordict.get(POSITION_KEY),
         )
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -483,6 +614,25 @@ class RelayPolicy(_ScriptedPolicy):
         return self._write(tensordict, action)
 
 
+class ScoutPolicy(RelayPolicy):
+    """A lone scout: UAV 0 flies to the open landmarks one at a time, nearest to the BS first
+    (in the air at the relay's visiting altitude), and home once every one is visited; the
+    others hover at the BS. No chain keeps it linked: what pure-RL MAT learned on
+    ``quick3d`` (docs/three_d.md), a reference for what the reward pays without the links.
+    The relay's controller flies it."""
+
+    def allocation(self, tensordict: TensorDictBase) -> RelayAllocation:
+        landmarks = tensordict.get("landmark_position")  # [*B, m, 2]
+        visited = tensordict.get("landmark_visited")  # [*B, m]
+        dist = landmarks.norm(dim=-1).masked_fill(visited, torch.inf)
+        target = dist.argmin(-1)  # [*B]: the nearest open landmark
+        weight = landmarks.new_zeros(*visited.shape[:-1], self.n_uavs, visited.shape[-1])
+        open_left = ~visited.all(-1, keepdim=True)  # [*B, 1]
+        weight[..., 0, :] = torch.nn.functional.one_hot(target, visited.shape[-1]) * open_left
+        last = weight.sum(-1) > 0
+        return RelayAllocation(weight, last, torch.zeros_like(last))
+
+
 __all__ = [
     "FirstHop",
     "RandomPolicy",
@@ -490,7 +640,9 @@ __all__ = [
     "RelayAltitudes",
     "RelayPlan",
     "RelayPolicy",
+    "ScoutPolicy",
     "StayPolicy",
+    "air_tree_allocation",
     "allocation_classes",
     "allocation_fractions",
     "bs_reach",
@@ -506,5 +658,10 @@ __all__ = [
 
 # The scripted policies by name (``uav-marl-eval policy=<name>``), and the two that set the
 # score's scale: 0 is hovering at the BS (``stay``), 1 is the scripted relay (``relay``).
-SCRIPTED_POLICIES = {"stay": StayPolicy, "random": RandomPolicy, "relay": RelayPolicy}
+SCRIPTED_POLICIES = {
+    "stay": StayPolicy,
+    "random": RandomPolicy,
+    "relay": RelayPolicy,
+    "scout": ScoutPolicy,
+}
 REFERENCES = ("stay", "relay")

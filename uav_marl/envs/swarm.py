@@ -651,7 +651,7 @@ class UavSwarmEnv(EnvBase):
             elapsed = (step_count.to(obs.dtype) / self.max_steps)[:, None, None]
             obs = torch.cat([obs, elapsed.expand(b, n, 1)], dim=-1)
         if self.relay_slot_feature:  # the relay's slot relative to each UAV, [B', n, D]
-            slot = relay_slots(landmarks, visited, n, *self._slot_plan)
+            slot = relay_slots(landmarks, visited, n, *self._slot_plan, positions=pos)
             slot = slot - pos
             if self._obs_scale is not None:
                 slot = slot / self._obs_scale[0]

@@ -60,6 +60,18 @@ def env_key_fields(env_kwargs: dict) -> dict:
     return {k: v for k, v in env_kwargs.items() if not (k in neutral and v == neutral[k])}
 
 
+# The relay's revision in the air (env.dims=3): its sequences start the planner (init=relay)
+# and score the yardstick, so a cache made with an earlier air relay is not this one's. 2: the
+# shared hub of issue 51. The plane's relay has not changed, so its keys carry none.
+AIR_RELAY_REVISION = 2
+
+
+def relay_revision(env_kwargs: dict) -> dict:
+    """What the cache keys add for the relay of ``env_kwargs``: its revision in the air, none
+    in the plane (the plane's keys stay those of the caches made before)."""
+    return {"air_relay": AIR_RELAY_REVISION} if env_kwargs.get("dims", 2) == 3 else {}
+
+
 def spec_digest(spec: dict, length: int, extra: bytes = b"") -> str:
     """The first ``length`` hex digits of the SHA-256 of ``spec`` (JSON, keys sorted) and
     ``extra``: the cache keys of the plans and of the yardstick."""
@@ -98,6 +110,7 @@ def plan_key(
         "env": env_key_fields(env_kwargs),
         "planner": config.key_fields(),
         "device": torch.device(device).type,
+        **relay_revision(env_kwargs),
     }
     return spec_digest(spec, 24, extra=layout)
 

@@ -31,6 +31,7 @@ from uav_marl.planning.plan_cache import (
     cached_plan,
     env_key_fields,
     progress_log,
+    relay_revision,
     spec_digest,
     write_atomically,
 )
@@ -57,6 +58,7 @@ def cache_key(env_kwargs: dict, config: PlannerConfig, episodes: int, seed: int)
         "planner": config.key_fields(),
         "episodes": episodes,
         "seed": seed,
+        **relay_revision(env_kwargs),
     }
     return spec_digest(spec, 20)
 

@@ -38,7 +38,7 @@ from uav_marl.envs.links import LinkModel
 from uav_marl.evaluation import teaching_record, write_evaluation
 from uav_marl.modules import find_slot_head
 from uav_marl.objectives import TeacherRegularisedLoss
-from uav_marl.planning.relay_bound import tree_spacing
+from uav_marl.planning.relay_bound import AirSpacing, tree_spacing
 from uav_marl.training.checkpoint import CHECKPOINT_NAME, TrainingState
 from uav_marl.training.curriculum import Curriculum, stage_evaluation
 from uav_marl.training.lr_schedule import lr_at, set_lr
@@ -177,7 +177,7 @@ class Run:
     checkpoint_file: Path
     frames: int  # per iteration
     link: LinkModel  # the env's, for the routing metrics (train/net/*)
-    tree_spacing: float  # the env's relay spacing of the excess_uavs bounds (tree_spacing)
+    tree_spacing: float | AirSpacing  # the excess_uavs bounds' relay spacing (tree_spacing)
 
     def record(self, data: TensorDictBase, update: dict, times: dict) -> dict:
         """Count the iteration done and log it: its training time and frames (the warm start

@@ -26,6 +26,7 @@ from uav_marl.cpus import usable_cores
 from uav_marl.envs.links import LinkModel
 from uav_marl.evaluation import normalised_score, reference_metrics, run_episodes
 from uav_marl.metrics import COLUMNS, episode_metrics
+from uav_marl.planning.relay_bound import AirSpacing
 from uav_marl.training.checkpoint import write_atomically
 from uav_marl.training.threads import SpeedWatch
 
@@ -170,7 +171,7 @@ def iteration_metrics(
     frames: int,
     times: dict,
     link: LinkModel | None = None,
-    tree_spacing: float | None = None,
+    tree_spacing: float | AirSpacing | None = None,
 ) -> dict:
     """What one iteration logs: ``train/*`` of the rollout's episodes (and per UAV; the
     routing metrics ``train/net/*`` with the env's ``link`` model),

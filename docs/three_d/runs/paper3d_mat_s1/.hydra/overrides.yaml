@@ -1,0 +1,7 @@
+- experiment=paper3d
+- model=mat_swarm
+- experiment.seed=1
+- experiment.time_budget_s=2700
+- experiment.torch_threads=1
+- experiment.eval_every=25
+- experiment.eval_episodes=64

@@ -1,0 +1,4 @@
+- experiment=quick3d_linked
+- experiment.seed=0
+- experiment.torch_threads=1
+- experiment.eval_episodes=64

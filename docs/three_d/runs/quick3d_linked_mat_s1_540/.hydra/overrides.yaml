@@ -1,0 +1,5 @@
+- experiment=quick3d_linked
+- experiment.iterations=540
+- experiment.seed=1
+- experiment.torch_threads=1
+- experiment.eval_episodes=64
