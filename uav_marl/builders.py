@@ -17,9 +17,9 @@ from uav_marl.algorithms import AlgorithmConfig, algorithm_config
 from uav_marl.checks import check_range
 from uav_marl.config import EnvConfig
 from uav_marl.envs import N_ACTIONS, UavSwarmEnv
-from uav_marl.envs.heuristics import allocation_fractions
+from uav_marl.envs.heuristics import air_slot_geometry, allocation_fractions
 from uav_marl.metrics import EPISODE_REWARD_KEY
-from uav_marl.modules import SlotHead
+from uav_marl.modules import AirSlotHead, SlotHead
 
 
 def resolve_device(device: str, name: str = "experiment.device") -> torch.device:
@@ -74,11 +74,20 @@ def make_env(
 
 
 def make_slot_head(
-    model_cfg, *, obs_dim: int, n_agents: int, n_landmarks: int | None, dims: int, device
-) -> SlotHead | None:
+    model_cfg,
+    *,
+    obs_dim: int,
+    n_agents: int,
+    n_landmarks: int | None,
+    dims: int,
+    device,
+    swarm: UavSwarmEnv | None = None,
+) -> SlotHead | AirSlotHead | None:
     """The policy's slot head of ``model.slot_head`` (None for ``"none"``): the relay's
     allocation of ``n_agents`` UAVs among ``n_landmarks`` as its classes
-    (:func:`~uav_marl.envs.heuristics.allocation_fractions`). ``model_cfg`` None: the
+    (:func:`~uav_marl.envs.heuristics.allocation_fractions`); in the air (``dims=3``) the air
+    relay's tree (:class:`~uav_marl.modules.AirSlotHead`, whose geometry is ``swarm``'s
+    relay's: :func:`~uav_marl.envs.heuristics.air_slot_geometry`). ``model_cfg`` None: the
     algorithm's default model, which has none."""
     if model_cfg is None or model_cfg.slot_head == "none":
         return None
@@ -87,6 +96,20 @@ def make_slot_head(
         raise ValueError(f"model.slot_head={kind!r} needs the swarm's n_landmarks to build it")
     check_range("model.slot_cells", model_cfg.slot_cells, 1, integer=True)
     check_range("model.slot_depth", model_cfg.slot_depth, 0, integer=True)
+    if dims == 3:
+        if kind != "choice" or model_cfg.slot_inputs != "observation":
+            raise ValueError(
+                "in the air (env.dims=3) the slot head is the air relay's choice: "
+                f"model.slot_head must be 'choice' and model.slot_inputs 'observation', got "
+                f"{kind!r} and {model_cfg.slot_inputs!r}"
+            )
+        if swarm is None:
+            raise ValueError("a slot head in the air needs the swarm (its relay's geometry)")
+        scale = swarm.observation_scale()[0] if swarm.normalize_observations else 1.0
+        return AirSlotHead(
+            obs_dim, n_agents, n_landmarks, air_slot_geometry(swarm), scale,
+            num_cells=model_cfg.slot_cells, depth=model_cfg.slot_depth, device=device,
+        )  # fmt: skip
     return SlotHead(
         obs_dim, n_landmarks, allocation_fractions(n_agents), kind=kind,
         num_cells=model_cfg.slot_cells, depth=model_cfg.slot_depth,
@@ -106,13 +129,15 @@ def make_loss(
     n_actions: int = N_ACTIONS,
     n_landmarks: int | None = None,
     dims: int = 2,
+    swarm: UavSwarmEnv | None = None,
 ) -> LossModule:
     """The algorithm's loss module for the swarm's observations ``[*B, n_agents, obs_dim]``
     and its ``n_actions`` actions (5 in the plane, 7 in the air: the env's ``n_actions``): it
     holds the policy (``loss.actor_network``) and the critic
     (:meth:`~uav_marl.algorithms.AlgorithmConfig.make_loss`). With ``model.slot_head`` the
     policy reads its observation through a :class:`~uav_marl.modules.SlotHead` (which needs
-    the swarm's ``n_landmarks`` and ``dims``)."""
+    the swarm's ``n_landmarks`` and ``dims``; in the air the ``swarm`` itself, whose relay's
+    geometry it rebuilds slots with)."""
     if not isinstance(algo_cfg, algorithm_config(algo_cfg.name)):
         raise ValueError(
             f"algo.name={algo_cfg.name!r} does not match its config {type(algo_cfg).__name__}"
@@ -120,7 +145,7 @@ def make_loss(
     device = torch.device(device)
     slot_head = make_slot_head(
         model_cfg, obs_dim=obs_dim, n_agents=n_agents, n_landmarks=n_landmarks, dims=dims,
-        device=device,
+        device=device, swarm=swarm,
     )  # fmt: skip
     extra = {} if slot_head is None else {"actor_input": slot_head}
     return algo_cfg.make_loss(

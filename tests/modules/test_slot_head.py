@@ -40,7 +40,9 @@ def test_the_allocation_is_the_relays_slots_with_one_weight_per_uav():
     generator = torch.Generator().manual_seed(3)
     landmarks = (torch.rand(4096, 3, 2, generator=generator) * 2 - 1) * 13
     visited = torch.rand(4096, 3, generator=generator) < 0.3
-    weight, last, _, _ = relay_allocation(landmarks, visited, 6, 4.5)
+    allocation = relay_allocation(landmarks, visited, 6, 4.5)
+    weight, last = allocation.weight, allocation.last
+    assert allocation.place is None and allocation.hub is None  # the air relay's only
     assert ((weight > 0).sum(-1) <= 1).all()  # at most one chain per UAV
     assert torch.equal(weight @ landmarks, relay_slots(landmarks, visited, 6, 4.5))
     assert torch.equal(last, (weight == 1.0).any(-1))  # the last of a chain sits on it
@@ -90,7 +92,7 @@ def test_the_head_appends_its_slot_and_passes_no_gradient_through_it():
 def test_bad_slot_heads_are_refused_by_name():
     with pytest.raises(ValueError, match="model.slot_head"):
         SlotHead(36, 2, allocation_fractions(6), kind="pointer")
-    with pytest.raises(ValueError, match="env.dims must be 2"):
+    with pytest.raises(ValueError, match="dims must be 2, got 3 .* AirSlotHead"):
         SlotHead(42, 2, allocation_fractions(6), dims=3)
     with pytest.raises(ValueError, match="at least 10 features"):
         SlotHead(8, 2, allocation_fractions(6))

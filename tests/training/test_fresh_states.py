@@ -1,7 +1,6 @@
 """Fresh layouts for the slot head (issue 49): every state a new layout, observed as the env
 observes and labelled by the relay, and what they buy over a fixed set of layouts."""
 
-import pytest
 import torch
 
 from uav_marl.envs import UavSwarmEnv
@@ -57,14 +56,13 @@ def test_the_env_observes_its_own_state_through_observation_of():
     torch.testing.assert_close(own, data["next", "agents", "observation"][:, -1])
 
 
-def test_fresh_states_are_repeatable_from_their_generator_and_refused_in_the_air():
+def test_fresh_states_are_repeatable_from_their_generator():
     _, label = small_swarm()
     a = fresh_states(label, 50, generator=torch.Generator().manual_seed(3))
     b = fresh_states(label, 50, generator=torch.Generator().manual_seed(3))
     assert torch.equal(a[OBSERVATION], b[OBSERVATION])
-    env3d = UavSwarmEnv(num_envs=2, n_uavs=3, n_landmarks=2, dims=3, link="a2g", seed=0)
-    with pytest.raises(ValueError, match="env.dims must be 2"):
-        fresh_states(TeacherLabels("relay", env3d, slots=True), 4)
+    c = fresh_states(label, 50, generator=torch.Generator().manual_seed(4))
+    assert not torch.equal(a[OBSERVATION], c[OBSERVATION])
 
 
 def held_out_accuracy(fresh: bool, steps: int = 300) -> float:

@@ -145,7 +145,7 @@ def test_the_slot_head_term_is_the_heads_cross_entropy_to_the_relays_allocation(
     [
         (("warm_start=none", "algo.teacher_coeff=0"), "model.slot_head=choice .* warm_start=relay"),
         (("env.agent_id=false",), "env.agent_id=true"),
-        (("env.dims=3",), "env.dims must be 2"),
+        (("env.dims=3",), "in the air .* env/link=a2g"),
         (("model.slot_head=pointer",), "model.slot_head must be one of"),
         (("algo.slot_coeff=-1",), "algo.slot_coeff"),
         (("env.relay_slot_feature=true",), "env.relay_slot_feature=true .* choose one"),
@@ -153,8 +153,22 @@ def test_the_slot_head_term_is_the_heads_cross_entropy_to_the_relays_allocation(
         (("warm_start.slot_batch=0",), "warm_start.slot_batch"),
     ],
 )
-def test_a_slot_head_without_the_relay_or_off_the_plane_is_refused_by_name(overrides, message):
+def test_a_slot_head_without_the_relay_or_its_tree_is_refused_by_name(overrides, message):
     cfg = compose_config("experiment=mission_taught", *overrides)
+    with pytest.raises(ValueError, match=message):
+        check_warm_start(cfg)
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("model.slot_head=coordinate", "in the air .* 'choice'"),
+        ("model.slot_inputs=geometry", "in the air .* 'choice'"),
+        ("env.link.activity=0.5", "env.link.activity=0"),
+    ],
+)
+def test_a_slot_head_in_the_air_is_the_air_relays_choice_or_refused_by_name(override, message):
+    cfg = compose_config("experiment=paper3d_taught", override)
     with pytest.raises(ValueError, match=message):
         check_warm_start(cfg)
 

@@ -66,7 +66,8 @@ def test_paper3d_smoke_trains_and_its_taught_variant_says_so_everywhere(algo, tm
 
     warm = ("warm_start.teacher_frames=400", "warm_start.rounds=1",
             "warm_start.round_frames=200", "warm_start.critic_rounds=0", "warm_start.steps=3",
-            "warm_start.minibatch=64", "warm_start.eval_episodes=2")  # fmt: skip
+            "warm_start.minibatch=64", "warm_start.eval_episodes=2",
+            "warm_start.slot_steps=3")  # fmt: skip
     run_dir = tmp_path / "run"
     run("uav_marl.cli.train", "experiment=paper3d_taught", *algo, *SMALL, *warm,
         f"hydra.run.dir={run_dir}")  # fmt: skip

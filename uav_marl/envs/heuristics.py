@@ -153,7 +153,9 @@ class RelayAllocation(NamedTuple):
     relay's, :class:`FirstHop`, its own); a row of zeros is a UAV at home (the BS). ``last``:
     the UAV over its landmark (fraction 1); ``first``: the one nearest the BS of a chain of
     two or more (in the air relay's tree, the hub every chain starts from). ``slot``: the air
-    relay's horizontal slots, where the weights are fractions of the way from the hub."""
+    relay's horizontal slots, where the weights are fractions of the way from the hub.
+    ``place`` and ``hub``: the air relay's allocation as choices (:func:`air_place_count`),
+    what a slot head in the air learns."""
 
     weight: torch.Tensor  # [*B, n, m]
     last: torch.Tensor  # [*B, n] bool
@@ -161,6 +163,12 @@ class RelayAllocation(NamedTuple):
     # [*B, n, 2]: the air relay's horizontal slots (:func:`air_tree_allocation`), whose chains
     # start at a shared hub, not the BS; None where ``weight @ landmarks`` is the slot.
     slot: torch.Tensor | None = None
+    # [*B, n] long: each UAV's place in the air relay's tree, 0 home, 1 the hub, 2 + j P + p
+    # a member of landmark j's chain (env order) at step s of a chain of k (p =
+    # air_pair_index(s, k)); None outside the air relay.
+    place: torch.Tensor | None = None
+    # [*B] long: the air relay's hub among :func:`hub_candidates` (env order); None elsewhere.
+    hub: torch.Tensor | None = None
 
 
 class ServiceOrder(NamedTuple):
@@ -348,7 +356,74 @@ def air_tree_allocation(
     first = hub_on.unsqueeze(-1) & (uav.view(n) == 0)  # [*B, n]
     slot = torch.where(first.unsqueeze(-1), hub.unsqueeze(-2), slot)
     last = (member & (from_end == 0)).any(-1)
-    return RelayAllocation(to_env_order(sorted_weight, order), last, first, slot)
+    # The allocation as choices (a slot head in the air learns them): each UAV's place
+    # (home, hub, or landmark, step and chain length) and the hub's candidate in env order.
+    pair = air_pair_index(step.long(), chain.unsqueeze(-2))  # [*B, n, m]
+    joined = order.unsqueeze(-2) * air_pair_count(n) + pair  # [*B, n, m]: env-order landmark
+    place = torch.where(member, 2 + joined, 0).amax(-1)
+    place = torch.where(first, 1, place)
+    c0 = c.squeeze(-1)
+    if positions is None:  # no "now" candidate: the others move up one
+        c0 = c0 + 1
+    toward_c = (c0 >= 1) & (c0 <= m)
+    landmark_c = order.gather(-1, (c0 - 1).clamp(0, m - 1).unsqueeze(-1)).squeeze(-1)
+    hub_c = torch.where(toward_c, 1 + landmark_c, c0)
+    return RelayAllocation(to_env_order(sorted_weight, order), last, first, slot, place, hub_c)
+
+
+def air_pair_count(n: int) -> int:
+    """How many (step, chain length) pairs a chain after the air relay's hub can give a UAV:
+    lengths ``k = 1 .. n - 1``, steps ``s = 0 .. k - 1`` from the hub: ``n (n - 1) / 2``."""
+    return n * (n - 1) // 2
+
+
+def air_pair_index(step: torch.Tensor, chain: torch.Tensor) -> torch.Tensor:
+    """The index ``k (k - 1) / 2 + s`` of step ``s`` (0 nearest the hub) of a chain of ``k``
+    (:func:`air_pair_count`), elementwise on long tensors."""
+    return chain * (chain - 1) // 2 + step
+
+
+def air_place_count(n: int, m: int) -> int:
+    """The places of the air relay's tree (:attr:`RelayAllocation.place`): home, the hub, and
+    ``m`` landmarks times :func:`air_pair_count` ``(n)``."""
+    return 2 + m * air_pair_count(n)
+
+
+def hub_candidate_count(m: int, n_directions: int = HUB_DIRECTIONS) -> int:
+    """The air relay's hub candidates (:attr:`RelayAllocation.hub`, env order): 0 where UAV 0
+    is now (pulled within reach), ``1 + j`` toward landmark ``j``, ``1 + m + a`` toward
+    bearing ``a`` of ``n_directions``, and last the BS."""
+    return 1 + m + n_directions + 1
+
+
+class AirSlotGeometry(NamedTuple):
+    """The numbers that turn the air relay's choices into slots (:class:`~uav_marl.modules.
+    AirSlotHead`), env units: :class:`FirstHop`'s ``reach``, ``gap``, ``direct`` and its hub's
+    ``altitude``; the chains' spacing ``link_length`` and altitude ``low``; ``home``, the
+    altitude at the BS."""
+
+    reach: float
+    gap: float
+    direct: float
+    hub_altitude: float
+    link_length: float
+    low: float
+    home: float
+
+
+def air_slot_geometry(swarm, spacing: float = RELAY_SPACING) -> AirSlotGeometry:
+    """The air relay's :class:`AirSlotGeometry` in ``swarm`` (:func:`relay_plan`; a
+    ``ValueError`` where the relay does not use altitude, :func:`uses_altitude`)."""
+    if not uses_altitude(swarm):
+        raise ValueError(
+            "a slot head in the air learns the air relay's tree, which flies under env.link=a2g "
+            f"without interference in env.dims=3 (got dims={swarm.dims}, "
+            f"link={type(swarm.link).__name__})"
+        )
+    length, altitudes, hop = relay_plan(swarm, spacing)
+    return AirSlotGeometry(
+        hop.reach, hop.gap, hop.direct, hop.altitude, length, altitudes.chain, altitudes.home
+    )
 
 
 def allocation_fractions(n: int) -> torch.Tensor:
@@ -634,6 +709,7 @@ class ScoutPolicy(RelayPolicy):
 
 
 __all__ = [
+    "AirSlotGeometry",
     "FirstHop",
     "RandomPolicy",
     "RelayAllocation",
@@ -642,11 +718,16 @@ __all__ = [
     "RelayPolicy",
     "ScoutPolicy",
     "StayPolicy",
+    "air_pair_count",
+    "air_pair_index",
+    "air_place_count",
+    "air_slot_geometry",
     "air_tree_allocation",
     "allocation_classes",
     "allocation_fractions",
     "bs_reach",
     "first_hop",
+    "hub_candidate_count",
     "relay_allocation",
     "relay_altitudes",
     "relay_plan",

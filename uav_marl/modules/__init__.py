@@ -1,8 +1,10 @@
 """Policy and value networks: MAT and its TensorDict wrappers, MAPPO's MLP, a value head, the
-slot head in front of an actor (no env code)."""
+slot heads in front of an actor, in the plane and in the air (no env code but the relay's
+allocation arithmetic)."""
 
 import warnings
 
+from uav_marl.modules.air_slot_head import AirSlotHead
 from uav_marl.modules.mat_actor import MATActor, MATCritic
 from uav_marl.modules.mlp import multi_agent_mlp
 from uav_marl.modules.mlp_core import DecentralisedMLPCore
@@ -11,6 +13,7 @@ from uav_marl.modules.transformer import MultiAgentTransformer
 from uav_marl.modules.value_head import DenormalisedValue, SeparateCritic
 
 __all__ = [
+    "AirSlotHead",
     "DecentralisedMLPCore",
     "DenormalisedValue",
     "MATActor",

@@ -33,6 +33,17 @@ SLOT_KINDS = ("choice", "coordinate")
 SLOT_INPUTS = ("observation", "geometry")
 
 
+def slot_mlp(width: int, num_cells: int, depth: int, out: int) -> nn.Sequential:
+    """A slot head's MLP: LayerNorm of the input, ``depth`` layers of ``num_cells`` (Linear,
+    LayerNorm, tanh), then a Linear to ``out``."""
+    layers: list[nn.Module] = [nn.LayerNorm(width)]
+    for _ in range(depth):
+        layers += [nn.Linear(width, num_cells), nn.LayerNorm(num_cells), nn.Tanh()]
+        width = num_cells
+    layers.append(nn.Linear(width, out))
+    return nn.Sequential(*layers)
+
+
 class SlotHead(nn.Module):
     """The slot of each UAV from its own observation (see the module docstring).
 
@@ -53,6 +64,8 @@ class SlotHead(nn.Module):
         dims: D, 2 (the plane).
         device: where the parameters live.
     """
+
+    is_slot_head = True  # what find_slot_head looks for
 
     def __init__(
         self,
@@ -75,7 +88,8 @@ class SlotHead(nn.Module):
             raise ValueError(f"model.slot_inputs must be one of {SLOT_INPUTS}, got {inputs!r}")
         if dims != 2:
             raise ValueError(
-                f"model.slot_head rebuilds a slot in the plane: env.dims must be 2, got {dims}"
+                f"SlotHead rebuilds a slot in the plane: dims must be 2, got {dims} (in the air "
+                "the policy's slot head is an AirSlotHead)"
             )
         need = 2 * dims + (dims + 1) * n_landmarks
         if obs_dim < need:
@@ -101,12 +115,7 @@ class SlotHead(nn.Module):
             width = dims * n_landmarks + n_landmarks + n_agents
         self.register_buffer("fractions", torch.as_tensor(fractions, dtype=torch.float32))
         self.n_classes = 1 + n_landmarks * self.fractions.numel()
-        layers: list[nn.Module] = [nn.LayerNorm(width)]
-        for _ in range(depth):
-            layers += [nn.Linear(width, num_cells), nn.LayerNorm(num_cells), nn.Tanh()]
-            width = num_cells
-        layers.append(nn.Linear(width, self.n_classes if kind == "choice" else dims))
-        self.net = nn.Sequential(*layers)
+        self.net = slot_mlp(width, num_cells, depth, self.n_classes if kind == "choice" else dims)
         self.to(device)
 
     @property
@@ -190,9 +199,10 @@ class SlotHead(nn.Module):
         return loss, hit, error
 
 
-def find_slot_head(module: nn.Module) -> SlotHead | None:
-    """The :class:`SlotHead` inside a policy (None without one)."""
-    return next((m for m in module.modules() if isinstance(m, SlotHead)), None)
+def find_slot_head(module: nn.Module) -> nn.Module | None:
+    """The slot head inside a policy (:class:`SlotHead` or
+    :class:`~uav_marl.modules.AirSlotHead`; None without one)."""
+    return next((m for m in module.modules() if getattr(m, "is_slot_head", False)), None)
 
 
-__all__ = ["SLOT_INPUTS", "SLOT_KINDS", "SlotHead", "find_slot_head"]
+__all__ = ["SLOT_INPUTS", "SLOT_KINDS", "SlotHead", "find_slot_head", "slot_mlp"]

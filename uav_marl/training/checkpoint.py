@@ -58,8 +58,9 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict._reductions import _make_td
 from tensordict.nn import TensorDictModuleBase
 
-from uav_marl.builders import make_loss
+from uav_marl.builders import env_keywords, make_loss
 from uav_marl.config import Config, config_from_container, structured_config
+from uav_marl.envs import UavSwarmEnv
 from uav_marl.envs.dynamics import action_directions
 
 CHECKPOINT_NAME = "checkpoint.pt"
@@ -260,6 +261,9 @@ def load_policy(checkpoint: dict, device: torch.device) -> tuple[TensorDictModul
     earlier format is upgraded here too)."""
     checkpoint = upgrade_checkpoint(checkpoint)
     cfg = config_from_container(checkpoint["config"])
+    swarm = None  # a slot head in the air rebuilds slots with the swarm's relay's geometry
+    if cfg.env.dims == 3 and cfg.model.slot_head != "none":
+        swarm = UavSwarmEnv(num_envs=1, device="cpu", seed=0, **env_keywords(cfg.env))
     loss = make_loss(
         cfg.algo,
         cfg.model,
@@ -269,6 +273,7 @@ def load_policy(checkpoint: dict, device: torch.device) -> tuple[TensorDictModul
         n_actions=len(action_directions(cfg.env.dims)),
         n_landmarks=cfg.env.n_landmarks,
         dims=cfg.env.dims,
+        swarm=swarm,
     )
     load_loss_state(loss, checkpoint["loss"], "checkpoint")
     policy = loss.actor_network

@@ -111,9 +111,10 @@ def check_warm_start(cfg: Config) -> None:
 
 def check_slot_head(cfg: Config) -> None:
     """``model.slot_head`` (:class:`~uav_marl.modules.SlotHead`) learns the relay's
-    allocation: it needs the relay as ``warm_start.teacher`` (its labels), the plane
-    (``env.dims=2``) and the one-hot UAV index in the observation (``env.agent_id``: the
-    allocation goes by index)."""
+    allocation: it needs the relay as ``warm_start.teacher`` (its labels) and the one-hot UAV
+    index in the observation (``env.agent_id``: the allocation goes by index); in the air
+    (``env.dims=3``) it is the air relay's choice (:class:`~uav_marl.modules.AirSlotHead`,
+    built where the relay uses altitude: ``env.link=a2g`` without interference)."""
     kind = getattr(cfg.model, "slot_head", "none")
     if kind not in ("none", *SLOT_KINDS):
         raise ValueError(f"model.slot_head must be one of {['none', *SLOT_KINDS]}, got {kind!r}")
@@ -126,8 +127,20 @@ def check_slot_head(cfg: Config) -> None:
             f"model.slot_head={kind} learns the scripted relay's allocation: it needs "
             f"warm_start=relay (or relay_short), got warm_start.teacher={cfg.warm_start.teacher!r}"
         )
-    if cfg.env.dims != 2:
-        raise ValueError(f"model.slot_head={kind} works in the plane: env.dims must be 2")
+    if cfg.env.dims == 3:
+        if kind != "choice" or cfg.model.slot_inputs != "observation":
+            raise ValueError(
+                "in the air (env.dims=3) the slot head learns the air relay's tree as choices: "
+                f"model.slot_head must be 'choice' and model.slot_inputs 'observation', got "
+                f"{kind!r} and {cfg.model.slot_inputs!r}"
+            )
+        link = cfg.env.link
+        if getattr(link, "name", None) != "a2g" or getattr(link, "activity", 0.0) != 0.0:
+            raise ValueError(
+                f"model.slot_head={kind} in the air learns the air relay's tree, which flies "
+                "under env/link=a2g with env.link.activity=0 (no interference); got "
+                f"env.link.name={getattr(link, 'name', None)!r}"
+            )
     if not cfg.env.agent_id:
         raise ValueError(
             f"model.slot_head={kind} needs env.agent_id=true: the relay allocates UAVs by index"

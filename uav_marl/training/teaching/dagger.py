@@ -42,7 +42,11 @@ from tensordict import TensorDictBase
 from uav_marl.builders import make_env
 from uav_marl.config import Config
 from uav_marl.envs import RelayPolicy
-from uav_marl.envs.heuristics import allocation_classes, allocation_fractions
+from uav_marl.envs.heuristics import (
+    allocation_classes,
+    allocation_fractions,
+    hub_candidate_count,
+)
 from uav_marl.modules import find_slot_head
 from uav_marl.objectives import TEACHER_ACTION_KEY, TEACHER_SLOT_CLASS_KEY, TEACHER_SLOT_KEY
 from uav_marl.training.teaching.fit import (
@@ -72,7 +76,8 @@ class TeacherLabels:
     class (:func:`~uav_marl.envs.heuristics.allocation_classes`) at
     :data:`~uav_marl.objectives.TEACHER_SLOT_CLASS_KEY` and its slot relative to it, in the
     observation's units, at :data:`~uav_marl.objectives.TEACHER_SLOT_KEY` (a teacher with an
-    ``allocation`` method: the relay)."""
+    ``allocation`` method: the relay). In the air relay's tree the class is ``place H + hub``
+    (:class:`~uav_marl.modules.AirSlotHead`) and the slot three-dimensional."""
 
     source = None  # the teacher term is on the rollout's own frames
 
@@ -91,6 +96,7 @@ class TeacherLabels:
                 raise ValueError(f"a slot head needs a teacher with an allocation, not {name}")
             swarm = getattr(env, "base_env", env)
             self.fractions = allocation_fractions(swarm.n_uavs)
+            self.n_hubs = hub_candidate_count(swarm.n_landmarks)
             scale = swarm.observation_scale() if swarm.normalize_observations else (1.0, 1.0)
             self.position_scale = scale[0]
 
@@ -101,9 +107,12 @@ class TeacherLabels:
             data.set(self.key, self.teacher(state).get(ACTION_KEY))
             return data
         allocation = self.teacher.allocation(state)  # once, for the slots and the actions
-        weight = allocation.weight
-        slot = weight @ state.get("landmark_position") - state.get(("agents", "position"))
-        data.set(TEACHER_SLOT_CLASS_KEY, allocation_classes(weight, self.fractions))
+        slot = self.teacher.targets(state, allocation) - state.get(("agents", "position"))
+        if allocation.place is None:  # the plane's relay: landmark j at a fraction
+            choice = allocation_classes(allocation.weight, self.fractions)
+        else:  # the air relay's tree: the UAV's place and the hub's, as one label
+            choice = allocation.place * self.n_hubs + allocation.hub.unsqueeze(-1)
+        data.set(TEACHER_SLOT_CLASS_KEY, choice)
         data.set(TEACHER_SLOT_KEY, slot / self.position_scale)
         labelled = self.teacher.act(state, allocation)
         data.set(self.key, labelled.get(ACTION_KEY))

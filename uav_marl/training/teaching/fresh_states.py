@@ -1,13 +1,17 @@
 """Fresh layouts for a slot head: states drawn anew for every batch, labelled by the teacher.
 
-A slot head (:class:`~uav_marl.modules.SlotHead`) learns the relay's allocation, a function of
-the landmarks, their visited flags and the UAV's index only. Rollouts show it a few hundred
-layouts; :func:`fresh_states` draws as many as asked, each a new layout with landmarks where
-the env draws them, a random set of them visited, every UAV somewhere the relay's swarm goes
-(at its slot, on its way out from the BS to it, or anywhere in the arena: a third each) at a
-random velocity and step, observed exactly as the env observes (``observation_of``) and
-labelled by the teacher (:class:`~uav_marl.training.teaching.TeacherLabels`: its action, the
-UAV's class and slot). :func:`pretrain_slot_head` fits the head on them alone before the
+A slot head (:class:`~uav_marl.modules.SlotHead`, in the air
+:class:`~uav_marl.modules.AirSlotHead`) learns the relay's allocation, a function of the
+landmarks, their visited flags and the UAV's index (in the air also of where the hub, UAV 0,
+is). Rollouts show it a few hundred layouts; :func:`fresh_states` draws as many as asked, each
+a new layout with landmarks where the env draws them, a random set of them visited, every UAV
+somewhere the relay's swarm goes (at its slot, on its way out from the BS to it, or anywhere
+in the arena: a third each) at a random velocity and step, observed exactly as the env
+observes (``observation_of``) and labelled by the teacher
+(:class:`~uav_marl.training.teaching.TeacherLabels`: its action, the UAV's class and slot).
+In the air the relay's tree reads the hub's place, so the slots the UAVs are drawn around are
+those of the UAVs drawn anywhere first (altitudes in ``[z_min, z_max]``), and the labels are
+those of where they end up. :func:`pretrain_slot_head` fits the head on them alone before the
 clone (``warm_start.slot_steps``), so the student's first rollouts already know their slots.
 """
 
@@ -36,10 +40,6 @@ def fresh_states(label, count: int, *, generator: torch.Generator | None = None)
     ``landmark_visited`` ``[count, m]`` and the teacher's keys (``label.keys``)."""
     swarm = getattr(label.env, "base_env", label.env)
     n, m, dims, dev = swarm.n_uavs, swarm.n_landmarks, swarm.dims, swarm.device
-    if dims != 2:
-        raise ValueError(
-            f"fresh slot states are drawn in the plane: env.dims must be 2, got {dims}"
-        )
 
     def uniform(*shape):
         return torch.rand(*shape, generator=generator, device=dev) * 2 - 1
@@ -49,18 +49,37 @@ def fresh_states(label, count: int, *, generator: torch.Generator | None = None)
     state = TensorDict(
         {"landmark_position": landmarks, "landmark_visited": visited}, batch_size=(count,)
     )
-    weight = label.teacher.allocation(state).weight
-    slot = weight @ landmarks  # [count, n, 2]
+    if dims == 2:
+        slot = label.teacher.allocation(state).weight @ landmarks  # [count, n, 2]
+        spread = SLOT_SPREAD * swarm.limit
+        anywhere = None  # drawn below, after the places (the plane's draws in their order)
+    else:  # the air relay's slots read the UAVs' positions (the hub's): drawn anywhere first
+        low, high = swarm.z_min, swarm.z_max
+        anywhere = torch.cat(
+            [
+                uniform(count, n, 2) * swarm.limit,
+                low + (high - low) * torch.rand(count, n, 1, generator=generator, device=dev),
+            ],
+            dim=-1,
+        )
+        state["agents"] = TensorDict({"position": anywhere}, batch_size=(count, n))
+        slot = label.teacher.targets(state)  # [count, n, 3]
+        spread = torch.tensor(
+            [SLOT_SPREAD * swarm.limit] * 2 + [SLOT_SPREAD * (high - low)], device=dev
+        )
+        anywhere = anywhere[torch.randperm(count, generator=generator, device=dev)]
     place = torch.rand(count, n, 1, generator=generator, device=dev)
     share = torch.rand(count, n, 1, generator=generator, device=dev)
-    near = slot + SLOT_SPREAD * swarm.limit * torch.randn(
-        count, n, 2, generator=generator, device=dev
-    )
+    near = slot + spread * torch.randn(count, n, dims, generator=generator, device=dev)
     pos = torch.where(place < PLACES[0], near, share * near)
-    pos = torch.where(place >= PLACES[0] + PLACES[1], uniform(count, n, 2) * swarm.limit, pos)
-    pos = pos.clamp(-swarm.limit, swarm.limit)
+    if anywhere is None:
+        anywhere = uniform(count, n, 2) * swarm.limit
+    pos = torch.where(place >= PLACES[0] + PLACES[1], anywhere, pos)
+    pos = torch.cat([pos[..., :2].clamp(-swarm.limit, swarm.limit), pos[..., 2:]], dim=-1)
+    if dims == 3:
+        pos[..., 2].clamp_(swarm.z_min, swarm.z_max)
     top_speed = swarm.observation_scale()[1]
-    vel = uniform(count, n, 2) * top_speed
+    vel = uniform(count, n, dims) * top_speed
     step = torch.randint(0, swarm.max_steps, (count,), generator=generator, device=dev)
     state["agents"] = TensorDict(
         {
