@@ -14,12 +14,13 @@ from torchrl.envs import Compose, EnvBase, RewardSum, TransformedEnv
 from torchrl.objectives import LossModule
 
 from uav_marl.algorithms import AlgorithmConfig, algorithm_config
+from uav_marl.algorithms.models import ENCODERS
 from uav_marl.checks import check_range
 from uav_marl.config import EnvConfig
 from uav_marl.envs import N_ACTIONS, UavSwarmEnv
 from uav_marl.envs.heuristics import air_slot_geometry, allocation_fractions
 from uav_marl.metrics import EPISODE_REWARD_KEY
-from uav_marl.modules import AirSlotHead, SlotHead
+from uav_marl.modules import AirSlotHead, EntityEncoder, InputChain, SlotHead
 
 
 def resolve_device(device: str, name: str = "experiment.device") -> torch.device:
@@ -118,6 +119,33 @@ def make_slot_head(
     )  # fmt: skip
 
 
+def make_entity_encoder(
+    model_cfg,
+    *,
+    obs_dim: int,
+    n_agents: int,
+    n_landmarks: int | None,
+    dims: int,
+    agent_id: bool,
+    slot_dims: int,
+    device,
+) -> EntityEncoder:
+    """The actor's :class:`~uav_marl.modules.EntityEncoder` (``model.encoder=entity``) of the
+    swarm's observation ``[*B, n_agents, obs_dim]`` (and a slot head's ``slot_dims`` after
+    it): the features after the paper's layout and the id go to its self token."""
+    if model_cfg.encoder not in ENCODERS:
+        raise ValueError(f"model.encoder must be one of {ENCODERS}, got {model_cfg.encoder!r}")
+    if n_landmarks is None:
+        raise ValueError("model.encoder=entity needs the swarm's n_landmarks to build it")
+    check_range("model.entity_embed", model_cfg.entity_embed, 1, integer=True)
+    d, n = dims, n_agents
+    paper = 2 * d + (d + 1) * n_landmarks + 2 * d * (n - 1) + (n if agent_id else 0)
+    return EntityEncoder(
+        n, n_landmarks, d, agent_id=agent_id, extra=obs_dim - paper + slot_dims,
+        embed=model_cfg.entity_embed, device=device,
+    )  # fmt: skip
+
+
 def make_loss(
     algo_cfg: AlgorithmConfig,
     model_cfg,
@@ -130,6 +158,7 @@ def make_loss(
     n_landmarks: int | None = None,
     dims: int = 2,
     swarm: UavSwarmEnv | None = None,
+    agent_id: bool = True,
 ) -> LossModule:
     """The algorithm's loss module for the swarm's observations ``[*B, n_agents, obs_dim]``
     and its ``n_actions`` actions (5 in the plane, 7 in the air: the env's ``n_actions``): it
@@ -137,7 +166,9 @@ def make_loss(
     (:meth:`~uav_marl.algorithms.AlgorithmConfig.make_loss`). With ``model.slot_head`` the
     policy reads its observation through a :class:`~uav_marl.modules.SlotHead` (which needs
     the swarm's ``n_landmarks`` and ``dims``; in the air the ``swarm`` itself, whose relay's
-    geometry it rebuilds slots with)."""
+    geometry it rebuilds slots with). With ``model.encoder=entity`` the actor reads it through
+    an :class:`~uav_marl.modules.EntityEncoder` (behind the slot head; ``agent_id``: whether
+    the observation carries the one-hot id it skips)."""
     if not isinstance(algo_cfg, algorithm_config(algo_cfg.name)):
         raise ValueError(
             f"algo.name={algo_cfg.name!r} does not match its config {type(algo_cfg).__name__}"
@@ -147,7 +178,14 @@ def make_loss(
         model_cfg, obs_dim=obs_dim, n_agents=n_agents, n_landmarks=n_landmarks, dims=dims,
         device=device, swarm=swarm,
     )  # fmt: skip
-    extra = {} if slot_head is None else {"actor_input": slot_head}
+    actor_input = slot_head
+    if model_cfg is not None and model_cfg.encoder != "flat":
+        entity = make_entity_encoder(
+            model_cfg, obs_dim=obs_dim, n_agents=n_agents, n_landmarks=n_landmarks, dims=dims,
+            agent_id=agent_id, slot_dims=0 if slot_head is None else dims, device=device,
+        )  # fmt: skip
+        actor_input = entity if slot_head is None else InputChain(slot_head, entity)
+    extra = {} if actor_input is None else {"actor_input": actor_input}
     return algo_cfg.make_loss(
         model_cfg,
         obs_dim=obs_dim,

@@ -30,3 +30,8 @@ slot_depth: 2
 # what the head reads: observation (all of it) | geometry (the landmarks where they are, their
 # flags and the UAV's id, read off the observation)
 slot_inputs: observation
+# How the actor reads the observation (behind the slot head): flat (as it is) | entity (self,
+# landmark and other-UAV tokens with attention pooling, entity_embed features per token: no
+# weight tied to the number of UAVs or landmarks; the one-hot id is not read)
+encoder: flat
+entity_embed: 64

@@ -153,6 +153,15 @@ RESUME = {
         "warm_start=relay_short",
         "algo.teacher_decay=1.0",
     ],
+    # The preset has a slot head now; off, its sizes (256 x 3 there, 128 x 2 saved) do not
+    # stop the resume.
+    "paper3d_slots": [
+        "experiment=paper3d_taught",
+        "model=mat_swarm",
+        "warm_start=relay_short",
+        "model.slot_head=none",
+        "env.relay_slot_feature=true",
+    ],
 }
 
 

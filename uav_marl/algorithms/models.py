@@ -25,9 +25,19 @@ class SlotHeadConfig:
     slot_cells: int = 128
     slot_depth: int = 2
     slot_inputs: str = "observation"
+    # How the actor reads the observation (behind the slot head, if any): "flat" (the
+    # observation as it is) or "entity" (uav_marl.modules.EntityEncoder: self, landmark and
+    # other-UAV tokens, attention pooling; no weight tied to n or m, the one-hot id unread)
+    # with entity_embed features per token.
+    encoder: str = "flat"
+    entity_embed: int = 64
 
 
-SLOT_NETWORK_KEYS = ("model.slot_head", "model.slot_cells", "model.slot_depth", "model.slot_inputs")
+SLOT_NETWORK_KEYS = (
+    "model.slot_head", "model.slot_cells", "model.slot_depth", "model.slot_inputs",
+    "model.encoder", "model.entity_embed",
+)  # fmt: skip
+ENCODERS = ("flat", "entity")
 
 
 @dataclass

@@ -22,6 +22,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from uav_marl.checks import check_range
+from uav_marl.envs.assignment import ASSIGNMENTS, MATCHING_MAX_UAVS, matched_allocation
 
 POSITION_KEY = ("agents", "position")
 VELOCITY_KEY = ("agents", "velocity")
@@ -629,14 +630,26 @@ class RelayPolicy(_ScriptedPolicy):
             ``chain_range``, ``accel``, ``velocity_decay``, ``dt`` and ``n_uavs``.
         spacing: chain spacing as a fraction of the chain range, in (0, 1): links need a
             distance below it. Default 0.9.
+        assignment: ``"index"`` (chains on consecutive UAV indices, the score's relay) or
+            ``"matching"`` (the same slots to the UAVs by minimum-cost matching of their
+            positions, :mod:`~uav_marl.envs.assignment`; the plane, at most 8 UAVs; a teacher
+            option, ``warm_start.teacher_kwargs.assignment``).
     """
 
-    def __init__(self, env, spacing: float = RELAY_SPACING):
+    def __init__(self, env, spacing: float = RELAY_SPACING, assignment: str = "index"):
         super().__init__(env, [POSITION_KEY, VELOCITY_KEY, "landmark_position", "landmark_visited"])
         check_range(
             "spacing (a fraction of the chain range)", spacing, 0, 1, low_open=True, high_open=True
         )
+        if assignment not in ASSIGNMENTS:
+            raise ValueError(f"assignment must be one of {ASSIGNMENTS}, got {assignment!r}")
         swarm = _swarm(env)
+        if assignment == "matching" and (swarm.dims != 2 or swarm.n_uavs > MATCHING_MAX_UAVS):
+            raise ValueError(
+                f"assignment='matching' matches 1..{MATCHING_MAX_UAVS} UAVs to the relay's "
+                f"slots in the plane (env.dims=2), got n={swarm.n_uavs}, dims={swarm.dims}"
+            )
+        self.assignment = assignment
         self.plan = relay_plan(swarm, spacing)
         self.link_length, self.altitudes, self.first_hop = self.plan
         self.accel, self.decay, self.dt = swarm.accel, swarm.velocity_decay, swarm.dt
@@ -656,15 +669,22 @@ class RelayPolicy(_ScriptedPolicy):
 
     def allocation(self, tensordict: TensorDictBase) -> RelayAllocation:
         """Which chain each UAV belongs to now, and where in it (:func:`relay_allocation`; in
-        the plane's terms: the chains' altitudes are not part of it)."""
-        return relay_allocation(
-            tensordict.get("landmark_position"),
+        the plane's terms: the chains' altitudes are not part of it). With
+        ``assignment="matching"`` the slots go to the UAVs by minimum-cost matching of their
+        positions (:func:`~uav_marl.envs.assignment.matched_allocation`), not by index."""
+        landmarks = tensordict.get("landmark_position")
+        positions = tensordict.get(POSITION_KEY)
+        allocation = relay_allocation(
+            landmarks,
             tensordict.get("landmark_visited"),
             self.n_uavs,
             self.link_length,
             self.first_hop,
-            tensordict.get(POSITION_KEY),
+            positions,
         )
+        if self.assignment == "matching":
+            allocation = matched_allocation(allocation, positions, allocation.weight @ landmarks)
+        return allocation
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         return self.act(tensordict)

@@ -20,8 +20,14 @@ def teaching_record(cfg: Config, warm_start: dict | None = None) -> dict:
     in the PPO loss; ``teacher_iterations`` too where the term ended after that iteration)
     and, for a warm-started run, ``warm_start`` (its summary without the
     per-round rows); ``relay_slot_feature`` true where the observation carried the relay's
-    slots (a scripted input: the policy was told the relay's plan)."""
+    slots (a scripted input: the policy was told the relay's plan). A relay that matched
+    its slots to the UAVs (``warm_start.teacher_kwargs.assignment=matching``) is the teacher
+    ``relay (matching)``."""
     record = {"teacher": cfg.warm_start.teacher, "teacher_coeff": cfg.algo.teacher_coeff}
+    assignment = cfg.warm_start.teacher_kwargs.get("assignment", "index")
+    if cfg.warm_start.teacher is not None and assignment != "index":
+        # The relay's matching assignment: a teacher of its own, named so in the report.
+        record["teacher"] = f"{cfg.warm_start.teacher} ({assignment})"
     if cfg.algo.teacher_iterations is not None:
         record["teacher_iterations"] = cfg.algo.teacher_iterations
     if cfg.env.relay_slot_feature:

@@ -5,6 +5,7 @@ allocation arithmetic)."""
 import warnings
 
 from uav_marl.modules.air_slot_head import AirSlotHead
+from uav_marl.modules.entity_encoder import EntityEncoder, InputChain
 from uav_marl.modules.mat_actor import MATActor, MATCritic
 from uav_marl.modules.mlp import multi_agent_mlp
 from uav_marl.modules.mlp_core import DecentralisedMLPCore
@@ -16,6 +17,8 @@ __all__ = [
     "AirSlotHead",
     "DecentralisedMLPCore",
     "DenormalisedValue",
+    "EntityEncoder",
+    "InputChain",
     "MATActor",
     "MATCritic",
     "MultiAgentTransformer",

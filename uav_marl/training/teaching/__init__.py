@@ -159,12 +159,17 @@ def is_taught(cfg: Config) -> bool:
 
 def taught_by(cfg: Config) -> str:
     """The label of a run's teacher: ``taught by the planner`` / ``taught by the relay``;
-    ``pure RL`` without one (logs, reports and READMEs say it so); either followed by
+    ``pure RL`` without one (logs, reports and READMEs say it so); the relay's matching
+    assignment (``warm_start.teacher_kwargs.assignment=matching``) adds `` (matching)``; either
+    followed by
     ``, observing the relay's slots`` when ``env.relay_slot_feature`` hands the policy the
     relay's plan."""
     label = (
         "pure RL" if cfg.warm_start.teacher is None else f"taught by the {cfg.warm_start.teacher}"
     )
+    if cfg.warm_start.teacher is not None:
+        assignment = cfg.warm_start.teacher_kwargs.get("assignment", "index")
+        label += "" if assignment == "index" else f" ({assignment})"
     return label + (RELAY_SLOTS_LABEL if cfg.env.relay_slot_feature else "")
 
 
