@@ -14,7 +14,7 @@ import uav_marl.envs.heuristics as heuristics
 from tests.helpers import SMALL, compose_config
 from uav_marl.builders import make_env, make_loss
 from uav_marl.evaluation.rollout import run_episodes
-from uav_marl.modules import SlotHead, find_slot_head
+from uav_marl.modules import AirSlotHead, SlotHead, find_slot_head
 from uav_marl.objectives import TEACHER_SLOT_CLASS_KEY, TeacherRegularisedLoss
 from uav_marl.training.checkpoint import load_checkpoint, load_policy
 from uav_marl.training.teaching import check_warm_start, taught_by
@@ -29,29 +29,39 @@ TINY_WARM_START = ("warm_start.teacher_frames=320", "warm_start.rounds=1",
                    "warm_start.eval_episodes=2", "warm_start.slot_steps=5",
                    "warm_start.slot_batch=16")  # fmt: skip
 MODELS = {"mat": ("model=mat_swarm",), "mappo": ("algo=mappo",)}
+# The students on the paper's observation: in the plane (mission_taught, 36 features) and in
+# the air (paper3d_taught, 50 features, the air relay's tree: issue 51).
+STUDENTS = {
+    "mat": ("mission_taught", "mat", SlotHead, 36),
+    "mappo": ("mission_taught", "mappo", SlotHead, 36),
+    "mat_in_the_air": ("paper3d_taught", "mat", AirSlotHead, 50),
+}
 
 
-def student(*overrides):
-    """``(cfg, env, loss)`` of ``experiment=mission_taught`` with ``overrides``."""
-    cfg = compose_config("experiment=mission_taught", *overrides)
+def student(*overrides, preset="mission_taught"):
+    """``(cfg, env, loss)`` of ``experiment=<preset>`` with ``overrides``."""
+    cfg = compose_config(f"experiment={preset}", *overrides)
     env = make_env(cfg.env, cfg.algo, cfg.model, num_envs=8, device=CPU, seed=0)
+    swarm = env.base_env
     loss = make_loss(
-        cfg.algo, cfg.model, obs_dim=env.base_env.obs_dim, n_agents=6, device=CPU,
-        n_landmarks=2, dims=2,
+        cfg.algo, cfg.model, obs_dim=swarm.obs_dim, n_agents=6, device=CPU,
+        n_landmarks=2, dims=swarm.dims, n_actions=swarm.n_actions, swarm=swarm,
     )  # fmt: skip
     return cfg, env, loss
 
 
-@pytest.mark.parametrize("algo", sorted(MODELS))
-def test_the_students_policy_reads_the_papers_observation_alone(algo, monkeypatch):
-    """The policy's only input is the paper's observation (36 features, no slot key): its
-    greedy actions on a TensorDict holding the observation alone are those on the env's whole
-    TensorDict, and it flies an evaluation with the relay's code broken."""
-    cfg, env, loss = student(*MODELS[algo])
+@pytest.mark.parametrize("name", sorted(STUDENTS))
+def test_the_students_policy_reads_the_papers_observation_alone(name, monkeypatch):
+    """The policy's only input is the paper's observation (36 features in the plane, 50 in
+    the air; no slot key): its greedy actions on a TensorDict holding the observation alone
+    are those on the env's whole TensorDict, and it flies an evaluation with the relay's code
+    broken."""
+    preset, algo, head_class, obs_dim = STUDENTS[name]
+    cfg, env, loss = student(*MODELS[algo], preset=preset)
     policy = loss.actor_network
-    assert cfg.env.relay_slot_feature is False and env.base_env.obs_dim == 36
+    assert cfg.env.relay_slot_feature is False and env.base_env.obs_dim == obs_dim
     assert list(policy.in_keys) == [OBSERVATION]
-    assert isinstance(find_slot_head(policy), SlotHead)
+    assert isinstance(find_slot_head(policy), head_class)
     with torch.no_grad():
         full = env.rollout(5, policy)  # the env's state keys beside the observation
     alone = full.select(OBSERVATION).clone()
@@ -64,14 +74,15 @@ def test_the_students_policy_reads_the_papers_observation_alone(algo, monkeypatc
         raise AssertionError("the relay was asked at run time")
 
     monkeypatch.setattr(heuristics, "relay_allocation", no_relay)
+    monkeypatch.setattr(heuristics, "air_tree_allocation", no_relay)
     monkeypatch.setattr(heuristics.RelayPolicy, "forward", no_relay)
     metrics, _ = run_episodes(policy, cfg, episodes=2, seed=1, device=CPU)
     assert "coverage_final" in metrics
 
 
-@pytest.mark.parametrize("algo", sorted(MODELS))
+@pytest.mark.parametrize("name", sorted(STUDENTS))
 def test_the_student_flies_through_the_gymnasium_and_pettingzoo_doors_without_the_relay(
-    algo, monkeypatch
+    name, monkeypatch
 ):
     """The doors hand a user the paper's observation (numpy); the student acts on it alone,
     every relay function broken."""
@@ -80,13 +91,15 @@ def test_the_student_flies_through_the_gymnasium_and_pettingzoo_doors_without_th
     from uav_marl.envs import UavSwarmGymEnv
     from uav_marl.envs.pettingzoo import parallel_env
 
-    cfg, _, loss = student(*MODELS[algo])
+    preset, algo, *_ = STUDENTS[name]
+    cfg, _, loss = student(*MODELS[algo], preset=preset)
     policy = loss.actor_network
 
     def no_relay(*args, **kwargs):
         raise AssertionError("the relay was asked at run time")
 
     monkeypatch.setattr(heuristics, "relay_allocation", no_relay)
+    monkeypatch.setattr(heuristics, "air_tree_allocation", no_relay)
     monkeypatch.setattr(heuristics, "relay_slots", no_relay)
     kwargs = {k: v for k, v in env_keywords(cfg.env).items() if k not in ("num_envs", "device")}
 
