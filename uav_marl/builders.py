@@ -18,7 +18,7 @@ from uav_marl.algorithms.models import ENCODERS
 from uav_marl.checks import check_range
 from uav_marl.config import EnvConfig
 from uav_marl.envs import N_ACTIONS, UavSwarmEnv
-from uav_marl.envs.heuristics import air_slot_geometry, allocation_fractions
+from uav_marl.envs.heuristics import RELAY_SPACING, air_slot_geometry, allocation_fractions
 from uav_marl.metrics import EPISODE_REWARD_KEY
 from uav_marl.modules import AirSlotHead, EntityEncoder, InputChain, SlotHead
 
@@ -83,13 +83,14 @@ def make_slot_head(
     dims: int,
     device,
     swarm: UavSwarmEnv | None = None,
+    relay_spacing: float = RELAY_SPACING,
 ) -> SlotHead | AirSlotHead | None:
     """The policy's slot head of ``model.slot_head`` (None for ``"none"``): the relay's
     allocation of ``n_agents`` UAVs among ``n_landmarks`` as its classes
     (:func:`~uav_marl.envs.heuristics.allocation_fractions`); in the air (``dims=3``) the air
     relay's tree (:class:`~uav_marl.modules.AirSlotHead`, whose geometry is ``swarm``'s
-    relay's: :func:`~uav_marl.envs.heuristics.air_slot_geometry`). ``model_cfg`` None: the
-    algorithm's default model, which has none."""
+    relay's at ``relay_spacing``, the teacher's: :func:`~uav_marl.envs.heuristics.
+    air_slot_geometry`). ``model_cfg`` None: the algorithm's default model, which has none."""
     if model_cfg is None or model_cfg.slot_head == "none":
         return None
     kind = model_cfg.slot_head
@@ -108,7 +109,7 @@ def make_slot_head(
             raise ValueError("a slot head in the air needs the swarm (its relay's geometry)")
         scale = swarm.observation_scale()[0] if swarm.normalize_observations else 1.0
         return AirSlotHead(
-            obs_dim, n_agents, n_landmarks, air_slot_geometry(swarm), scale,
+            obs_dim, n_agents, n_landmarks, air_slot_geometry(swarm, relay_spacing), scale,
             num_cells=model_cfg.slot_cells, depth=model_cfg.slot_depth, device=device,
         )  # fmt: skip
     return SlotHead(
@@ -159,6 +160,7 @@ def make_loss(
     dims: int = 2,
     swarm: UavSwarmEnv | None = None,
     agent_id: bool = True,
+    relay_spacing: float = RELAY_SPACING,
 ) -> LossModule:
     """The algorithm's loss module for the swarm's observations ``[*B, n_agents, obs_dim]``
     and its ``n_actions`` actions (5 in the plane, 7 in the air: the env's ``n_actions``): it
@@ -166,7 +168,8 @@ def make_loss(
     (:meth:`~uav_marl.algorithms.AlgorithmConfig.make_loss`). With ``model.slot_head`` the
     policy reads its observation through a :class:`~uav_marl.modules.SlotHead` (which needs
     the swarm's ``n_landmarks`` and ``dims``; in the air the ``swarm`` itself, whose relay's
-    geometry it rebuilds slots with). With ``model.encoder=entity`` the actor reads it through
+    geometry it rebuilds slots with, at the teaching relay's ``relay_spacing``). With
+    ``model.encoder=entity`` the actor reads it through
     an :class:`~uav_marl.modules.EntityEncoder` (behind the slot head; ``agent_id``: whether
     the observation carries the one-hot id it skips)."""
     if not isinstance(algo_cfg, algorithm_config(algo_cfg.name)):
@@ -176,7 +179,7 @@ def make_loss(
     device = torch.device(device)
     slot_head = make_slot_head(
         model_cfg, obs_dim=obs_dim, n_agents=n_agents, n_landmarks=n_landmarks, dims=dims,
-        device=device, swarm=swarm,
+        device=device, swarm=swarm, relay_spacing=relay_spacing,
     )  # fmt: skip
     actor_input = slot_head
     if model_cfg is not None and model_cfg.encoder != "flat":

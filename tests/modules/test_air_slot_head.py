@@ -157,3 +157,28 @@ def test_a_slot_head_in_the_air_needs_the_air_relays_tree():
         air_slot_geometry(env)
     with pytest.raises(ValueError, match="one-hot id"):
         AirSlotHead(20, 6, 2, air_slot_geometry(air_swarm(num_envs=1)))
+
+
+def test_the_heads_geometry_is_the_teaching_relays_at_its_spacing():
+    """A relay at another chain spacing (``warm_start.teacher_kwargs.spacing``) labels other
+    slots; the head built for it (``make_loss(relay_spacing=)``) rebuilds them exactly, the
+    default one does not."""
+    from tests.helpers import compose_config
+    from uav_marl.builders import make_loss
+    from uav_marl.modules import find_slot_head
+
+    env = air_swarm(num_envs=16)
+    label = TeacherLabels("relay", env, slots=True, spacing=0.8)
+    with torch.no_grad():
+        data = label(env.rollout(60, label.teacher))
+    cfg = compose_config("experiment=paper3d_taught", "model=mat_swarm")
+    errors = {}
+    for spacing in (0.8, 0.9):
+        loss = make_loss(cfg.algo, cfg.model, obs_dim=env.obs_dim, n_agents=6, device="cpu",
+                         n_actions=7, n_landmarks=2, dims=3, swarm=env,
+                         relay_spacing=spacing)  # fmt: skip
+        head = find_slot_head(loss.actor_network)
+        place, hub = head.split(data[TEACHER_SLOT_CLASS_KEY])
+        rebuilt = head.rebuild(data[OBSERVATION], place, hub)
+        errors[spacing] = float((rebuilt - data[TEACHER_SLOT_KEY]).abs().max())
+    assert errors[0.8] < 1e-5 < 1e-2 < errors[0.9]

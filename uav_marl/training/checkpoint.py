@@ -62,6 +62,7 @@ from uav_marl.builders import env_keywords, make_loss
 from uav_marl.config import Config, config_from_container, structured_config
 from uav_marl.envs import UavSwarmEnv
 from uav_marl.envs.dynamics import action_directions
+from uav_marl.training.teaching import teacher_spacing
 
 CHECKPOINT_NAME = "checkpoint.pt"
 FORMAT_VERSION = 4
@@ -275,6 +276,7 @@ def load_policy(checkpoint: dict, device: torch.device) -> tuple[TensorDictModul
         dims=cfg.env.dims,
         swarm=swarm,
         agent_id=cfg.env.agent_id,
+        relay_spacing=teacher_spacing(cfg),
     )
     load_loss_state(loss, checkpoint["loss"], "checkpoint")
     policy = loss.actor_network

@@ -52,6 +52,7 @@ from uav_marl.training.teaching import (
     taught_by,
     teacher_coeff_at,
     teacher_phrase,
+    teacher_spacing,
     warm_start,
 )
 from uav_marl.training.teaching.expert_iteration import PlanDemonstrations
@@ -221,7 +222,7 @@ def build_run(cfg: Config, device, checkpoint: dict | None, run_dir: Path) -> Ru
         cfg.algo, cfg.model, obs_dim=env.base_env.obs_dim, n_agents=env.base_env.n_uavs,
         device=device, compile=cfg.compile, n_actions=env.base_env.n_actions,
         n_landmarks=env.base_env.n_landmarks, dims=env.base_env.dims, swarm=env.base_env,
-        agent_id=env.base_env.agent_id,
+        agent_id=env.base_env.agent_id, relay_spacing=teacher_spacing(cfg),
     )  # fmt: skip
     taught = None  # the warm start's summary: this run is taught, never pure RL
     if checkpoint is None and cfg.warm_start.teacher is not None:

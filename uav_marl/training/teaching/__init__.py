@@ -28,7 +28,7 @@ from typing import NamedTuple
 from uav_marl.algorithms import AlgorithmConfig
 from uav_marl.checks import check_range
 from uav_marl.config import Config
-from uav_marl.envs.heuristics import RELAY_SLOTS_LABEL
+from uav_marl.envs.heuristics import RELAY_SLOTS_LABEL, RELAY_SPACING
 from uav_marl.modules import SLOT_KINDS
 from uav_marl.objectives.teacher import DECODER_INPUTS
 from uav_marl.training.teaching import dagger, expert_iteration
@@ -152,6 +152,12 @@ def check_slot_head(cfg: Config) -> None:
         )
 
 
+def teacher_spacing(cfg: Config) -> float:
+    """The chain spacing of the relay that teaches (``warm_start.teacher_kwargs.spacing``, the
+    relay's default without it): what a slot head in the air rebuilds its slots with."""
+    return float(cfg.warm_start.teacher_kwargs.get("spacing", RELAY_SPACING))
+
+
 def is_taught(cfg: Config) -> bool:
     """Whether a run learns from a teacher (warm start, or the teacher term in PPO)."""
     return cfg.warm_start.teacher is not None
@@ -221,5 +227,6 @@ __all__ = [
     "taught_by",
     "teacher_coeff_at",
     "teacher_phrase",
+    "teacher_spacing",
     "warm_start",
 ]
