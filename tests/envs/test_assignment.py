@@ -63,3 +63,22 @@ def test_matching_is_refused_off_the_plane_and_by_name_and_labelled():
     )
     assert taught_by(cfg) == "taught by the relay (matching)"
     assert taught_by(compose_config("experiment=mission_taught")) == "taught by the relay"
+
+
+def test_fresh_layouts_are_labelled_with_the_matched_relays_allocation():
+    """Fresh states are drawn around the relay's slots before the UAVs have positions (the
+    index order: the same slots) and labelled by the matched relay where the UAVs end up."""
+    from uav_marl.objectives import TEACHER_SLOT_KEY
+    from uav_marl.training.teaching.dagger import TeacherLabels
+    from uav_marl.training.teaching.fresh_states import fresh_states
+
+    env = UavSwarmEnv(num_envs=2, n_uavs=6, n_landmarks=2, accel=5.0, seed=0,
+                      normalize_observations=True)  # fmt: skip
+    label = TeacherLabels("relay", env, slots=True, assignment="matching")
+    data = fresh_states(label, 400, generator=torch.Generator().manual_seed(0))
+    pos = data["agents", "position"]
+    slots = RelayPolicy(env, assignment="matching").targets(data)
+    scale = env.observation_scale()[0]
+    torch.testing.assert_close(data[TEACHER_SLOT_KEY] * scale, slots - pos, atol=1e-5, rtol=0)
+    index_slots = RelayPolicy(env).targets(data)
+    assert not torch.allclose(slots, index_slots)  # matched, not the index order

@@ -671,7 +671,8 @@ class RelayPolicy(_ScriptedPolicy):
         """Which chain each UAV belongs to now, and where in it (:func:`relay_allocation`; in
         the plane's terms: the chains' altitudes are not part of it). With
         ``assignment="matching"`` the slots go to the UAVs by minimum-cost matching of their
-        positions (:func:`~uav_marl.envs.assignment.matched_allocation`), not by index."""
+        positions (:func:`~uav_marl.envs.assignment.matched_allocation`), not by index (a state
+        without positions, as fresh layouts are drawn, gets the index order: the same slots)."""
         landmarks = tensordict.get("landmark_position")
         positions = tensordict.get(POSITION_KEY)
         allocation = relay_allocation(
@@ -682,7 +683,7 @@ class RelayPolicy(_ScriptedPolicy):
             self.first_hop,
             positions,
         )
-        if self.assignment == "matching":
+        if self.assignment == "matching" and positions is not None:  # none: the index order
             allocation = matched_allocation(allocation, positions, allocation.weight @ landmarks)
         return allocation
 

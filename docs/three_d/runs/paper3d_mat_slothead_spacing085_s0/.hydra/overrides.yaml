@@ -1,0 +1,10 @@
+- experiment=paper3d_taught
+- model=mat_swarm
+- warm_start=relay_short
+- +warm_start.teacher_kwargs.spacing=0.85
+- experiment.seed=0
+- experiment.time_budget_s=2700
+- experiment.torch_threads=1
+- experiment.eval_every=25
+- experiment.eval_episodes=64
+- warm_start.eval_episodes=64
