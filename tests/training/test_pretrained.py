@@ -147,8 +147,10 @@ def test_the_air_policy_on_the_papers_observation_works_out_the_air_relays_tree(
     assert cfg.experiment.time_budget_s == 2700 <= checkpoint["elapsed_s"] < 2700 + 60
     metrics = json.loads((folder / "eval_metrics.json").read_text())
     assert metrics["episodes"] == 64 and "relay_slot_feature" not in metrics
-    # Shipped at coverage >= 0.75 (the issue's target) and connected >= 0.93 (target 0.95).
-    assert metrics["coverage_final"] >= 0.75 and metrics["connected_rate"] >= 0.93
+    # Taught by the air relay at spacing 0.85 (a margin for the student's slot errors), held
+    # out: issue 51's target for a learned MAT on paper3d, coverage >= 0.75, connected >= 0.95.
+    assert cfg.warm_start.teacher_kwargs == {"spacing": 0.85}
+    assert metrics["coverage_final"] >= 0.75 and metrics["connected_rate"] >= 0.95
 
 
 @pytest.mark.parametrize("name", ["paper_mpe", "paper_mpe_mat_taught"])
@@ -178,7 +180,12 @@ RESUME = {
     ],
     # The preset has a slot head now; off, its sizes (256 x 3 there, 128 x 2 saved) do not
     # stop the resume.
-    "paper3d": ["experiment=paper3d_taught", "model=mat_swarm", "warm_start=relay_short"],
+    "paper3d": [
+        "experiment=paper3d_taught",
+        "model=mat_swarm",
+        "warm_start=relay_short",
+        "+warm_start.teacher_kwargs.spacing=0.85",
+    ],
     "paper3d_slots": [
         "experiment=paper3d_taught",
         "model=mat_swarm",
