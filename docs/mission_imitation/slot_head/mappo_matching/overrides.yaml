@@ -1,0 +1,7 @@
+- experiment=mission_taught
+- algo=mappo
+- +warm_start.teacher_kwargs.assignment=matching
+- experiment.iterations=1
+- warm_start.eval_episodes=64
+- experiment.eval_episodes=64
+- experiment.torch_threads=1
