@@ -18,7 +18,12 @@ from uav_marl.algorithms.models import ENCODERS
 from uav_marl.checks import check_range
 from uav_marl.config import EnvConfig
 from uav_marl.envs import N_ACTIONS, UavSwarmEnv
-from uav_marl.envs.heuristics import RELAY_SPACING, air_slot_geometry, allocation_fractions
+from uav_marl.envs.heuristics import (
+    HUB_DIRECTIONS,
+    RELAY_SPACING,
+    air_slot_geometry,
+    allocation_fractions,
+)
 from uav_marl.metrics import EPISODE_REWARD_KEY
 from uav_marl.modules import AirSlotHead, EntityEncoder, InputChain, SlotHead
 
@@ -110,7 +115,8 @@ def make_slot_head(
         scale = swarm.observation_scale()[0] if swarm.normalize_observations else 1.0
         return AirSlotHead(
             obs_dim, n_agents, n_landmarks, air_slot_geometry(swarm, relay_spacing), scale,
-            num_cells=model_cfg.slot_cells, depth=model_cfg.slot_depth, device=device,
+            num_cells=model_cfg.slot_cells, depth=model_cfg.slot_depth,
+            n_directions=HUB_DIRECTIONS, device=device,
         )  # fmt: skip
     return SlotHead(
         obs_dim, n_landmarks, allocation_fractions(n_agents), kind=kind,

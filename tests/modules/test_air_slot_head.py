@@ -62,6 +62,19 @@ def test_the_air_relays_slots_are_rebuilt_exactly_from_its_two_choices(normalize
     assert float((hub == 0).float().mean()) > 0.5
 
 
+def test_the_heads_classes_and_geometry_are_the_env_sides():
+    """The head knows no env: its counts and its geometry's order are the relay's own."""
+    from uav_marl.envs.heuristics import HUB_DIRECTIONS, AirSlotGeometry
+    from uav_marl.modules.air_slot_head import GEOMETRY_FIELDS
+
+    assert AirSlotGeometry._fields == GEOMETRY_FIELDS
+    for n, m in ((3, 1), (6, 2), (8, 4)):
+        env = air_swarm(n=n, m=m, num_envs=1)
+        head = head_of(env, num_cells=8, depth=1, n_directions=HUB_DIRECTIONS)
+        assert head.n_places == air_place_count(n, m)
+        assert head.n_hubs == hub_candidate_count(m)
+
+
 def test_every_uav_reads_the_same_hub_candidates_off_its_own_observation():
     """The candidates need UAV 0's place: its own position for UAV 0, its own plus UAV 0's
     relative position for the others; every UAV gets the same numbers."""

@@ -1,6 +1,6 @@
 """Policy and value networks: MAT and its TensorDict wrappers, MAPPO's MLP, a value head, the
-slot heads in front of an actor, in the plane and in the air (no env code but the relay's
-allocation arithmetic)."""
+slot heads in front of an actor, in the plane and in the air, an entity encoder (no env
+code)."""
 
 import warnings
 

@@ -6,17 +6,18 @@ The plane's :class:`~uav_marl.modules.SlotHead` names a landmark and a fraction 
 distance from the BS; in the air a chain hangs off the hub, whose place is a choice of its
 own, so the head here makes two choices per UAV from its observation ``[*B, n, O]``:
 
-- its **place** among ``P = 2 + m n (n - 1) / 2`` (:func:`~uav_marl.envs.heuristics.
-  air_place_count`): 0 home (the BS at the home altitude), 1 the hub, ``2 + j Q + p`` a member
+- its **place** among ``P = 2 + m n (n - 1) / 2`` (the env side's
+  ``air_place_count``): 0 home (the BS at the home altitude), 1 the hub, ``2 + j Q + p`` a member
   of landmark ``j``'s chain at step ``s`` of a chain of ``k`` UAVs (``p = k (k - 1) / 2 + s``,
   ``Q = n (n - 1) / 2``);
-- the **hub**'s place among ``H = m + 26`` candidates (:func:`~uav_marl.envs.heuristics.
-  hub_candidate_count`): where UAV 0 is now (every UAV observes it: its own position, or its
+- the **hub**'s place among ``H = m + 26`` candidates (the env side's
+  ``hub_candidate_count``): where UAV 0 is now (every UAV observes it: its own position, or its
   own plus UAV 0's relative position) pulled within the hub's reach of the BS, toward each
   landmark, toward 24 bearings, the BS.
 
 Given both, the slot is exact arithmetic on the observation's numbers and the relay's
-geometry (:class:`~uav_marl.envs.heuristics.AirSlotGeometry`, in observation units here):
+geometry (the env side's ``AirSlotGeometry``, in observation units here; the module imports
+no env code):
 a member of landmark ``j``'s chain at step ``s`` of ``k`` is ``scale (gap + s L)`` along the
 line from its origin (the hub, or the BS for a landmark within ``direct``) to the landmark,
 ``scale = min(1, span / (gap + (k - 1) L))``, at the chains' altitude. The actor sees
@@ -30,16 +31,12 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from uav_marl.envs.heuristics import (
-    HUB_DIRECTIONS,
-    AirSlotGeometry,
-    air_pair_count,
-    air_place_count,
-    hub_candidate_count,
-)
 from uav_marl.modules.slot_head import slot_mlp
 
 DIMS = 3
+# The numbers of the air relay's geometry, in this order (the env side's
+# ``uav_marl.envs.heuristics.AirSlotGeometry``; the module knows no env).
+GEOMETRY_FIELDS = ("reach", "gap", "direct", "hub_altitude", "link_length", "low", "home")
 
 
 class AirSlotHead(nn.Module):
@@ -49,10 +46,11 @@ class AirSlotHead(nn.Module):
         obs_dim: O, the observation's width (the paper's observation in the air, one-hot id
             included).
         n_agents, n_landmarks: n, m.
-        geometry: the air relay's numbers (:func:`~uav_marl.envs.heuristics.
-            air_slot_geometry`), env units.
+        geometry: the air relay's numbers, env units, in :data:`GEOMETRY_FIELDS`' order
+            (:func:`~uav_marl.envs.heuristics.air_slot_geometry` gives them).
         position_scale: what the observation divides positions by (1: world units).
         num_cells, depth: the MLP's hidden width and layers (as :class:`SlotHead`'s).
+        n_directions: the hub's bearings (the relay's ``HUB_DIRECTIONS``, 24).
         device: where the parameters live.
     """
 
@@ -64,11 +62,12 @@ class AirSlotHead(nn.Module):
         obs_dim: int,
         n_agents: int,
         n_landmarks: int,
-        geometry: AirSlotGeometry,
+        geometry,
         position_scale: float = 1.0,
         *,
         num_cells: int = 256,
         depth: int = 3,
+        n_directions: int = 24,
         device=None,
     ):
         super().__init__()
@@ -84,17 +83,20 @@ class AirSlotHead(nn.Module):
                 "(env.agent_id=true)"
             )
         self.obs_dim, self.n_agents, self.n_landmarks, self.dims = obs_dim, n, m, d
-        self.n_places = air_place_count(n, m)
-        self.n_hubs = hub_candidate_count(m)
+        if len(geometry) != len(GEOMETRY_FIELDS):
+            raise ValueError(f"geometry needs {GEOMETRY_FIELDS}, got {len(geometry)} numbers")
+        # Home, the hub, and m landmarks x (step, length) pairs; the hub's candidates: where
+        # UAV 0 is, toward each landmark, n_directions bearings, the BS.
+        self.n_places = 2 + m * (n * (n - 1) // 2)
+        self.n_hubs = 1 + m + n_directions + 1
         self.n_classes = self.n_places * self.n_hubs  # the label: place H + hub
         numbers = torch.tensor(list(geometry), dtype=torch.float32) / position_scale
         self.register_buffer("geometry", numbers)  # AirSlotGeometry's order, obs units
         # Each member place's (step, chain length), [Q]: p = k (k - 1) / 2 + s.
         pairs = [(s, k) for k in range(1, n) for s in range(k)]
-        assert len(pairs) == air_pair_count(n)
         self.register_buffer("steps", torch.tensor([s for s, _ in pairs], dtype=torch.float32))
         self.register_buffer("chains", torch.tensor([k for _, k in pairs], dtype=torch.float32))
-        angle = torch.arange(HUB_DIRECTIONS, dtype=torch.float32) * (2 * torch.pi / HUB_DIRECTIONS)
+        angle = torch.arange(n_directions, dtype=torch.float32) * (2 * torch.pi / n_directions)
         self.register_buffer("bearings", torch.stack([angle.cos(), angle.sin()], -1))
         self.net = slot_mlp(obs_dim, num_cells, depth, self.n_places + self.n_hubs)
         self.to(device)
