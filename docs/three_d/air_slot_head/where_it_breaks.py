@@ -52,9 +52,10 @@ def main(run_dir: Path) -> None:
     print(f"  action = relay's by quarter: {quarters(agree, steps)}")
     print("  head misses by UAV:", [round(float(v), 3) for v in (~hit).float().mean((0, 1))])
     broken = ~connected  # [E, T]
+    on, off = float(hit[broken].float().mean()), float(hit[~broken].float().mean())
     print(
-        f"  steps cut off: {float(broken.float().mean()):.3f}; head right on them "
-        f"{float(hit[broken].float().mean()):.3f}, elsewhere {float(hit[~broken].float().mean()):.3f}"
+        f"  steps cut off: {float(broken.float().mean()):.3f}; head right on them {on:.3f}, "
+        f"elsewhere {off:.3f}"
     )
     episodes = connected.float().mean(-1)
     print(f"  episodes connected < 0.9: {int((episodes < 0.9).sum())} of 64")
