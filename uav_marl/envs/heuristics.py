@@ -168,7 +168,8 @@ class RelayAllocation(NamedTuple):
     # a member of landmark j's chain (env order) at step s of a chain of k (p =
     # air_pair_index(s, k)); None outside the air relay.
     place: torch.Tensor | None = None
-    # [*B] long: the air relay's hub among :func:`hub_candidates` (env order); None elsewhere.
+    # [*B] long: the air relay's hub among its candidates (env order, :func:`hub_candidate_count`);
+    # None elsewhere.
     hub: torch.Tensor | None = None
 
 
