@@ -1,0 +1,10 @@
+- experiment=quick3d_linked
+- warm_start=relay_short
+- algo.teacher_coeff=0.3
+- algo.teacher_decay=0.995
+- experiment.seed=1
+- experiment.torch_threads=1
+- experiment.eval_episodes=64
+- warm_start.eval_episodes=64
+- experiment.iterations=360
+- resume=runs/quick3d_linked_mat_taught_decay_s1_360
