@@ -10,7 +10,11 @@
 # its tree at training time only (a warm start of the head on fresh 3-D layouts, clone +
 # DAgger + critic, then PPO with the relay's cross-entropy held, algo.teacher_decay=1, and
 # the head's term, algo.slot_coeff, on fresh layouts too); the policy reads the paper's
-# observation alone. Every result of it is taught, never pure RL.
+# observation alone. Every result of it is taught, never pure RL. Measured (MAT model=mat_swarm
+# warm_start=relay_short, 45 min, 64 held-out episodes): coverage 0.852 / 0.820, connected
+# 0.943 / 0.934 (seeds 0 / 1); taught by the relay at spacing 0.85
+# (+warm_start.teacher_kwargs.spacing=0.85, a margin for the student's slot errors) 0.828 /
+# 0.950, pretrained/paper3d (docs/three_d.md, the slot head in the air).
 defaults:
   - paper3d
   - override /warm_start: relay
