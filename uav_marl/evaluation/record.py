@@ -14,6 +14,15 @@ from uav_marl.config import Config
 from uav_marl.evaluation.score import normalised_score, scored_metrics, table_two_metrics
 
 
+def teacher_name(cfg: Config) -> str | None:
+    """The name a run's teacher goes by (None: pure RL): ``warm_start.teacher``, and the
+    relay's assignment where it is not the index order (``relay (matching)``: a teacher of
+    its own, named so in logs and reports)."""
+    teacher = cfg.warm_start.teacher
+    assignment = cfg.warm_start.teacher_kwargs.get("assignment", "index")
+    return teacher if teacher is None or assignment == "index" else f"{teacher} ({assignment})"
+
+
 def teaching_record(cfg: Config, warm_start: dict | None = None) -> dict:
     """What ``eval_metrics.json`` says of how a trained policy was taught: ``teacher`` (the
     scripted policy of ``warm_start.teacher``, or None: pure RL), ``teacher_coeff`` (its term
@@ -23,11 +32,7 @@ def teaching_record(cfg: Config, warm_start: dict | None = None) -> dict:
     slots (a scripted input: the policy was told the relay's plan). A relay that matched
     its slots to the UAVs (``warm_start.teacher_kwargs.assignment=matching``) is the teacher
     ``relay (matching)``."""
-    record = {"teacher": cfg.warm_start.teacher, "teacher_coeff": cfg.algo.teacher_coeff}
-    assignment = cfg.warm_start.teacher_kwargs.get("assignment", "index")
-    if cfg.warm_start.teacher is not None and assignment != "index":
-        # The relay's matching assignment: a teacher of its own, named so in the report.
-        record["teacher"] = f"{cfg.warm_start.teacher} ({assignment})"
+    record = {"teacher": teacher_name(cfg), "teacher_coeff": cfg.algo.teacher_coeff}
     if cfg.algo.teacher_iterations is not None:
         record["teacher_iterations"] = cfg.algo.teacher_iterations
     if cfg.env.relay_slot_feature:

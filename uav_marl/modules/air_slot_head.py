@@ -31,7 +31,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from uav_marl.modules.slot_head import slot_mlp
+from uav_marl.modules.slot_head import AppendsSlot, slot_mlp
 
 DIMS = 3
 # The numbers of the air relay's geometry, in this order (the env side's
@@ -39,7 +39,7 @@ DIMS = 3
 GEOMETRY_FIELDS = ("reach", "gap", "direct", "hub_altitude", "link_length", "low", "home")
 
 
-class AirSlotHead(nn.Module):
+class AirSlotHead(AppendsSlot):
     """The air relay's place of each UAV from its own observation (module docstring).
 
     Args:
@@ -55,7 +55,6 @@ class AirSlotHead(nn.Module):
     """
 
     kind = "choice"
-    is_slot_head = True  # what find_slot_head looks for
 
     def __init__(
         self,
@@ -101,17 +100,14 @@ class AirSlotHead(nn.Module):
         self.net = slot_mlp(obs_dim, num_cells, depth, self.n_places + self.n_hubs)
         self.to(device)
 
-    @property
-    def out_dim(self) -> int:
-        """The actor's input width: O + 3."""
-        return self.obs_dim + self.dims
-
     def _numbers(self):
         return self.geometry.unbind()  # reach, gap, direct, hub_altitude, link_length, low, home
 
-    def hub_candidates(self, obs: torch.Tensor) -> torch.Tensor:
+    def hub_candidates(
+        self, obs: torch.Tensor, landmarks: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """The hub's candidate places ``[*B, n, H, 2]`` (observation units, env order) each UAV
-        reads off its observation."""
+        reads off its observation (``landmarks``: :meth:`landmarks` of it, if known)."""
         d = self.dims
         reach = self._numbers()[0]
         own = obs[..., d : 2 * d]
@@ -119,7 +115,8 @@ class AirSlotHead(nn.Module):
         uav0 = own + (1 - is_zero) * obs[..., self.others_start : self.others_start + d]
         now = uav0[..., :2]
         now = now * (reach / now.norm(dim=-1, keepdim=True).clamp(min=reach))
-        landmarks = self.landmarks(obs)  # [*B, n, m, 2]
+        if landmarks is None:
+            landmarks = self.landmarks(obs)  # [*B, n, m, 2]
         dist = landmarks.norm(dim=-1, keepdim=True)
         toward = landmarks / dist.clamp(min=1e-9) * dist.clamp(max=reach)
         around = (reach * self.bearings).expand(*obs.shape[:-1], -1, -1)
@@ -133,11 +130,11 @@ class AirSlotHead(nn.Module):
         rel = obs[..., 2 * d : 2 * d + d * m].unflatten(-1, (m, d))
         return (rel + own.unsqueeze(-2))[..., :2]
 
-    def place_slots(self, obs: torch.Tensor, hub: torch.Tensor) -> torch.Tensor:
-        """Every place's slot ``[*B, n, P, 3]`` (observation units, absolute) for the hub at
-        ``hub [*B, n, 2]``."""
+    def place_slots(self, landmarks: torch.Tensor, hub: torch.Tensor) -> torch.Tensor:
+        """Every place's slot ``[*B, n, P, 3]`` (observation units, absolute) for the
+        landmarks at ``landmarks [*B, n, m, 2]`` (:meth:`landmarks`) and the hub at ``hub
+        [*B, n, 2]``."""
         reach, gap, direct, hub_z, length, low, home = self._numbers()
-        landmarks = self.landmarks(obs)  # [*B, n, m, 2]
         is_direct = landmarks.norm(dim=-1, keepdim=True) <= direct  # [*B, n, m, 1]
         origin = torch.where(is_direct, 0.0, hub.unsqueeze(-2))  # [*B, n, m, 2]
         line = landmarks - origin
@@ -157,9 +154,10 @@ class AirSlotHead(nn.Module):
     def rebuild(self, obs: torch.Tensor, place: torch.Tensor, hub: torch.Tensor) -> torch.Tensor:
         """The slot relative to the UAV ``[*B, n, 3]`` (observation units) of its ``place``
         and the ``hub`` candidate, both ``[*B, n]`` long."""
-        candidates = self.hub_candidates(obs)
+        landmarks = self.landmarks(obs)
+        candidates = self.hub_candidates(obs, landmarks)
         at = candidates.gather(-2, hub.view(*hub.shape, 1, 1).expand(*hub.shape, 1, 2))
-        slots = self.place_slots(obs, at.squeeze(-2))
+        slots = self.place_slots(landmarks, at.squeeze(-2))
         slot = slots.gather(-2, place.view(*place.shape, 1, 1).expand(*place.shape, 1, 3))
         return slot.squeeze(-2) - obs[..., self.dims : 2 * self.dims]
 
@@ -176,12 +174,6 @@ class AirSlotHead(nn.Module):
         """The predicted slot relative to the UAV ``[*B, n, 3]`` (observation units)."""
         place, hub = self.predict(obs)
         return self.rebuild(obs, place.argmax(-1), hub.argmax(-1))
-
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        """``[*B, n, O]`` -> ``[*B, n, O + 3]``: the observation and its predicted slot."""
-        with torch.no_grad():
-            slot = self.slot(obs)
-        return torch.cat([obs, slot], dim=-1)
 
     def loss(
         self, obs: torch.Tensor, target_class: torch.Tensor, target_slot: torch.Tensor

@@ -44,7 +44,33 @@ def slot_mlp(width: int, num_cells: int, depth: int, out: int) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
-class SlotHead(nn.Module):
+class AppendsSlot(nn.Module):
+    """What every slot head shares: it appends its predicted slot ``[*B, n, D]``
+    (:meth:`slot`, a subclass's) to the observation ``[*B, n, O]``, with no gradient through
+    the slot (the head learns from its own ``loss``); ``out_dim`` is ``O + D``. Subclasses
+    set ``obs_dim`` and ``dims``."""
+
+    is_slot_head = True  # what find_slot_head looks for
+    obs_dim: int
+    dims: int
+
+    @property
+    def out_dim(self) -> int:
+        """The actor's input width: O + D."""
+        return self.obs_dim + self.dims
+
+    def slot(self, obs: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """``[*B, n, O]`` -> ``[*B, n, O + D]``: the observation and its predicted slot (no
+        gradient through the slot: the head learns from its ``loss``)."""
+        with torch.no_grad():
+            slot = self.slot(obs)
+        return torch.cat([obs, slot], dim=-1)
+
+
+class SlotHead(AppendsSlot):
     """The slot of each UAV from its own observation (see the module docstring).
 
     Args:
@@ -64,8 +90,6 @@ class SlotHead(nn.Module):
         dims: D, 2 (the plane).
         device: where the parameters live.
     """
-
-    is_slot_head = True  # what find_slot_head looks for
 
     def __init__(
         self,
@@ -118,11 +142,6 @@ class SlotHead(nn.Module):
         self.net = slot_mlp(width, num_cells, depth, self.n_classes if kind == "choice" else dims)
         self.to(device)
 
-    @property
-    def out_dim(self) -> int:
-        """The actor's input width: O + D."""
-        return self.obs_dim + self.dims
-
     def _geometry(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``(own_position [*B, n, D], rel_landmarks [*B, n, m, D])`` read off ``obs``."""
         d, m = self.dims, self.n_landmarks
@@ -165,13 +184,6 @@ class SlotHead(nn.Module):
         out = self.predict(obs)
         return self.rebuild(obs, out.argmax(-1)) if self.kind == "choice" else out
 
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        """``[*B, n, O]`` -> ``[*B, n, O + D]``: the observation and its predicted slot (no
-        gradient through the slot: the head learns from :meth:`loss`)."""
-        with torch.no_grad():
-            slot = self.slot(obs)
-        return torch.cat([obs, slot], dim=-1)
-
     def loss(
         self, obs: torch.Tensor, target_class: torch.Tensor, target_slot: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -205,4 +217,4 @@ def find_slot_head(module: nn.Module) -> nn.Module | None:
     return next((m for m in module.modules() if getattr(m, "is_slot_head", False)), None)
 
 
-__all__ = ["SLOT_INPUTS", "SLOT_KINDS", "SlotHead", "find_slot_head", "slot_mlp"]
+__all__ = ["SLOT_INPUTS", "SLOT_KINDS", "AppendsSlot", "SlotHead", "find_slot_head", "slot_mlp"]

@@ -296,11 +296,10 @@ def check_resumable(cfg: Config, checkpoint: dict[str, Any], source: str = "chec
     keys = [f"env.{k}" for k in ("n_uavs", "n_landmarks", "agent_id", "normalize_observations")]
     keys += [k if k.startswith("model.") else f"algo.{k}" for k in cfg.algo.network_keys]
     # A slot head's or an entity encoder's sizes shape no network while it is off on both sides.
-    off = {"model.slot_head": "none", "model.encoder": "flat"}
-    for switch, none in off.items():
+    off = {"model.slot_head": ("none", "model.slot_"), "model.encoder": ("flat", "model.entity_")}
+    for switch, (none, sizes) in off.items():
         if OmegaConf.select(saved, switch, default=none) == none == OmegaConf.select(now, switch):
-            prefix = "model.slot_" if switch == "model.slot_head" else "model.entity_"
-            keys = [k for k in keys if not k.startswith(prefix)]
+            keys = [k for k in keys if not k.startswith(sizes)]
     changed = [
         f"{key}: {OmegaConf.select(saved, key)!r} in the checkpoint, "
         f"{OmegaConf.select(now, key)!r} now"

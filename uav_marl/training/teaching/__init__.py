@@ -29,6 +29,7 @@ from uav_marl.algorithms import AlgorithmConfig
 from uav_marl.checks import check_range
 from uav_marl.config import Config
 from uav_marl.envs.heuristics import RELAY_SLOTS_LABEL, RELAY_SPACING
+from uav_marl.evaluation.record import teacher_name
 from uav_marl.modules import SLOT_KINDS
 from uav_marl.objectives.teacher import DECODER_INPUTS
 from uav_marl.training.teaching import dagger, expert_iteration
@@ -170,12 +171,8 @@ def taught_by(cfg: Config) -> str:
     followed by
     ``, observing the relay's slots`` when ``env.relay_slot_feature`` hands the policy the
     relay's plan."""
-    label = (
-        "pure RL" if cfg.warm_start.teacher is None else f"taught by the {cfg.warm_start.teacher}"
-    )
-    if cfg.warm_start.teacher is not None:
-        assignment = cfg.warm_start.teacher_kwargs.get("assignment", "index")
-        label += "" if assignment == "index" else f" ({assignment})"
+    teacher = teacher_name(cfg)
+    label = "pure RL" if teacher is None else f"taught by the {teacher}"
     return label + (RELAY_SLOTS_LABEL if cfg.env.relay_slot_feature else "")
 
 
