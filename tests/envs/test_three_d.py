@@ -3,6 +3,7 @@ vertical actions, the air-to-ground link model's derived ranges and footprint, t
 the air and the front doors' checkers."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -359,6 +360,25 @@ def test_the_relay_in_the_plane_and_under_the_unit_disc_in_the_air_flies_as_befo
         slots = relay.targets(td)[..., :2]
         weight = relay_allocation(td["landmark_position"], td["landmark_visited"], 6, 4.5).weight
         torch.testing.assert_close(slots, weight @ td["landmark_position"])
+
+
+GOLDEN = Path(__file__).parents[1] / "data" / "relay_golden_f73b5ed.pt"
+
+
+@pytest.mark.parametrize(
+    ("name", "kwargs"),
+    [("plane", {"dims": 2}), ("air_unit_disc", {"dims": 3, "link": "unit_disc", "z_max": 3.0})],
+)
+def test_the_relay_off_a2g_flies_the_golden_episodes_action_for_action(name, kwargs):
+    """The relay's actions on 16 episodes of 100 steps (6 UAVs, 2 landmarks, seed 11) as main
+    flew them before the air relay (commit f73b5ed; ``tests/data/relay_golden_f73b5ed.pt``),
+    in the plane and in the air under the unit disc: identical."""
+    golden = torch.load(GOLDEN, weights_only=True)[name]
+    env = UavSwarmEnv(num_envs=16, n_uavs=6, n_landmarks=2, accel=5.0, seed=11, **kwargs)
+    with torch.no_grad():
+        td = env.rollout(100, RelayPolicy(env), break_when_any_done=False)
+    assert torch.equal(td["landmark_position"][:, 0], golden["landmarks"])
+    assert torch.equal(td["agents", "action"].to(torch.int8), golden["actions"])
 
 
 def _parked(env, relay, landmarks, positions=None):
