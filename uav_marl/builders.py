@@ -25,7 +25,14 @@ from uav_marl.envs.heuristics import (
     allocation_fractions,
 )
 from uav_marl.metrics import EPISODE_REWARD_KEY
-from uav_marl.modules import AirSlotHead, EntityEncoder, InputChain, SlotHead
+from uav_marl.modules import (
+    POINTER,
+    AirSlotHead,
+    EntityEncoder,
+    InputChain,
+    PointerSlotHead,
+    SlotHead,
+)
 
 
 def resolve_device(device: str, name: str = "experiment.device") -> torch.device:
@@ -79,6 +86,14 @@ def make_env(
     return TransformedEnv(base, Compose(*transforms), compile=bool(compile))
 
 
+def paper_obs_dim(n_agents: int, n_landmarks: int, dims: int, agent_id: bool = True) -> int:
+    """The width of the paper's observation of a swarm (own velocity and position, each
+    landmark relative and its flag, the others' relative positions and velocities, the one-hot
+    id): what comes after it is the env's extras (the time feature, the relay's slot)."""
+    d, n = dims, n_agents
+    return 2 * d + (d + 1) * n_landmarks + 2 * d * (n - 1) + (n if agent_id else 0)
+
+
 def make_slot_head(
     model_cfg,
     *,
@@ -118,8 +133,23 @@ def make_slot_head(
             num_cells=model_cfg.slot_cells, depth=model_cfg.slot_depth,
             n_directions=HUB_DIRECTIONS, device=device,
         )  # fmt: skip
+    max_chain = model_cfg.slot_max_chain
+    if max_chain is not None:
+        check_range("model.slot_max_chain", max_chain, 1, integer=True)
+    fractions = allocation_fractions(n_agents if max_chain is None else max_chain)
+    if kind == POINTER:
+        if model_cfg.slot_inputs != "observation":
+            raise ValueError(
+                "model.slot_head=pointer reads its own tokens off the observation: "
+                f"model.slot_inputs must be 'observation', got {model_cfg.slot_inputs!r}"
+            )
+        return PointerSlotHead(
+            n_agents, n_landmarks, fractions, embed=model_cfg.slot_cells,
+            depth=model_cfg.slot_depth, extra=obs_dim - paper_obs_dim(n_agents, n_landmarks, dims),
+            dims=dims, device=device,
+        )  # fmt: skip
     return SlotHead(
-        obs_dim, n_landmarks, allocation_fractions(n_agents), kind=kind,
+        obs_dim, n_landmarks, fractions, kind=kind,
         num_cells=model_cfg.slot_cells, depth=model_cfg.slot_depth,
         inputs=model_cfg.slot_inputs, n_agents=n_agents, dims=dims,
         device=device,
@@ -145,10 +175,9 @@ def make_entity_encoder(
     if n_landmarks is None:
         raise ValueError("model.encoder=entity needs the swarm's n_landmarks to build it")
     check_range("model.entity_embed", model_cfg.entity_embed, 1, integer=True)
-    d, n = dims, n_agents
-    paper = 2 * d + (d + 1) * n_landmarks + 2 * d * (n - 1) + (n if agent_id else 0)
+    paper = paper_obs_dim(n_agents, n_landmarks, dims, agent_id)
     return EntityEncoder(
-        n, n_landmarks, d, agent_id=agent_id, extra=obs_dim - paper + slot_dims,
+        n_agents, n_landmarks, dims, agent_id=agent_id, extra=obs_dim - paper + slot_dims,
         embed=model_cfg.entity_embed, device=device,
     )  # fmt: skip
 

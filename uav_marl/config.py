@@ -170,6 +170,12 @@ class ExperimentConfig:
     # checkpoint and evaluation as at the last iteration: a wall-clock budget (issue 19's 60
     # minutes: 3600) that a resumed run keeps counting from its checkpoint. null: no limit.
     time_budget_s: Optional[float] = None
+    # A checkpoint (file or run directory) whose policy starts this new run (a fine-tuning):
+    # its actor's weights, and its critic's where they fit; the optimizer, the iteration and
+    # the budget start fresh. Of another swarm size only where the policy is size-free
+    # (model.encoder=entity, model.slot_head none|pointer). One that was taught only starts a
+    # run that is taught too. null: networks as initialised.
+    init_policy: Optional[str] = None
     figures: bool = True
     gif: bool = True
     progress: bool = True

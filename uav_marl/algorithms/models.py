@@ -8,6 +8,7 @@ sizes.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Optional
 
 
 @dataclass
@@ -25,6 +26,11 @@ class SlotHeadConfig:
     slot_cells: int = 128
     slot_depth: int = 2
     slot_inputs: str = "observation"
+    # The longest relay chain a choice can name (its fractions (rank + 1) / chain for chains of
+    # up to this many UAVs); null: n. A pointer head ("pointer": the choice scored on landmark
+    # tokens, no weight tied to n or m; slot_cells its token width, slot_depth its attention
+    # layers) keeps its classes at any n only with this set.
+    slot_max_chain: Optional[int] = None
     # How the actor reads the observation (behind the slot head, if any): "flat" (the
     # observation as it is) or "entity" (uav_marl.modules.EntityEncoder: self, landmark and
     # other-UAV tokens, attention pooling; no weight tied to n or m, the one-hot id unread)
@@ -35,6 +41,7 @@ class SlotHeadConfig:
 
 SLOT_NETWORK_KEYS = (
     "model.slot_head", "model.slot_cells", "model.slot_depth", "model.slot_inputs",
+    "model.slot_max_chain",
     "model.encoder", "model.entity_embed",
 )  # fmt: skip
 ENCODERS = ("flat", "entity")

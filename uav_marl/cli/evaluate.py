@@ -3,8 +3,9 @@ normalised score) and figures.
 
 ``uav-marl-eval checkpoint=<run_dir or checkpoint.pt> episodes=16 seed=12345`` (Hydra app over
 ``conf/eval.yaml``; ``overrides`` changes env keys, e.g. ``+overrides.l_wave=4``) evaluates a
-trained policy; ``uav-marl-eval policy=relay env=mpe env.n_uavs=4`` (``stay``, ``random``) a
-scripted one on the env group given. Every evaluation runs the scripted references
+trained policy (``+overrides.n_uavs=12 +overrides.n_landmarks=4``: a size-free one on another
+swarm, the same weights); ``uav-marl-eval policy=relay env=mpe env.n_uavs=4`` (``stay``,
+``random``) a scripted one on the env group given. Every evaluation runs the scripted references
 ``StayPolicy`` and ``RelayPolicy`` on the same seeds and reports ``score = (R - R_stay) /
 (R_relay - R_stay)`` (R: the team return per episode), greedy and with sampled actions.
 """
@@ -147,7 +148,8 @@ def choose_policy(eval_cfg: PolicyChoice, device: torch.device):
             f"+overrides.<key>=..., not {env_overrides}"
         )
     checkpoint = load_checkpoint(eval_cfg.checkpoint, map_location=device)
-    policy, cfg = load_policy(checkpoint, device)
+    size = {k: eval_cfg.overrides.get(k) for k in ("n_uavs", "n_landmarks")}
+    policy, cfg = load_policy(checkpoint, device, **size)  # a size-free policy on another swarm
     for key, value in eval_cfg.overrides.items():
         if key not in asdict(cfg.env):
             raise ValueError(

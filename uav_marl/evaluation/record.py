@@ -78,7 +78,11 @@ def write_evaluation(
         if "sampled/team_return_mean" in metrics:
             sampled_return = metrics["sampled/team_return_mean"]
             metrics["sampled/score_best"] = normalised_score(sampled_return, stay, best)
-    metrics = {"policy": label, "episodes": episodes, "seed": seed, **(record or {}), **metrics}
+    swarm = {"n_uavs": cfg.env.n_uavs, "n_landmarks": cfg.env.n_landmarks}  # which it flew
+    metrics = {
+        "policy": label, "episodes": episodes, "seed": seed, "swarm": swarm, **(record or {}),
+        **metrics,
+    }  # fmt: skip
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "eval_metrics.json").write_text(json.dumps(metrics, indent=2))
     if figures:

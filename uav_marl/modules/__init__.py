@@ -1,5 +1,6 @@
 """Policy and value networks: MAT and its TensorDict wrappers, MAPPO's MLP, a value head, the
-slot heads in front of an actor, in the plane and in the air, an entity encoder (no env
+slot heads in front of an actor, in the plane (one of them size-free) and in the air, an entity
+encoder (no env
 code)."""
 
 import warnings
@@ -9,6 +10,7 @@ from uav_marl.modules.entity_encoder import EntityEncoder, InputChain
 from uav_marl.modules.mat_actor import MATActor, MATCritic
 from uav_marl.modules.mlp import multi_agent_mlp
 from uav_marl.modules.mlp_core import DecentralisedMLPCore
+from uav_marl.modules.pointer_slot_head import POINTER, SLOT_HEADS, PointerSlotHead
 from uav_marl.modules.slot_head import SLOT_KINDS, SlotHead, find_slot_head
 from uav_marl.modules.transformer import MultiAgentTransformer
 from uav_marl.modules.value_head import DenormalisedValue, SeparateCritic
@@ -22,6 +24,9 @@ __all__ = [
     "MATActor",
     "MATCritic",
     "MultiAgentTransformer",
+    "POINTER",
+    "PointerSlotHead",
+    "SLOT_HEADS",
     "SLOT_KINDS",
     "SeparateCritic",
     "SlotHead",

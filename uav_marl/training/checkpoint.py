@@ -59,6 +59,7 @@ from tensordict._reductions import _make_td
 from tensordict.nn import TensorDictModuleBase
 
 from uav_marl.builders import env_keywords, make_loss
+from uav_marl.checks import check_range
 from uav_marl.config import Config, config_from_container, structured_config
 from uav_marl.envs import UavSwarmEnv
 from uav_marl.envs.dynamics import action_directions
@@ -255,20 +256,46 @@ def upgrade_checkpoint_file(path: str | Path, out: str | Path | None = None) -> 
     return save_checkpoint(target, checkpoint)
 
 
-def load_policy(checkpoint: dict, device: torch.device) -> tuple[TensorDictModuleBase, Config]:
+def load_policy(
+    checkpoint: dict,
+    device: torch.device,
+    n_uavs: int | None = None,
+    n_landmarks: int | None = None,
+) -> tuple[TensorDictModuleBase, Config]:
     """The policy of a checkpoint (any algorithm; ``loss.actor_network``, in eval mode: it acts
     on the env's TensorDicts, greedily under TorchRL's deterministic exploration type) and the
     run's training config. ``checkpoint`` is what :func:`load_checkpoint` returns (one of an
-    earlier format is upgraded here too)."""
+    earlier format is upgraded here too).
+
+    ``n_uavs``, ``n_landmarks``: run the same weights on a swarm of another size (the config
+    returned says it: ``env.n_uavs``, ``env.n_landmarks``); only a policy with no weight tied to
+    them can (:func:`check_size_free`), and only its actor is loaded (a centralised critic
+    reads every UAV)."""
     checkpoint = upgrade_checkpoint(checkpoint)
     cfg = config_from_container(checkpoint["config"])
+    obs_dim = checkpoint["obs_dim"]
+    resized = resize_swarm(cfg, n_uavs, n_landmarks)
     swarm = None  # a slot head in the air rebuilds slots with the swarm's relay's geometry
-    if cfg.env.dims == 3 and cfg.model.slot_head != "none":
+    if resized or (cfg.env.dims == 3 and cfg.model.slot_head != "none"):
         swarm = UavSwarmEnv(num_envs=1, device="cpu", seed=0, **env_keywords(cfg.env))
-    loss = make_loss(
+        obs_dim = swarm.obs_dim
+    loss = build_loss(cfg, obs_dim, device, swarm)
+    if resized:
+        load_actor_state(loss, checkpoint["loss"], "checkpoint")
+    else:
+        load_loss_state(loss, checkpoint["loss"], "checkpoint")
+    policy = loss.actor_network
+    policy.eval()
+    return policy, cfg
+
+
+def build_loss(cfg: Config, obs_dim: int, device, swarm: UavSwarmEnv | None = None):
+    """The loss module (policy and critic) a run of ``cfg`` builds for observations of
+    ``obs_dim`` features, without its env (``swarm``: the one an air slot head reads)."""
+    return make_loss(
         cfg.algo,
         cfg.model,
-        obs_dim=checkpoint["obs_dim"],
+        obs_dim=obs_dim,
         n_agents=cfg.env.n_uavs,
         device=device,
         n_actions=len(action_directions(cfg.env.dims)),
@@ -278,10 +305,107 @@ def load_policy(checkpoint: dict, device: torch.device) -> tuple[TensorDictModul
         agent_id=cfg.env.agent_id,
         relay_spacing=teacher_spacing(cfg),
     )
-    load_loss_state(loss, checkpoint["loss"], "checkpoint")
-    policy = loss.actor_network
-    policy.eval()
-    return policy, cfg
+
+
+def check_size_free(cfg: Config, source: str = "checkpoint") -> None:
+    """A policy runs on a swarm of another size only where no weight of its actor is tied to
+    ``n`` or ``m``: it reads the observation through the entity encoder (``model.encoder=
+    entity``), with no slot head or the pointer head of a fixed longest chain
+    (``model.slot_head=pointer``, ``model.slot_max_chain`` set). A ``ValueError`` naming
+    ``source`` and the keys otherwise."""
+    model = cfg.model
+    why = []
+    if model.encoder != "entity":
+        why.append(f"model.encoder={model.encoder} (the flat observation's width is n's and m's)")
+    if model.slot_head not in ("none", "pointer"):
+        why.append(f"model.slot_head={model.slot_head} (its classes and inputs are m's and n's)")
+    elif model.slot_head == "pointer" and model.slot_max_chain is None:
+        why.append("model.slot_max_chain=null (the pointer head's fractions follow n)")
+    if why:
+        raise ValueError(
+            f"{source}'s policy is tied to its swarm (n={cfg.env.n_uavs}, m="
+            f"{cfg.env.n_landmarks}): {'; '.join(why)}. A policy that runs on another swarm "
+            "reads the observation through model.encoder=entity, with model.slot_head=none or "
+            "model.slot_head=pointer and model.slot_max_chain set"
+        )
+
+
+def resize_swarm(cfg: Config, n_uavs: int | None, n_landmarks: int | None) -> bool:
+    """Set ``cfg.env``'s swarm to ``n_uavs`` UAVs and ``n_landmarks`` landmarks (None: as it
+    is); whether that changed it (then the policy must be size-free: :func:`check_size_free`)."""
+    size = (cfg.env.n_uavs, cfg.env.n_landmarks)
+    new = (
+        size[0] if n_uavs is None else int(n_uavs),
+        size[1] if n_landmarks is None else int(n_landmarks),
+    )
+    if new == size:
+        return False
+    check_range("n_uavs", new[0], 1, integer=True)
+    check_range("n_landmarks", new[1], 1, integer=True)
+    check_size_free(cfg)
+    cfg.env.n_uavs, cfg.env.n_landmarks = new
+    return True
+
+
+def start_from_policy(loss: torch.nn.Module, cfg: Config, source: str) -> dict[str, Any]:
+    """``experiment.init_policy``: load the policy of the checkpoint at ``source`` (a file or
+    a run directory) into a new run's ``loss`` (its critic too where it fits); returns what
+    was loaded, for ``train.log``. Another swarm size needs a size-free policy
+    (:func:`check_size_free`); one that learned from a teacher (or observed the relay's slots)
+    starts only a run that does too, so that the new run's label says it."""
+    checkpoint = upgrade_checkpoint(load_checkpoint(source), source)
+    saved = config_from_container(checkpoint["config"])
+    taught = saved.warm_start.teacher is not None
+    if taught and cfg.warm_start.teacher is None:
+        raise ValueError(
+            f"experiment.init_policy={source!r} was taught by the {saved.warm_start.teacher}: a "
+            "run that starts from it is taught too, so it needs warm_start.teacher set (e.g. "
+            "warm_start=relay warm_start.teacher_frames=0 warm_start.rounds=0 for PPO with the "
+            "teacher's terms), never a pure-RL label"
+        )
+    if saved.env.relay_slot_feature != cfg.env.relay_slot_feature:
+        raise ValueError(
+            f"experiment.init_policy={source!r} has env.relay_slot_feature="
+            f"{saved.env.relay_slot_feature}, this run {cfg.env.relay_slot_feature}: choose one"
+        )
+    if (saved.env.n_uavs, saved.env.n_landmarks) != (cfg.env.n_uavs, cfg.env.n_landmarks):
+        check_size_free(saved, f"experiment.init_policy={source!r}")
+    critic = load_actor_state(loss, checkpoint["loss"], f"experiment.init_policy={source!r}", True)
+    return {
+        "source": str(source),
+        "iteration": checkpoint["iteration"],
+        "swarm": (saved.env.n_uavs, saved.env.n_landmarks),
+        "critic": critic,
+        "teacher": saved.warm_start.teacher,
+    }
+
+
+def load_actor_state(
+    loss: torch.nn.Module, state: dict[str, torch.Tensor], source: str, critic: bool = False
+) -> bool:
+    """Load the policy's entries (``actor_network.*``) of a checkpoint's ``loss`` state into
+    ``loss``, every one of them; with ``critic`` the critic's too where all of them fit (same
+    shapes), else the critic stays as built. Returns whether the critic was loaded."""
+    actor = {k: v for k, v in state.items() if k.startswith("actor_network.")}
+    try:
+        result = loss.load_state_dict(actor, strict=False)
+    except RuntimeError as err:
+        raise ValueError(f"{source}'s policy does not fit this policy's networks: {err}") from err
+    missing = [k for k in result.missing_keys if k.startswith("actor_network.")]
+    if missing or result.unexpected_keys:
+        raise ValueError(
+            f"{source}'s policy does not fit this policy's networks: missing {missing[:5]}, "
+            f"unexpected {result.unexpected_keys[:5]}"
+        )
+    if not critic:
+        return False
+    own = loss.state_dict()
+    rest = {k: v for k, v in state.items() if k.startswith("critic_network.")}
+    mine = {k for k in own if k.startswith("critic_network.")}
+    if set(rest) != mine or any(own[k].shape != v.shape for k, v in rest.items()):
+        return False
+    loss.load_state_dict(rest, strict=False)
+    return True
 
 
 def check_resumable(cfg: Config, checkpoint: dict[str, Any], source: str = "checkpoint") -> None:

@@ -39,7 +39,7 @@ from uav_marl.evaluation import teaching_record, write_evaluation
 from uav_marl.modules import find_slot_head
 from uav_marl.objectives import TeacherRegularisedLoss
 from uav_marl.planning.relay_bound import AirSpacing, tree_spacing
-from uav_marl.training.checkpoint import CHECKPOINT_NAME, TrainingState
+from uav_marl.training.checkpoint import CHECKPOINT_NAME, TrainingState, start_from_policy
 from uav_marl.training.curriculum import Curriculum, stage_evaluation
 from uav_marl.training.lr_schedule import lr_at, set_lr
 from uav_marl.training.resume import resume_point, spent_time_budget
@@ -224,6 +224,12 @@ def build_run(cfg: Config, device, checkpoint: dict | None, run_dir: Path) -> Ru
         n_landmarks=env.base_env.n_landmarks, dims=env.base_env.dims, swarm=env.base_env,
         agent_id=env.base_env.agent_id, relay_spacing=teacher_spacing(cfg),
     )  # fmt: skip
+    if checkpoint is None and cfg.experiment.init_policy is not None:  # a fine-tuning
+        start = start_from_policy(loss, cfg, cfg.experiment.init_policy)
+        log.warning("experiment.init_policy: the policy of %s (iteration %d, n=%d, m=%d, "
+                    "taught by %s) starts this run; its critic %s", start["source"],
+                    start["iteration"], *start["swarm"], start["teacher"] or "none (pure RL)",
+                    "too" if start["critic"] else "does not fit: a new one")  # fmt: skip
     taught = None  # the warm start's summary: this run is taught, never pure RL
     if checkpoint is None and cfg.warm_start.teacher is not None:
         taught = warm_start(loss, cfg, device, run_dir)  # before the collector draws
@@ -235,10 +241,9 @@ def build_run(cfg: Config, device, checkpoint: dict | None, run_dir: Path) -> Ru
         if cfg.warm_start.teacher == PLANNER_TEACHER:  # on the plans' states
             teacher = PlanDemonstrations.from_run(run_dir, cfg, loss.actor_network, device)
         else:  # on the rollout's states, labelled by the scripted teacher
-            teacher = TeacherLabels(
-                cfg.warm_start.teacher, env, slots=slot_head is not None,
-                **cfg.warm_start.teacher_kwargs,
-            )  # fmt: skip
+            teacher = TeacherLabels.for_head(
+                cfg.warm_start.teacher, env, slot_head, **cfg.warm_start.teacher_kwargs
+            )
     learner = Learner.build(
         loss, cfg.algo, device, frames, teacher, cfg.warm_start.clone_inputs,
         iterations=cfg.experiment.iterations,

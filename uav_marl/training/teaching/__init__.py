@@ -30,7 +30,7 @@ from uav_marl.checks import check_range
 from uav_marl.config import Config
 from uav_marl.envs.heuristics import RELAY_SLOTS_LABEL, RELAY_SPACING
 from uav_marl.evaluation.record import teacher_name
-from uav_marl.modules import SLOT_KINDS
+from uav_marl.modules import SLOT_HEADS
 from uav_marl.objectives.teacher import DECODER_INPUTS
 from uav_marl.training.teaching import dagger, expert_iteration
 from uav_marl.training.teaching.dagger import SCRIPTED_TEACHERS, TeacherLabels
@@ -117,8 +117,8 @@ def check_slot_head(cfg: Config) -> None:
     (``env.dims=3``) it is the air relay's choice (:class:`~uav_marl.modules.AirSlotHead`,
     built where the relay uses altitude: ``env.link=a2g`` without interference)."""
     kind = getattr(cfg.model, "slot_head", "none")
-    if kind not in ("none", *SLOT_KINDS):
-        raise ValueError(f"model.slot_head must be one of {['none', *SLOT_KINDS]}, got {kind!r}")
+    if kind not in ("none", *SLOT_HEADS):
+        raise ValueError(f"model.slot_head must be one of {['none', *SLOT_HEADS]}, got {kind!r}")
     check_range("algo.slot_coeff", cfg.algo.slot_coeff, 0)
     check_range("algo.slot_fresh", cfg.algo.slot_fresh, 0, integer=True)
     if kind == "none":

@@ -81,7 +81,15 @@ class TeacherLabels:
 
     source = None  # the teacher term is on the rollout's own frames
 
-    def __init__(self, name: str, env, key=TEACHER_ACTION_KEY, slots: bool = False, **kwargs):
+    def __init__(
+        self,
+        name: str,
+        env,
+        key=TEACHER_ACTION_KEY,
+        slots: bool = False,
+        fractions: torch.Tensor | None = None,
+        **kwargs,
+    ):
         try:
             self.teacher = SCRIPTED_TEACHERS[name](env, **kwargs)
         except TypeError as err:
@@ -95,10 +103,18 @@ class TeacherLabels:
             if not hasattr(self.teacher, "allocation") or not hasattr(self.teacher, "act"):
                 raise ValueError(f"a slot head needs a teacher with an allocation, not {name}")
             swarm = getattr(env, "base_env", env)
-            self.fractions = allocation_fractions(swarm.n_uavs)
+            # The head's classes (model.slot_max_chain), else every chain of up to n UAVs.
+            self.fractions = allocation_fractions(swarm.n_uavs) if fractions is None else fractions
             self.n_hubs = hub_candidate_count(swarm.n_landmarks)
             scale = swarm.observation_scale() if swarm.normalize_observations else (1.0, 1.0)
             self.position_scale = scale[0]
+
+    @classmethod
+    def for_head(cls, name: str, env, head, **kwargs) -> TeacherLabels:
+        """The labels a policy whose slot head is ``head`` learns from: the actions, and with a
+        head the allocation in the head's own classes (its ``fractions``; None: no head)."""
+        fractions = getattr(head, "fractions", None)
+        return cls(name, env, slots=head is not None, fractions=fractions, **kwargs)
 
     @torch.no_grad()
     def __call__(self, data: TensorDictBase) -> TensorDictBase:
@@ -136,7 +152,7 @@ def dagger_warm_start(loss, cfg: Config, device, run_dir: Path | None, started: 
     )  # fmt: skip
     actor = loss.actor_network
     head = find_slot_head(actor)
-    label = TeacherLabels(ws.teacher, env, slots=head is not None, **ws.teacher_kwargs)
+    label = TeacherLabels.for_head(ws.teacher, env, head, **ws.teacher_kwargs)
     keep = list(dict.fromkeys([*actor.in_keys, *label.keys]))
     draw = None if head is None else partial(fresh_states, label)  # states of fresh layouts
     fit = Fit(loss, ws, cfg.algo.max_grad_norm, cfg.algo.slot_coeff, draw)
