@@ -99,6 +99,7 @@ def test_the_builder_makes_it_and_checks_its_keys():
         PointerSlotHead(6, 2, allocation_fractions(6), embed=16).predict(torch.zeros(1, 6, 35))
 
 
+@pytest.mark.slow  # trains to a score
 def test_it_learns_the_relays_allocation_on_fresh_layouts():
     """200 Adam steps on fresh layouts of the paper's swarm take the head from chance to most
     of the relay's choices on held-out layouts (and the rebuilt slot onto the relay's for

@@ -21,6 +21,7 @@ from uav_marl.training.checkpoint import (
     start_from_policy,
 )
 
+pytestmark = pytest.mark.slow  # every test here trains or evaluates in a subprocess
 CPU = torch.device("cpu")
 SIZE_FREE = ("model=mat_swarm", "model.encoder=entity", "model.slot_head=pointer",
              "model.slot_max_chain=6", "model.slot_cells=32", "model.slot_depth=1")  # fmt: skip
