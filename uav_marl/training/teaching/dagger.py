@@ -209,7 +209,7 @@ def dagger_warm_start(loss, cfg: Config, device, run_dir: Path | None, started: 
         "loss": rounds[-1]["loss"] if rounds else float("nan"),
     }
     if head is not None:  # the head's figures on the last held-out rollout
-        summary["slot_head"] = head.kind
+        summary["slot_head"] = cfg.model.slot_head  # choice, coordinate, pointer
         if pretrained is not None:
             summary["slot_fresh_layouts"] = pretrained
         summary.update({k: v for k, v in rounds[-1].items() if k.startswith("held_out_slot")})

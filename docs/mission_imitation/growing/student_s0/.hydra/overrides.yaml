@@ -1,0 +1,13 @@
+- experiment=mission_taught
+- model=mat_swarm
+- warm_start=relay_short
+- model.encoder=entity
+- model.slot_head=pointer
+- model.slot_max_chain=6
+- algo.teacher_decay=1.0
+- experiment.time_budget_s=2700
+- experiment.torch_threads=1
+- experiment.eval_every=25
+- experiment.eval_episodes=64
+- warm_start.eval_episodes=64
+- experiment.gif=false

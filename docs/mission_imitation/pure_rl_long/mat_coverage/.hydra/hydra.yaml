@@ -1,0 +1,189 @@
+hydra:
+  run:
+    dir: runs/pure_rl/mat_coverage
+  sweep:
+    dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}_${experiment.name}
+    subdir: ${hydra.job.num}_${hydra.job.override_dirname}
+  launcher:
+    _target_: hydra._internal.core_plugins.basic_launcher.BasicLauncher
+  sweeper:
+    _target_: hydra._internal.core_plugins.basic_sweeper.BasicSweeper
+    max_batch_size: null
+    params: null
+  help:
+    app_name: ${hydra.job.name}
+    header: '${hydra.help.app_name} is powered by Hydra.
+
+      '
+    footer: 'Powered by Hydra (https://hydra.cc)
+
+      Use --hydra-help to view Hydra specific help
+
+      '
+    template: '${hydra.help.header}
+
+      == Configuration groups ==
+
+      Compose your configuration from those groups (group=option)
+
+
+      $APP_CONFIG_GROUPS
+
+
+      == Config ==
+
+      Override anything in the config (foo.bar=value)
+
+
+      $CONFIG
+
+
+      ${hydra.help.footer}
+
+      '
+  hydra_help:
+    template: 'Hydra (${hydra.runtime.version})
+
+      See https://hydra.cc for more info.
+
+
+      == Flags ==
+
+      $FLAGS_HELP
+
+
+      == Configuration groups ==
+
+      Compose your configuration from those groups (For example, append hydra/job_logging=disabled
+      to command line)
+
+
+      $HYDRA_CONFIG_GROUPS
+
+
+      Use ''--cfg hydra'' to Show the Hydra config.
+
+      '
+    hydra_help: ???
+  hydra_logging:
+    version: 1
+    formatters:
+      simple:
+        format: '[%(asctime)s][HYDRA] %(message)s'
+    handlers:
+      console:
+        class: logging.StreamHandler
+        formatter: simple
+        stream: ext://sys.stdout
+    root:
+      level: INFO
+      handlers:
+      - console
+    loggers:
+      logging_example:
+        level: DEBUG
+    disable_existing_loggers: false
+  job_logging:
+    version: 1
+    formatters:
+      simple:
+        format: '[%(asctime)s][%(name)s][%(levelname)s] - %(message)s'
+    handlers:
+      console:
+        class: logging.StreamHandler
+        formatter: simple
+        stream: ext://sys.stdout
+        level: WARNING
+      file:
+        class: logging.FileHandler
+        formatter: simple
+        filename: ${hydra.runtime.output_dir}/${hydra.job.name}.log
+    root:
+      level: INFO
+      handlers:
+      - console
+      - file
+    disable_existing_loggers: false
+  env: {}
+  mode: RUN
+  searchpath: []
+  callbacks:
+    sweep_summary:
+      _target_: uav_marl.analysis.sweep_summary.SweepSummary
+  output_subdir: .hydra
+  overrides:
+    hydra:
+    - hydra.run.dir=runs/pure_rl/mat_coverage
+    - hydra.mode=RUN
+    task:
+    - experiment=mission
+    - model=mat_swarm
+    - curriculum=coverage
+    - experiment.time_budget_s=10800
+    - experiment.torch_threads=1
+    - experiment.eval_every=50
+    - experiment.eval_episodes=64
+    - experiment.gif=false
+  job:
+    name: train
+    chdir: false
+    override_dirname: curriculum=coverage,experiment.eval_episodes=64,experiment.eval_every=50,experiment.time_budget_s=10800,experiment=mission,model=mat_swarm
+    id: ???
+    num: ???
+    config_name: config
+    env_set: {}
+    env_copy: []
+    config:
+      override_dirname:
+        kv_sep: '='
+        item_sep: ','
+        exclude_keys:
+        - experiment.progress
+        - experiment.gif
+        - experiment.figures
+        - experiment.torch_threads
+        - experiment.device
+        - algo.gradient_workers
+        - algo.chunk_frames
+        - logger.backend
+        - logger.project
+        - logger.wandb_mode
+        - experiment.objective
+        - resume
+  runtime:
+    version: 1.3.8
+    version_base: '1.3'
+    cwd: /work/main
+    config_sources:
+    - path: hydra.conf
+      schema: pkg
+      provider: hydra
+    - path: /work/main/conf
+      schema: file
+      provider: main
+    - path: ''
+      schema: structured
+      provider: schema
+    output_dir: /work/main/runs/pure_rl/mat_coverage
+    choices:
+      search: null
+      experiment: mission
+      curriculum: coverage
+      warm_start: none
+      planner: cem
+      logger: csv
+      collector: default
+      algo: mat
+      model: mat_swarm
+      env: mpe
+      env/link: unit_disc
+      hydra/env: default
+      hydra/callbacks: null
+      hydra/job_logging: default
+      hydra/hydra_logging: default
+      hydra/hydra_help: default
+      hydra/help: default
+      hydra/sweeper: basic
+      hydra/launcher: basic
+      hydra/output: default
+  verbose: false

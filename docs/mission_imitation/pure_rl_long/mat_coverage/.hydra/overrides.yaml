@@ -1,0 +1,8 @@
+- experiment=mission
+- model=mat_swarm
+- curriculum=coverage
+- experiment.time_budget_s=10800
+- experiment.torch_threads=1
+- experiment.eval_every=50
+- experiment.eval_episodes=64
+- experiment.gif=false
