@@ -138,3 +138,29 @@ def test_fresh_states_in_every_fit_step_keep_the_head_right_off_the_fits_own_lay
             _, hit, _ = head.loss(held[OBSERVATION], *(held[k] for k in label.keys[1:]))
         accuracy[fresh_count] = float(hit.float().mean())
     assert accuracy[128] > accuracy[0] + 0.15 and accuracy[128] > 0.5, accuracy
+
+
+def test_a_warm_start_of_the_head_alone_fits_it_and_says_so():
+    """warm_start.teacher_frames=0 rounds=0 critic_rounds=0 with a slot head: the warm start is
+    the head's fit on fresh layouts alone (a refit of a grown student's head): it runs, moves
+    the head, and its summary has the head's figures and no round's."""
+    from tests.helpers import compose_config
+    from uav_marl.builders import make_env, make_loss
+    from uav_marl.modules import find_slot_head
+    from uav_marl.training.teaching import warm_start
+
+    cfg = compose_config(
+        "experiment=mission_taught", "algo=mappo", "env.n_uavs=3", "warm_start.teacher_frames=0",
+        "warm_start.rounds=0", "warm_start.critic_rounds=0", "warm_start.slot_steps=3",
+        "warm_start.slot_batch=16", "warm_start.eval_episodes=0",
+    )  # fmt: skip
+    env = make_env(cfg.env, cfg.algo, cfg.model, num_envs=2, device="cpu", seed=0)
+    loss = make_loss(cfg.algo, cfg.model, obs_dim=env.base_env.obs_dim, n_agents=3,
+                     device="cpu", n_landmarks=2, dims=2)  # fmt: skip
+    head = find_slot_head(loss.actor_network)
+    before = [p.detach().clone() for p in head.parameters()]
+    summary = warm_start(loss, cfg, "cpu")
+    assert summary["rounds"] == [] and summary["frames"] == 0
+    assert summary["slot_fresh_layouts"]["steps"] == 3
+    assert not any(k.startswith("held_out_slot") for k in summary)
+    assert any(not torch.equal(a, b) for a, b in zip(before, head.parameters(), strict=True))

@@ -212,7 +212,8 @@ def dagger_warm_start(loss, cfg: Config, device, run_dir: Path | None, started: 
         summary["slot_head"] = cfg.model.slot_head  # choice, coordinate, pointer
         if pretrained is not None:
             summary["slot_fresh_layouts"] = pretrained
-        summary.update({k: v for k, v in rounds[-1].items() if k.startswith("held_out_slot")})
+        if rounds:  # none when the head alone was fitted (teacher_frames=0, rounds=0)
+            summary.update({k: v for k, v in rounds[-1].items() if k.startswith("held_out_slot")})
     if ws.eval_episodes:
         summary.update(greedy_score(actor, cfg, ws.eval_episodes, device))
     summary["seconds"] = time.perf_counter() - started
