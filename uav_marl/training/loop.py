@@ -225,11 +225,11 @@ def build_run(cfg: Config, device, checkpoint: dict | None, run_dir: Path) -> Ru
         agent_id=env.base_env.agent_id, relay_spacing=teacher_spacing(cfg),
     )  # fmt: skip
     if checkpoint is None and cfg.experiment.init_policy is not None:  # a fine-tuning
-        start = start_from_policy(loss, cfg, cfg.experiment.init_policy)
+        source = start_from_policy(loss, cfg, cfg.experiment.init_policy)
         log.warning("experiment.init_policy: the policy of %s (iteration %d, n=%d, m=%d, "
-                    "taught by %s) starts this run; its critic %s", start["source"],
-                    start["iteration"], *start["swarm"], start["teacher"] or "none (pure RL)",
-                    "too" if start["critic"] else "does not fit: a new one")  # fmt: skip
+                    "taught by %s) starts this run; its critic %s", source["source"],
+                    source["iteration"], *source["swarm"], source["teacher"] or "none (pure RL)",
+                    "too" if source["critic"] else "does not fit: a new one")  # fmt: skip
     taught = None  # the warm start's summary: this run is taught, never pure RL
     if checkpoint is None and cfg.warm_start.teacher is not None:
         taught = warm_start(loss, cfg, device, run_dir)  # before the collector draws
